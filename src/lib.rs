@@ -1,0 +1,29 @@
+//! # orgmesh — topology-first solids from cylindrical range scans
+//!
+//! A turntable or head scanner measures, at height step `i` and angle step `j`, the radial
+//! distance `r[i][j]` of the surface from the axis. orgmesh assigns the face connectivity on a
+//! prototype unit cylinder from the grid alone, then slides each vertex along its radial line
+//! to the measured distance (Doi & Sato, ICINCO 2005). Noise moves points, never connectivity.
+//!
+//! Modules, in their one-way dependency order:
+//! [`grid`], [`scan`] (data model) → [`topology`] (face listings) → [`geometry`] (`(r, θ, z)`
+//! to points) → [`mesh`], [`solid`] (assembly and validity) → [`pipeline`] → [`io`] → CLI.
+//! [`synth`] makes analytic test scans (the demo uses one).
+
+pub mod geometry;
+pub mod grid;
+pub mod io;
+pub mod mesh;
+pub mod pipeline;
+pub mod scan;
+pub mod solid;
+pub mod synth;
+pub mod topology;
+
+pub use grid::{CellIdx, Closure, GridSpec, Sampling, VertexId};
+pub use mesh::{FaceTag, PolyList, PolyMesh};
+pub use pipeline::{reconstruct, ReconstructError, ReconstructOptions, Reconstruction};
+pub use scan::{voids::VoidPolicy, SampleStatus, Scan, ScanMeta};
+pub use solid::validity::{analyze, Condition, MeshReport};
+pub use solid::{CapStyle, Mode};
+pub use topology::{MeshKind, Topology};

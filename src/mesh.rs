@@ -1,0 +1,185 @@
+//! Polygon meshes as the solid assembler produces them and the writers consume them.
+//!
+//! Owns the flat polygon list ([`PolyList`]), the per-face role tag ([`FaceTag`]) and
+//! [`PolyMesh`], the in-memory sink for generated faces. Polygons stay polygons here;
+//! [`PolyMesh::triangulated`] is the single place where they become triangles.
+
+/// Where a face of an assembled solid came from. Writers ignore it; triangulation uses it
+/// to tell curved (non-planar) sheet faces from planar closing faces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FaceTag {
+    /// A face of the measured or offset surface sheet (generally non-planar quads).
+    Sheet,
+    /// A planar face in a row plane (top or bottom cap, fan triangle, annulus piece).
+    Cap,
+    /// A planar face in a column half-plane (sector side wall).
+    Wall,
+    /// A face read from a file: nothing is known about it.
+    Unknown,
+}
+
+/// A flat list of polygons over vertex indices: `indices[offsets[k]..offsets[k+1]]` is face `k`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PolyList {
+    offsets: Vec<usize>,
+    indices: Vec<u32>,
+}
+
+impl Default for PolyList {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl PolyList {
+    /// An empty list.
+    pub fn new() -> Self {
+        PolyList { offsets: vec![0], indices: Vec::new() }
+    }
+    /// An empty list with room for `faces` faces of about `avg_sides` vertices.
+    pub fn with_capacity(faces: usize, avg_sides: usize) -> Self {
+        let mut offsets = Vec::with_capacity(faces + 1);
+        offsets.push(0);
+        PolyList { offsets, indices: Vec::with_capacity(faces * avg_sides) }
+    }
+    /// Appends one face.
+    pub fn push(&mut self, face: &[u32]) {
+        self.indices.extend_from_slice(face);
+        self.offsets.push(self.indices.len());
+    }
+    /// Number of faces.
+    pub fn len(&self) -> usize {
+        self.offsets.len() - 1
+    }
+    /// True when there are no faces.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Face `k`.
+    pub fn get(&self, k: usize) -> &[u32] {
+        &self.indices[self.offsets[k]..self.offsets[k + 1]]
+    }
+    /// All faces in order.
+    pub fn iter(&self) -> impl ExactSizeIterator<Item = &[u32]> + '_ {
+        self.offsets.windows(2).map(move |w| &self.indices[w[0]..w[1]])
+    }
+    /// Total number of face corners.
+    pub fn corner_count(&self) -> usize {
+        self.indices.len()
+    }
+    /// The largest vertex index used, if any.
+    pub fn max_index(&self) -> Option<u32> {
+        self.indices.iter().copied().max()
+    }
+    /// Rewrites every index through `map`.
+    pub fn remap(&mut self, map: &[u32]) {
+        for v in &mut self.indices {
+            *v = map[*v as usize];
+        }
+    }
+}
+
+/// A polygon mesh with optional per-vertex colour and per-face tags.
+#[derive(Clone, Debug, Default)]
+pub struct PolyMesh {
+    /// Vertex positions.
+    pub positions: Vec<[f64; 3]>,
+    /// Optional per-vertex RGB (same length as `positions`).
+    pub colors: Option<Vec<[u8; 3]>>,
+    /// Faces, counter-clockwise seen from outside (outward normal by the right-hand rule).
+    pub faces: PolyList,
+    /// One tag per face.
+    pub tags: Vec<FaceTag>,
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+impl PolyMesh {
+    /// Number of faces with each side count, sorted by side count.
+    pub fn faces_by_sides(&self) -> Vec<(usize, usize)> {
+        let mut h = std::collections::BTreeMap::new();
+        for f in self.faces.iter() {
+            *h.entry(f.len()).or_insert(0usize) += 1;
+        }
+        h.into_iter().collect()
+    }
+
+    /// The same solid as triangles, for STL and other triangle-only consumers.
+    ///
+    /// Sheet faces (and faces of unknown origin) fan from their first vertex: that fixes the
+    /// diagonal of non-planar quads and is the convention of the reported volume. Planar cap
+    /// and wall quads take whichever diagonal lies inside the quad, and planar n-gons are ear
+    /// clipped, so no triangle folds over; their volume is the same either way.
+    pub fn triangulated(&self) -> PolyMesh {
+        let mut faces = PolyList::with_capacity(self.faces.corner_count().saturating_sub(2 * self.faces.len()), 3);
+        let mut tags = Vec::new();
+        let mut ear = earcut::Earcut::new();
+        let mut tri_out: Vec<u32> = Vec::new();
+        let p = |v: u32| self.positions[v as usize];
+        for (f, &tag) in self.faces.iter().zip(&self.tags) {
+            let planar = matches!(tag, FaceTag::Cap | FaceTag::Wall);
+            let mut emit = |t: [u32; 3]| {
+                faces.push(&t);
+                tags.push(tag);
+            };
+            match f.len() {
+                0..=2 => {}
+                3 => emit([f[0], f[1], f[2]]),
+                4 if planar => {
+                    let a1 = cross(sub(p(f[1]), p(f[0])), sub(p(f[2]), p(f[0])));
+                    let a2 = cross(sub(p(f[2]), p(f[0])), sub(p(f[3]), p(f[0])));
+                    if dot(a1, a2) >= 0.0 {
+                        emit([f[0], f[1], f[2]]);
+                        emit([f[0], f[2], f[3]]);
+                    } else {
+                        emit([f[1], f[2], f[3]]);
+                        emit([f[1], f[3], f[0]]);
+                    }
+                }
+                n if n >= 5 && planar => {
+                    // Newell normal, then project along its dominant axis.
+                    let mut nn = [0.0; 3];
+                    for k in 0..n {
+                        let (a, b) = (p(f[k]), p(f[(k + 1) % n]));
+                        nn[0] += (a[1] - b[1]) * (a[2] + b[2]);
+                        nn[1] += (a[2] - b[2]) * (a[0] + b[0]);
+                        nn[2] += (a[0] - b[0]) * (a[1] + b[1]);
+                    }
+                    let ax = (0..3).max_by(|&x, &y| nn[x].abs().total_cmp(&nn[y].abs())).unwrap_or(2);
+                    let (u, w) = ((ax + 1) % 3, (ax + 2) % 3);
+                    ear.earcut(f.iter().map(|&v| [p(v)[u], p(v)[w]]), &[] as &[u32], &mut tri_out);
+                    if tri_out.len() == 3 * (n - 2) {
+                        for t in tri_out.chunks_exact(3) {
+                            let t = [f[t[0] as usize], f[t[1] as usize], f[t[2] as usize]];
+                            let tn = cross(sub(p(t[1]), p(t[0])), sub(p(t[2]), p(t[0])));
+                            if dot(tn, nn) >= 0.0 {
+                                emit(t);
+                            } else {
+                                emit([t[0], t[2], t[1]]);
+                            }
+                        }
+                    } else {
+                        for k in 1..n - 1 {
+                            emit([f[0], f[k], f[k + 1]]);
+                        }
+                    }
+                }
+                n => {
+                    for k in 1..n - 1 {
+                        emit([f[0], f[k], f[k + 1]]);
+                    }
+                }
+            }
+        }
+        PolyMesh { positions: self.positions.clone(), colors: self.colors.clone(), faces, tags }
+    }
+}

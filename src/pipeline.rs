@@ -1,0 +1,222 @@
+//! The reconstruction pipeline: scan → voids filled → topology → geometry → solid → check.
+//!
+//! This is the one call the CLI makes; each stage stays usable on its own.
+
+use crate::geometry::CylFrame;
+use crate::grid::Closure;
+use crate::mesh::PolyMesh;
+use crate::scan::voids::{fill_voids, VoidError, VoidPolicy, VoidStats};
+use crate::scan::{Placement, SampleStatus, Scan, ScanError};
+use crate::solid::elements::{elements, ElementMesh};
+use crate::solid::validity::{analyze, MeshReport};
+use crate::solid::{assemble, AssemblyError, CapStyle, Inner, Intervals, Mode, SolidOptions};
+use crate::topology::{MeshKind, Topology};
+use serde::Serialize;
+
+/// Options of a reconstruction. `Default` gives object mode, quads, interpolated voids and
+/// polygon caps.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ReconstructOptions {
+    /// Object or scene mode.
+    pub mode: Mode,
+    /// Sheet face kind.
+    pub kind: MeshKind,
+    /// Void policy.
+    pub voids: VoidPolicy,
+    /// Cap and wall faceting.
+    pub cap: CapStyle,
+    /// Scene-mode cut-off factor applied to the largest radius when the scan gives no cut-off.
+    /// Default 1.25.
+    pub cutoff_factor: Option<f64>,
+}
+
+/// Errors of a reconstruction.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReconstructError {
+    /// The scan or its metadata is unusable.
+    #[error(transparent)]
+    Scan(#[from] ScanError),
+    /// The void stage refused the scan.
+    #[error(transparent)]
+    Voids(#[from] VoidError),
+    /// The assembly failed (an internal error).
+    #[error(transparent)]
+    Assembly(#[from] AssemblyError),
+    /// The assembled mesh is not a valid solid (an internal error: it should never happen).
+    #[error("internal error: the assembled mesh is not a valid solid ({0:?})")]
+    Invalid(Box<MeshReport>),
+}
+
+/// A finished reconstruction.
+#[derive(Clone, Debug)]
+pub struct Reconstruction {
+    /// The scan as reconstructed: trimmed, voids filled, status mask updated.
+    pub scan: Scan,
+    /// Where its samples sit.
+    pub placement: Placement,
+    /// The face listing of the sheet.
+    pub topology: Topology,
+    /// The boundary of the solid (polygons).
+    pub mesh: PolyMesh,
+    /// Validity and measures of `mesh`.
+    pub report: MeshReport,
+    /// What the void stage did.
+    pub voids: VoidStats,
+    /// Mode used.
+    pub mode: Mode,
+    /// Scene-mode cut-off radius used.
+    pub cutoff: Option<f64>,
+    inner: Vec<f64>,
+    outer: Vec<f64>,
+}
+
+impl Reconstruction {
+    /// The volume elements (wedges or hexahedra), one per cell.
+    pub fn elements(&self) -> ElementMesh {
+        let frame = CylFrame::new(&self.placement);
+        let iv = self.intervals();
+        elements(&self.topology, &frame, &iv)
+    }
+    /// The per-sample radial intervals of the solid.
+    pub fn intervals(&self) -> Intervals<'_> {
+        match self.mode {
+            Mode::Object => Intervals { inner: Inner::Axis, outer: &self.outer },
+            Mode::Scene => Intervals { inner: Inner::Radii(&self.inner), outer: &self.outer },
+        }
+    }
+    /// Summary figures for reports.
+    pub fn summary(&self) -> Summary {
+        let r = &self.report;
+        Summary {
+            rows: self.placement.grid.rows(),
+            cols: self.placement.grid.cols(),
+            mode: self.mode.name(),
+            kind: self.topology.kind().name(),
+            closure: match self.placement.grid.closure() {
+                Closure::FullTurn => "full",
+                Closure::Sector => "sector",
+            },
+            theta_step_deg: self.placement.theta_step_deg,
+            z_step: self.placement.z_step,
+            cutoff: self.cutoff,
+            vertices: r.vertices,
+            faces: r.faces,
+            triangles: r.triangles,
+            faces_by_sides: r.faces_by_sides.iter().map(|&(s, c)| (s.to_string(), c)).collect(),
+            volume: r.volume,
+            area: r.area,
+            condition: r.condition,
+            closed: r.closed(),
+            oriented: r.oriented(),
+            manifold: r.manifold(),
+            euler: r.euler,
+            genus: r.genus,
+            components: r.components,
+            voids_in: self.voids.voids_in,
+            voids_filled: self.voids.filled,
+            trimmed_rows: self.voids.trimmed_bottom + self.voids.trimmed_top,
+            trimmed_cols: self.voids.trimmed_left + self.voids.trimmed_right,
+        }
+    }
+}
+
+/// The figures a report JSON carries.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Rows reconstructed (after trimming).
+    pub rows: usize,
+    /// Columns reconstructed.
+    pub cols: usize,
+    /// "object" or "scene".
+    pub mode: &'static str,
+    /// Mesh kind name.
+    pub kind: &'static str,
+    /// "full" or "sector".
+    pub closure: &'static str,
+    /// Angle step used.
+    pub theta_step_deg: f64,
+    /// Height step used.
+    pub z_step: f64,
+    /// Scene cut-off radius.
+    pub cutoff: Option<f64>,
+    /// Vertices of the boundary mesh.
+    pub vertices: usize,
+    /// Faces (polygons).
+    pub faces: usize,
+    /// Triangles after triangulation.
+    pub triangles: usize,
+    /// Polygon size → count.
+    pub faces_by_sides: std::collections::BTreeMap<String, usize>,
+    /// Signed volume.
+    pub volume: f64,
+    /// Area.
+    pub area: f64,
+    /// Validity grade.
+    pub condition: crate::solid::validity::Condition,
+    /// Closed.
+    pub closed: bool,
+    /// Oriented.
+    pub oriented: bool,
+    /// Edge- and vertex-manifold.
+    pub manifold: bool,
+    /// Euler characteristic.
+    pub euler: i64,
+    /// Genus.
+    pub genus: Option<i64>,
+    /// Components.
+    pub components: usize,
+    /// Voids in the input.
+    pub voids_in: usize,
+    /// Voids filled.
+    pub voids_filled: usize,
+    /// All-void rows trimmed.
+    pub trimmed_rows: usize,
+    /// All-void sector columns trimmed.
+    pub trimmed_cols: usize,
+}
+
+/// Reconstructs the solid of a scan.
+pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruction, ReconstructError> {
+    let mut scan = scan.clone();
+    let mut cutoff = None;
+    if opts.mode == Mode::Scene {
+        let given = scan.meta.cutoff;
+        let max_r = scan
+            .radii()
+            .iter()
+            .zip(scan.status())
+            .filter(|(_, &s)| s != SampleStatus::Void)
+            .map(|(&r, _)| r)
+            .fold(0.0f64, f64::max);
+        let factor = opts.cutoff_factor.unwrap_or(1.25);
+        if !(factor.is_finite() && factor > 1.0) {
+            return Err(ScanError::NonPositive { name: "cut-off factor minus one", value: factor - 1.0 }.into());
+        }
+        let r_cut = given.unwrap_or(max_r * factor);
+        // Samples at or beyond the cut-off cylinder have no hexahedron: they are voids.
+        for k in 0..scan.radii().len() {
+            if scan.status()[k] != SampleStatus::Void && scan.radii()[k] >= r_cut {
+                scan.mark_void(k);
+            }
+        }
+        cutoff = Some(r_cut);
+    }
+    let (scan, voids) = fill_voids(&scan, opts.voids)?;
+    let placement = scan.placement()?;
+    let topology = Topology::new(placement.grid, opts.kind);
+    let frame = CylFrame::new(&placement);
+    let (inner, outer) = match (opts.mode, cutoff) {
+        (Mode::Scene, Some(r_cut)) => (scan.radii().to_vec(), vec![r_cut; scan.radii().len()]),
+        _ => (Vec::new(), scan.radii().to_vec()),
+    };
+    let iv = match opts.mode {
+        Mode::Object => Intervals { inner: Inner::Axis, outer: &outer },
+        Mode::Scene => Intervals { inner: Inner::Radii(&inner), outer: &outer },
+    };
+    let mesh = assemble(&topology, &frame, &iv, scan.rgb(), &SolidOptions { cap: opts.cap })?;
+    let report = analyze(&mesh);
+    if !report.is_solid() {
+        return Err(ReconstructError::Invalid(Box::new(report)));
+    }
+    Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, inner, outer })
+}

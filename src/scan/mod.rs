@@ -1,0 +1,290 @@
+//! The scan matrix: radii `r[i][j]`, a per-sample status mask beside them, optional colour,
+//! and the metadata that places samples in `(r, θ, z)`.
+//!
+//! Row `i` is a height step, column `j` an angle step. The mask is part of the data: every
+//! later stage (void filling now, spike replacement and Booleans later) records what it did to
+//! a sample there, so any sample stays addressable and explainable by `(i, j)`.
+
+pub mod voids;
+
+use crate::grid::{Closure, GridError, GridSpec, Sampling};
+use serde::{Deserialize, Serialize};
+
+/// What is known about one sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[repr(u8)]
+#[serde(rename_all = "snake_case")]
+pub enum SampleStatus {
+    /// A measured radius.
+    Valid = 0,
+    /// No usable measurement (NaN, non-finite, `r <= 0`, beyond the sensor range or cut-off).
+    Void = 1,
+    /// A void given a radius by the fill policy.
+    Filled = 2,
+    /// A measurement replaced by an operator (spike removal; reserved for matrix operators).
+    Replaced = 3,
+}
+
+/// How the closure of the columns is decided.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClosureSpec {
+    /// Full turn when `cols × θ-step ≈ 360°` (see [`ScanMeta::full_turn_tolerance`]), else sector.
+    #[default]
+    Auto,
+    /// Force a full turn; the angle step becomes exactly `360° / cols`.
+    Full,
+    /// Force a sector of `(cols-1)` steps.
+    Sector,
+}
+
+/// Placement of the samples in cylindrical coordinates, and sensor facts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ScanMeta {
+    /// Angle step in degrees (> 0). Default: `360 / cols`, i.e. a full turn.
+    pub theta_step_deg: Option<f64>,
+    /// Angle of column 0 in degrees. Default 0.
+    pub theta0_deg: f64,
+    /// Height step between rows, in `units` (> 0). Default 1.
+    pub z_step: f64,
+    /// Height of row 0. Default 0.
+    pub z0: f64,
+    /// Full turn or sector. Default auto-detect.
+    pub closure: ClosureSpec,
+    /// Sequential or interlaced sampling. Default sequential.
+    pub sampling: Sampling,
+    /// Length unit of radii and heights (reported, never converted). Default "mm".
+    pub units: String,
+    /// Cut-off cylinder radius for scene mode; default 1.25 × the largest valid radius.
+    pub cutoff: Option<f64>,
+    /// Sensor range: radii above it are voids. Default 1e9 units, far beyond any scanner,
+    /// which keeps volume sums finite.
+    pub max_range: f64,
+    /// Full-turn detection tolerance as a fraction of one angle step. Default 0.05.
+    pub full_turn_tolerance: f64,
+}
+
+impl Default for ScanMeta {
+    fn default() -> Self {
+        ScanMeta {
+            theta_step_deg: None,
+            theta0_deg: 0.0,
+            z_step: 1.0,
+            z0: 0.0,
+            closure: ClosureSpec::Auto,
+            sampling: Sampling::Sequential,
+            units: "mm".into(),
+            cutoff: None,
+            max_range: 1e9,
+            full_turn_tolerance: 0.05,
+        }
+    }
+}
+
+/// Errors in a scan as given by the user.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScanError {
+    /// The radii do not fill `rows × cols`.
+    #[error("the scan has {len} radii but {rows}×{cols} = {} were expected", rows * cols)]
+    ShapeMismatch {
+        /// Rows.
+        rows: usize,
+        /// Columns.
+        cols: usize,
+        /// Radii given.
+        len: usize,
+    },
+    /// The colour matrix does not match the radii.
+    #[error("the colour matrix is {rows}×{cols} but the radii are {scan_rows}×{scan_cols}")]
+    ColorShape {
+        /// Colour rows.
+        rows: usize,
+        /// Colour columns.
+        cols: usize,
+        /// Radius rows.
+        scan_rows: usize,
+        /// Radius columns.
+        scan_cols: usize,
+    },
+    /// A step or tolerance is not a positive finite number.
+    #[error("{name} must be a positive finite number, got {value}")]
+    NonPositive {
+        /// Field name.
+        name: &'static str,
+        /// Value given.
+        value: f64,
+    },
+    /// A placement value is not finite.
+    #[error("{name} must be finite, got {value}")]
+    NonFinite {
+        /// Field name.
+        name: &'static str,
+        /// Value given.
+        value: f64,
+    },
+    /// The columns cover more than a full turn.
+    #[error("{cols} columns at {step_deg}° span {span_deg}°, more than a full turn (a full turn needs cols × step ≈ 360°)")]
+    Overlap {
+        /// Columns.
+        cols: usize,
+        /// Angle step.
+        step_deg: f64,
+        /// Span `(cols-1) × step`.
+        span_deg: f64,
+    },
+    /// Every sample is void.
+    #[error("every one of the {samples} samples is void (NaN, non-finite, r <= 0 or beyond the sensor range)")]
+    AllVoid {
+        /// Sample count.
+        samples: usize,
+    },
+    /// The grid is unusable.
+    #[error(transparent)]
+    Grid(#[from] GridError),
+}
+
+/// A range scan: radii with their status mask, optional colour and metadata.
+#[derive(Clone, Debug)]
+pub struct Scan {
+    rows: usize,
+    cols: usize,
+    radii: Vec<f64>,
+    status: Vec<SampleStatus>,
+    rgb: Option<Vec<[u8; 3]>>,
+    /// Placement metadata.
+    pub meta: ScanMeta,
+}
+
+impl Scan {
+    /// Builds a scan from row-major radii. Samples that are NaN, non-finite, `<= 0` or beyond
+    /// `meta.max_range` are marked [`SampleStatus::Void`]; their stored radius is kept as given.
+    pub fn new(rows: usize, cols: usize, radii: Vec<f64>, meta: ScanMeta) -> Result<Self, ScanError> {
+        if radii.len() != rows.saturating_mul(cols) {
+            return Err(ScanError::ShapeMismatch { rows, cols, len: radii.len() });
+        }
+        let status = radii
+            .iter()
+            .map(|&r| if r.is_finite() && r > 0.0 && r <= meta.max_range { SampleStatus::Valid } else { SampleStatus::Void })
+            .collect();
+        Ok(Scan { rows, cols, radii, status, rgb: None, meta })
+    }
+    /// Builds a scan by evaluating `f(i, j)`.
+    pub fn from_fn(rows: usize, cols: usize, meta: ScanMeta, f: impl Fn(usize, usize) -> f64) -> Result<Self, ScanError> {
+        let radii = (0..rows * cols).map(|k| f(k / cols.max(1), k % cols.max(1))).collect();
+        Scan::new(rows, cols, radii, meta)
+    }
+    /// Attaches per-sample colour (row-major, same shape).
+    pub fn with_rgb(mut self, rows: usize, cols: usize, rgb: Vec<[u8; 3]>) -> Result<Self, ScanError> {
+        if rows != self.rows || cols != self.cols || rgb.len() != rows * cols {
+            return Err(ScanError::ColorShape { rows, cols, scan_rows: self.rows, scan_cols: self.cols });
+        }
+        self.rgb = Some(rgb);
+        Ok(self)
+    }
+    /// Rows.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+    /// Columns.
+    pub fn cols(&self) -> usize {
+        self.cols
+    }
+    /// Row-major radii (void samples keep whatever value they were given).
+    pub fn radii(&self) -> &[f64] {
+        &self.radii
+    }
+    /// Row-major status mask.
+    pub fn status(&self) -> &[SampleStatus] {
+        &self.status
+    }
+    /// Optional row-major colour.
+    pub fn rgb(&self) -> Option<&[[u8; 3]]> {
+        self.rgb.as_deref()
+    }
+    /// Radius of sample `(i, j)`.
+    pub fn r(&self, i: usize, j: usize) -> f64 {
+        self.radii[i * self.cols + j]
+    }
+    /// Number of samples with the given status.
+    pub fn count(&self, s: SampleStatus) -> usize {
+        self.status.iter().filter(|&&x| x == s).count()
+    }
+    /// Marks a sample void (used by stages that learn a sample is unusable, e.g. beyond the
+    /// scene cut-off).
+    pub fn mark_void(&mut self, k: usize) {
+        self.status[k] = SampleStatus::Void;
+    }
+    pub(crate) fn parts_mut(&mut self) -> (&mut Vec<f64>, &mut Vec<SampleStatus>, &mut Option<Vec<[u8; 3]>>) {
+        (&mut self.radii, &mut self.status, &mut self.rgb)
+    }
+    pub(crate) fn set_shape(&mut self, rows: usize, cols: usize) {
+        self.rows = rows;
+        self.cols = cols;
+    }
+
+    /// Resolves the placement: checks the metadata and decides the closure.
+    pub fn placement(&self) -> Result<Placement, ScanError> {
+        let m = &self.meta;
+        let cols = self.cols;
+        let step_given = m.theta_step_deg.unwrap_or(360.0 / cols.max(1) as f64);
+        positive("theta step", step_given)?;
+        positive("z step", m.z_step)?;
+        positive("full-turn tolerance", m.full_turn_tolerance)?;
+        finite("theta0", m.theta0_deg)?;
+        finite("z0", m.z0)?;
+        if let Some(c) = m.cutoff {
+            positive("cut-off radius", c)?;
+        }
+        let turn_error = (cols as f64 * step_given - 360.0).abs();
+        let closure = match m.closure {
+            ClosureSpec::Full => Closure::FullTurn,
+            ClosureSpec::Sector => Closure::Sector,
+            ClosureSpec::Auto if turn_error <= m.full_turn_tolerance * step_given => Closure::FullTurn,
+            ClosureSpec::Auto => Closure::Sector,
+        };
+        let theta_step_deg = match closure {
+            Closure::FullTurn => 360.0 / cols.max(1) as f64,
+            Closure::Sector => {
+                let span = (cols.saturating_sub(1)) as f64 * step_given;
+                if span >= 360.0 {
+                    return Err(ScanError::Overlap { cols, step_deg: step_given, span_deg: span });
+                }
+                step_given
+            }
+        };
+        let grid = GridSpec::new(self.rows, cols, closure, m.sampling)?;
+        Ok(Placement { grid, theta_step_deg, theta0_deg: m.theta0_deg, z_step: m.z_step, z0: m.z0 })
+    }
+}
+
+fn positive(name: &'static str, value: f64) -> Result<(), ScanError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ScanError::NonPositive { name, value })
+    }
+}
+
+fn finite(name: &'static str, value: f64) -> Result<(), ScanError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(ScanError::NonFinite { name, value })
+    }
+}
+
+/// Resolved placement of a scan's samples: the grid plus the angle and height of every sample.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Placement {
+    /// The grid description.
+    pub grid: GridSpec,
+    /// Angle step actually used (exactly `360 / cols` on a full turn).
+    pub theta_step_deg: f64,
+    /// Angle of column 0.
+    pub theta0_deg: f64,
+    /// Height step.
+    pub z_step: f64,
+    /// Height of row 0.
+    pub z0: f64,
+}

@@ -1,0 +1,97 @@
+//! Analytic test scans with known volumes: surfaces of revolution, an off-axis ellipsoid, a
+//! lobed vase, and the built-in demo scan. Used by the demo, the tests, the benchmarks and
+//! the fixture generator.
+
+use crate::scan::{ClosureSpec, Scan, ScanMeta};
+
+/// A full-turn or sector scan of `r(θ, z)` with `rows` rows from `z0` to `z1`.
+pub fn sample(rows: usize, cols: usize, z0: f64, z1: f64, sector_deg: Option<f64>, f: impl Fn(f64, f64) -> f64) -> Scan {
+    let z_step = (z1 - z0) / (rows - 1) as f64;
+    let (theta_step, closure) = match sector_deg {
+        None => (360.0 / cols as f64, ClosureSpec::Full),
+        Some(span) => (span / (cols - 1) as f64, ClosureSpec::Sector),
+    };
+    let meta = ScanMeta { theta_step_deg: Some(theta_step), z_step, z0, closure, ..ScanMeta::default() };
+    Scan::from_fn(rows, cols, meta, |i, j| {
+        let theta = (j as f64 * theta_step).to_radians();
+        f(theta, z0 + i as f64 * z_step)
+    })
+    .expect("synthetic scans are well-formed")
+}
+
+/// Exact volume of the polyhedral solid of a surface of revolution `r(z)` sampled at `rows`
+/// heights (object mode): a stack of frusta of regular polygons (or of sector polygons).
+/// `A = (n/2) r² sin(2π/n)` for a full turn of `n` columns, `((C−1)/2) r² sin Δθ` for a sector.
+pub fn revolution_volume(rows: usize, cols: usize, z0: f64, z1: f64, sector_deg: Option<f64>, r: impl Fn(f64) -> f64) -> f64 {
+    let h = (z1 - z0) / (rows - 1) as f64;
+    let k = match sector_deg {
+        None => 0.5 * cols as f64 * (2.0 * std::f64::consts::PI / cols as f64).sin(),
+        Some(span) => 0.5 * (cols - 1) as f64 * (span.to_radians() / (cols - 1) as f64).sin(),
+    };
+    (0..rows - 1)
+        .map(|i| {
+            let (a1, a2) = (k * r(z0 + i as f64 * h).powi(2), k * r(z0 + (i + 1) as f64 * h).powi(2));
+            h / 3.0 * (a1 + a2 + (a1 * a2).sqrt())
+        })
+        .sum()
+}
+
+/// An ellipsoid `(x−cx)²/a² + y²/b² + z²/c² = 1` whose interior contains the axis segment
+/// scanned; returns the radius along the ray of angle `θ` at height `z`.
+pub fn ellipsoid_radius(a: f64, b: f64, c: f64, cx: f64, theta: f64, z: f64) -> f64 {
+    let (ct, st) = (theta.cos(), theta.sin());
+    let q = 1.0 - z * z / (c * c);
+    let qa = ct * ct / (a * a) + st * st / (b * b);
+    let qb = -2.0 * cx * ct / (a * a);
+    let qc = cx * cx / (a * a) - q;
+    (-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa)
+}
+
+/// Volume of the same ellipsoid between heights `z0` and `z1`: every horizontal section is an
+/// ellipse of area `π a b (1 − z²/c²)`, whatever the offset `cx`.
+pub fn ellipsoid_slab_volume(a: f64, b: f64, c: f64, z0: f64, z1: f64) -> f64 {
+    let f = |z: f64| z - z * z * z / (3.0 * c * c);
+    std::f64::consts::PI * a * b * (f(z1) - f(z0))
+}
+
+/// A vase with `lobes` lobes: `r = (r0 + amp·sin(π z / h)) · (1 + eps·cos(lobes·θ))`, `z ∈ [0, h]`.
+pub fn vase_radius(r0: f64, amp: f64, h: f64, eps: f64, lobes: f64, theta: f64, z: f64) -> f64 {
+    (r0 + amp * (std::f64::consts::PI * z / h).sin()) * (1.0 + eps * (lobes * theta).cos())
+}
+
+/// Analytic volume of the full vase: `π (1 + eps²/2) ∫₀ʰ (r0 + amp sin(πz/h))² dz`
+/// (valid for integer `lobes ≥ 1`).
+pub fn vase_volume(r0: f64, amp: f64, h: f64, eps: f64) -> f64 {
+    let pi = std::f64::consts::PI;
+    let integral = r0 * r0 * h + 4.0 * r0 * amp * h / pi + amp * amp * h / 2.0;
+    pi * (1.0 + eps * eps / 2.0) * integral
+}
+
+/// The built-in demo scan: a five-lobed vase 120 mm tall on a 96 × 256 grid, with the kind of
+/// defects real scans have — a dropout band where the laser was occluded, a few spikes, an
+/// all-void top row — and a colour per sample.
+pub fn demo_scan() -> Scan {
+    let (rows, cols, h) = (96usize, 256usize, 120.0);
+    let mut scan = sample(rows, cols, 0.0, h, None, |t, z| vase_radius(30.0, 12.0, h, 0.08, 5.0, t, z));
+    let mut radii = scan.radii().to_vec();
+    for i in 0..rows {
+        for j in 0..cols {
+            let k = i * cols + j;
+            if i == rows - 1 || ((40..52).contains(&i) && (100..130).contains(&j)) {
+                radii[k] = f64::NAN;
+            }
+            if (i * 7 + j * 13) % 997 == 0 {
+                radii[k] *= 1.15;
+            }
+        }
+    }
+    let meta = scan.meta.clone();
+    scan = Scan::new(rows, cols, radii, meta).expect("demo scan shape");
+    let rgb = (0..rows * cols)
+        .map(|k| {
+            let (i, j) = (k / cols, k % cols);
+            [(80 + i * 150 / rows) as u8, (60 + j * 120 / cols) as u8, 140]
+        })
+        .collect();
+    scan.with_rgb(rows, cols, rgb).expect("demo colour shape")
+}

@@ -1,0 +1,365 @@
+#!/usr/bin/env python3
+"""selftest.py -- prove that the verify checks catch the traps (and pass good meshes).
+
+Run with the verify venv python. Builds small meshes, writes them to a temp
+dir in every format with a matching fake report, and runs check_mesh.py's
+functions (and check_freecad.py via /usr/bin/python3 when FreeCAD is there).
+"""
+
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+from collections import Counter
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import meshfile  # noqa: E402
+import check_mesh  # noqa: E402
+
+PASSED = 0
+FAILED = 0
+
+
+def ok(cond, what):
+    global PASSED, FAILED
+    if cond:
+        PASSED += 1
+    else:
+        FAILED += 1
+        print("FAIL %s" % what)
+
+
+# ------------------------------------------------------------------ meshes
+
+def cube(o=(0.0, 0.0, 0.0), s=1.0):
+    v = [(o[0] + x * s, o[1] + y * s, o[2] + z * s)
+         for x in (0, 1) for y in (0, 1) for z in (0, 1)]  # index = 4x + 2y + z
+    f = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]]
+    return v, f
+
+
+def merge(a, b):
+    """Union of two meshes, identifying vertices with equal coordinates."""
+    verts = list(a[0])
+    idx = {p: i for i, p in enumerate(verts)}
+    faces = [list(f) for f in a[1]]
+    remap = []
+    for p in b[0]:
+        if p not in idx:
+            idx[p] = len(verts)
+            verts.append(p)
+        remap.append(idx[p])
+    faces += [[remap[i] for i in f] for f in b[1]]
+    return verts, faces
+
+
+def tetra(o=(0.0, 0.0, 0.0)):
+    v = [(o[0], o[1], o[2]), (o[0] + 1, o[1], o[2]), (o[0], o[1] + 1, o[2]), (o[0], o[1], o[2] + 1)]
+    f = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]
+    return v, f
+
+
+def star_cylinder(n=64, rows=5, quads=True):
+    """Closed 'star' prism: non-convex n-gon caps, quad or tri side walls.
+
+    Side: rows x n grid; caps are single polygons (like a full-turn object cap).
+    """
+    verts = []
+    for r in range(rows):
+        z = 0.7 * r
+        for j in range(n):
+            t = 2 * math.pi * j / n
+            rad = 10.0 + (3.0 if j % 2 else 0.0) + 0.25 * r * (j % 3)  # non-planar quads
+            verts.append((rad * math.cos(t) + 0.125, rad * math.sin(t) - 0.5, z))
+    faces = []
+    for r in range(rows - 1):
+        for j in range(n):
+            a, b = r * n + j, r * n + (j + 1) % n
+            c, d = b + n, a + n
+            if quads:
+                faces.append([a, b, c, d])
+            else:
+                faces += [[a, b, c], [a, c, d]]
+    faces.append(list(range(n))[::-1])                       # bottom, facing -z
+    faces.append(list(range((rows - 1) * n, rows * n)))      # top, facing +z
+    return verts, faces
+
+
+def fake_report(verts, faces, mode="object", kind="quad"):
+    rep, info = check_mesh.topology(verts, faces)
+    return {
+        "rows": 0, "cols": 0, "vertices": len(verts), "faces": len(faces),
+        "triangles": len(meshfile.fan_triangulate(faces)),
+        "faces_by_sides": {str(k): c for k, c in sorted(Counter(len(f) for f in faces).items())},
+        "volume": meshfile.signed_volume(verts, faces),
+        "area": meshfile.area(verts, faces),
+        "closed": True, "oriented": True, "manifold": True,
+        "euler": info["euler"], "genus": 0, "voids_filled": 0, "seconds": 0.0,
+        "mode": mode, "kind": kind, "closure": "test",
+    }
+
+
+WRITERS = {
+    "obj": lambda p, v, f: meshfile.write_obj(p, v, f),
+    "neg.obj": lambda p, v, f: meshfile.write_obj(p, v, f, negative=True, slashes=True),
+    "off": lambda p, v, f: meshfile.write_off(p, v, f),
+    "c.off": lambda p, v, f: meshfile.write_off(p, v, f, color=True),
+    "stl": lambda p, v, f: meshfile.write_stl(p, v, f),
+    "ascii.stl": lambda p, v, f: meshfile.write_stl(p, v, f, ascii=True),
+    "ply": lambda p, v, f: meshfile.write_ply(p, v, f, color=True),
+    "ascii.ply": lambda p, v, f: meshfile.write_ply(p, v, f, fmt="ascii", color=True),
+    "be.ply": lambda p, v, f: meshfile.write_ply(p, v, f, fmt="binary_big_endian",
+                                                 vtype="float", itype="uint", extra=True),
+    "uint.ply": lambda p, v, f: meshfile.write_ply(p, v, f, itype="uint", ctype="uint"),
+}
+
+
+def write_case(d, name, verts, faces, ext, report=None):
+    path = os.path.join(d, "%s.%s" % (name, ext))
+    WRITERS[ext](path, verts, faces)
+    if report is None:
+        if ext == "be.ply":  # float32 vertices: the report describes the stored mesh
+            report = fake_report(*meshfile.read_ply(path))
+        elif ext.endswith("stl"):
+            # the report of an STL describes the (welded) triangle mesh
+            wv, wf = meshfile.read_stl(path)
+            report = fake_report(wv, wf)
+            report["volume"] = meshfile.signed_volume(verts, faces)  # double truth
+        else:
+            report = fake_report(verts, faces)
+    with open(path + ".report.json", "w") as fh:
+        json.dump(report, fh)
+    return path
+
+
+# ------------------------------------------------------------------ tests
+
+def test_parsers(d):
+    for name, (v, f) in (("cube", cube()), ("star", star_cylinder()),
+                         ("startri", star_cylinder(n=16, quads=False))):
+        tris = meshfile.fan_triangulate(f)
+        for ext in WRITERS:
+            p = os.path.join(d, "parse-%s.%s" % (name, ext))
+            WRITERS[ext](p, v, f)
+            rv, rf = meshfile.read_mesh(p)
+            if ext.endswith("stl"):
+                tris = meshfile.fan_triangulate(f)
+                p2 = p + ".v0fan.stl"
+                meshfile.write_stl(p2, v, f, ascii=ext.startswith("ascii"), center_fan=False)
+                rv, rf = meshfile.read_mesh(p2)
+                ok(len(rf) == len(tris) and len(rv) == len(v),
+                   "parse %s.%s: %d verts %d tris (want %d, %d)"
+                   % (name, ext, len(rv), len(rf), len(v), len(tris)))
+                ok(all(math.isclose(a, b, rel_tol=1e-6, abs_tol=1e-6)
+                       for t, u in zip(rf, tris) for i, j in zip(t, u)
+                       for a, b in zip(rv[i], v[j])), "parse %s.%s: coordinates" % (name, ext))
+            elif ext == "be.ply":  # float32 vertices
+                ok(rf == f and all(math.isclose(a, b, rel_tol=1e-6, abs_tol=1e-6)
+                                   for p1, p2 in zip(rv, v) for a, b in zip(p1, p2)),
+                   "parse %s.%s" % (name, ext))
+            else:
+                ok(rf == f and rv == v, "parse %s.%s exact round trip" % (name, ext))
+    # OBJ corner cases: a/b/c forms, vt/vn lines, negative indices, comments
+    p = os.path.join(d, "forms.obj")
+    with open(p, "w") as fh:
+        fh.write("# c\nmtllib x.mtl\no a\nv 0 0 0\nv 1 0 0\nvt 0 0\nvn 0 0 1\nv 0 1 0\n"
+                 "f 1/1/1 2//1 3/1\nv 0 0 1\nf -4 -1 -3 # tail\ns off\nf 2 4 3\nf 1 3 4\n")
+    ok(meshfile.read_obj(p) == ([(0.0, 0, 0), (1.0, 0, 0), (0.0, 1, 0), (0.0, 0, 1)],
+                                [[0, 1, 2], [0, 3, 1], [1, 3, 2], [0, 2, 3]]),
+       "obj a/b/c + negative indices")
+    # OFF with counts on the header line
+    p = os.path.join(d, "inline.off")
+    with open(p, "w") as fh:
+        fh.write("OFF 3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2 255 0 0\n")
+    ok(meshfile.read_off(p) == ([(0.0, 0, 0), (1.0, 0, 0), (0.0, 1, 0)], [[0, 1, 2]]),
+       "off inline counts + face colour")
+    # STL welding: +0.0 and -0.0 are the same point
+    p = os.path.join(d, "zero.stl")
+    meshfile.write_stl(p, [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (-0.0, 0.0, 0.0)],
+                       [[0, 1, 2], [3, 2, 1]])
+    ok(len(meshfile.read_stl(p)[0]) == 3, "stl welds +0/-0")
+    # smoke test on shared PLY files (not closed solids): compare with trimesh's reader
+    import numpy as np
+    import trimesh
+    for p in sorted(__import__("glob").glob(os.path.join(HERE, "..", "..", "shared", "data",
+                                                         "meshes", "*.ply"))):
+        v, f = meshfile.read_ply(p)
+        tm = trimesh.load(p, process=False)
+        ok(np.array_equal(np.asarray(v, dtype=np.float32), tm.vertices.astype(np.float32))
+           and np.array_equal(np.asarray(f), tm.faces),
+           "smoke %s matches trimesh's reader" % os.path.basename(p))
+
+
+def expect(name, verts, faces, want_pass, must_mention=None, exts=("obj", "off", "stl")):
+    """Run check_mesh on the case in several formats and assert the verdict."""
+    for ext in exts:
+        path = write_case(TMP, name, verts, faces, ext)
+        reasons = check_mesh.check_file(path)
+        if want_pass:
+            ok(not reasons, "%s.%s should PASS, got: %s" % (name, ext, "; ".join(reasons)))
+        else:
+            ok(bool(reasons), "%s.%s should FAIL but passed" % (name, ext))
+            if must_mention and reasons:
+                ok(any(must_mention in r for r in reasons),
+                   "%s.%s: expected a reason with %r, got: %s"
+                   % (name, ext, must_mention, "; ".join(reasons)))
+
+
+def own_only(verts, faces):
+    """Verdict of the own checks alone (no manifold3d/trimesh)."""
+    return check_mesh.check_mesh_data(verts, faces, "obj", None, external=False)
+
+
+def manifold3d_accepts(verts, faces):
+    return not check_mesh.manifold3d_check(verts, meshfile.fan_triangulate(faces))[0]
+
+
+def test_manifold3d_fan_trap():
+    """A fan from vertex 0 of a non-convex cap makes manifold3d change the volume."""
+    import numpy as np
+    import manifold3d as m3
+    v, f = star_cylinder()
+    own = meshfile.signed_volume(v, f)
+    fan = check_mesh.manifold3d_check(v, meshfile.fan_triangulate(f))[1]
+    good = check_mesh.manifold3d_check(v, check_mesh.manifold3d_triangles(v, f))[1]
+    ok(good is not None and check_mesh.rel_close(good, own, 1e-9),
+       "manifold3d volume with proper cap triangulation %r == own %r" % (good, own))
+    ok(fan is not None and not check_mesh.rel_close(fan, own, 1e-6),
+       "trap documented: manifold3d re-meshes an overlapping fan (volume %r vs %r)" % (fan, own))
+    # an STL whose non-convex cap is a vertex-0 fan (self-overlapping) must FAIL
+    path = os.path.join(TMP, "star-v0fan.stl")
+    meshfile.write_stl(path, v, f, center_fan=False)
+    wv, wf = meshfile.read_stl(path)
+    rep = fake_report(wv, wf)
+    with open(path + ".report.json", "w") as fh:
+        json.dump(rep, fh)
+    reasons = check_mesh.check_file(path)
+    ok(any("manifold3d volume" in r for r in reasons),
+       "STL with overlapping vertex-0 cap fan must FAIL, got %s" % reasons)
+
+
+def test_traps():
+    v, f = cube()
+    expect("cube", v, f, True, exts=tuple(WRITERS))
+    sv, sf = star_cylinder()
+    expect("star", sv, sf, True, exts=tuple(WRITERS))
+    sv, sf = star_cylinder(n=48, quads=False)
+    expect("startri", sv, sf, True, exts=("obj", "ply", "stl"))
+    expect("two-tets-apart", *merge(tetra(), tetra((3, 0, 0))), True, exts=("obj",))
+
+    inv = [g[::-1] for g in f]
+    expect("inside-out", v, inv, False, "signed volume")
+    ok(bool(own_only(v, inv)), "own checks alone fail inside-out cube")
+    ok(manifold3d_accepts(v, inv), "trap documented: manifold3d accepts an inside-out cube")
+
+    ev, ef = merge(cube(), cube((1.0, 1.0, 0.0)))
+    expect("edge-shared", ev, ef, False, "more than two faces")
+    ok(any("more than two" in r for r in own_only(ev, ef)), "own checks: 4-face edge")
+    ok(manifold3d_accepts(ev, ef), "trap documented: manifold3d accepts an edge with 4 faces")
+
+    pv, pf = merge(cube(), cube((1.0, 1.0, 1.0)))
+    expect("vertex-shared", pv, pf, False, "pinched")
+    ok(any("pinched" in r for r in own_only(pv, pf)), "own checks: pinched cubes")
+    ok(manifold3d_accepts(pv, pf), "trap documented: manifold3d accepts a pinched vertex")
+    tv, tf = merge(tetra(), tetra((1.0, 0.0, 0.0)))  # touch at (1,0,0) only
+    ok(len(tv) == 7, "tets share exactly one vertex")
+    expect("tets-vertex", tv, tf, False, "pinched", exts=("obj",))
+
+    ov, of = merge(cube(), cube((0.5, 0.5, 0.5)))
+    ok(manifold3d_accepts(ov, of), "trap documented: manifold3d accepts overlapping parts")
+
+    g = [list(x) for x in f]
+    g[0] = g[0][::-1]
+    expect("flipped-face", v, g, False, "same direction")
+    expect("missing-face", v, f[:-1], False, "boundary")
+    expect("repeat-vertex", v + [(0.5, 0.5, 1.0)], f[:5] + [[1, 5, 7, 8, 3, 8]], False,
+           "repeat", exts=("obj",))
+    expect("unreferenced", v + [(9.0, 9.0, 9.0)], f, False, "unreferenced", exts=("obj",))
+
+    # report mismatches
+    path = write_case(TMP, "badreport", v, f, "obj")
+    good = json.load(open(path + ".report.json"))
+    for key, val, hint in (("euler", 0, "euler"), ("vertices", 9, "vertices"),
+                           ("faces", 5, "faces"), ("faces_by_sides", {"3": 12}, "faces_by_sides"),
+                           ("volume", 1.0 + 1e-6, "volume"), ("closed", False, "closed")):
+        rep = dict(good)
+        rep[key] = val
+        with open(path + ".report.json", "w") as fh:
+            json.dump(rep, fh)
+        reasons = check_mesh.check_file(path)
+        ok(any(hint in r for r in reasons), "report %s=%r must fail, got %s" % (key, val, reasons))
+    rep = dict(good)
+    del rep["euler"]
+    with open(path + ".report.json", "w") as fh:
+        json.dump(rep, fh)
+    ok(any("lacks" in r for r in check_mesh.check_file(path)), "missing report key must fail")
+    path = write_case(TMP, "stlcount", v, f, "stl")
+    rep = json.load(open(path + ".report.json"))
+    rep["triangles"] = 11
+    with open(path + ".report.json", "w") as fh:
+        json.dump(rep, fh)
+    ok(any("triangles" in r for r in check_mesh.check_file(path)), "STL triangle count mismatch")
+    os.remove(path + ".report.json")
+    ok(bool(check_mesh.check_file(path)), "mesh without report must fail")
+
+
+def test_freecad():
+    """check_freecad.py under /usr/bin/python3 on a good and a bad directory."""
+    py = "/usr/bin/python3"
+    if not os.path.isdir("/usr/lib/freecad-python3/lib"):
+        ok(False, "FreeCAD not installed (/usr/lib/freecad-python3/lib)")
+        return
+    script = os.path.join(HERE, "check_freecad.py")
+    good = os.path.join(TMP, "fc-good")
+    bad = os.path.join(TMP, "fc-bad")
+    os.makedirs(good)
+    os.makedirs(bad)
+    v, f = cube()
+    sv, sf = star_cylinder()
+    for ext in ("obj", "ply", "off", "stl", "ascii.stl"):
+        write_case(good, "cube", v, f, ext)
+        write_case(good, "star", sv, sf, ext)
+    g = [list(x) for x in f]
+    g[0] = g[0][::-1]
+    write_case(bad, "flipped", v, g, "obj", fake_report(v, f))
+    write_case(bad, "missing", v, f[:-1], "obj", fake_report(v, f))
+    write_case(bad, "edge4", *merge(cube(), cube((1.0, 1.0, 0.0))), "obj")
+    write_case(bad, "empty", [], [], "ply", fake_report(v, f))
+    r = subprocess.run([py, script, good], capture_output=True, text=True)
+    ok(r.returncode == 0 and "check_freecad: 10 passed, 0 failed" in r.stdout,
+       "check_freecad good dir: rc=%d %s %s" % (r.returncode, r.stdout, r.stderr[-2000:]))
+    r = subprocess.run([py, script, bad], capture_output=True, text=True)
+    ok(r.returncode == 1 and "check_freecad: 0 passed, 4 failed" in r.stdout,
+       "check_freecad bad dir: rc=%d %s %s" % (r.returncode, r.stdout, r.stderr[-2000:]))
+
+
+def test_run_dir():
+    d = os.path.join(TMP, "empty-dir")
+    os.makedirs(d)
+    import contextlib
+    import io
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        res = check_mesh.run_dir(d)
+    ok(res is False and "0 passed, 1 failed" in buf.getvalue(), "empty dir must fail")
+
+
+def main():
+    global TMP
+    with tempfile.TemporaryDirectory(prefix="orgmesh-selftest-") as TMP:
+        for t in (test_parsers, test_traps, test_manifold3d_fan_trap, test_run_dir, test_freecad):
+            try:
+                t(TMP) if t is test_parsers else t()
+            except Exception as e:
+                import traceback
+                traceback.print_exc()
+                ok(False, "%s crashed: %s" % (t.__name__, e))
+    print("selftest: %d passed, %d failed" % (PASSED, FAILED))
+    return 0 if FAILED == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
