@@ -85,15 +85,19 @@ impl GridSpec {
     /// all addressed by `u32`.
     pub const MAX_SAMPLES: u64 = (u32::MAX as u64 - 4) / 2 - 1;
 
-    /// Validates a grid: at least 2 rows, at least 3 columns for a full turn (so every cell
-    /// spans less than 180° and the wedges stay convex) or 2 for a sector.
+    /// Validates a grid: at least 2 rows, at least 3 columns for a full turn (4 when
+    /// interlaced) so every cell spans less than 180° and its wedge stays convex, or 2 for a
+    /// sector.
     pub fn new(rows: usize, cols: usize, closure: Closure, sampling: Sampling) -> Result<Self, GridError> {
         if rows < 2 {
             return Err(GridError::TooFewRows { rows });
         }
-        let (min, name) = match closure {
-            Closure::FullTurn => (3, "full turn"),
-            Closure::Sector => (2, "sector"),
+        // A cell must span less than 180° so that its wedge is convex; an interlaced cell is
+        // skewed by half a step and spans 1.5 steps, so a full turn needs 4 columns then.
+        let (min, name) = match (closure, sampling) {
+            (Closure::FullTurn, Sampling::Sequential) => (3, "full turn"),
+            (Closure::FullTurn, Sampling::Interlaced) => (4, "full turn with interlaced rows"),
+            (Closure::Sector, _) => (2, "sector"),
         };
         if cols < min {
             return Err(GridError::TooFewCols { cols, min, closure: name });

@@ -9,7 +9,8 @@
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FaceTag {
-    /// A face of the measured or offset surface sheet (generally non-planar quads).
+    /// A face of the measured or offset surface sheet, or any other face that need not be
+    /// planar (side walls of an interlaced sector).
     Sheet,
     /// A planar face in a row plane (top or bottom cap, fan triangle, annulus piece).
     Cap,

@@ -10,7 +10,7 @@ use crate::scan::{Placement, SampleStatus, Scan, ScanError};
 use crate::solid::elements::{elements, ElementMesh};
 use crate::solid::validity::{analyze, MeshReport};
 use crate::solid::{assemble, AssemblyError, CapStyle, Inner, Intervals, Mode, SolidOptions};
-use crate::topology::{MeshKind, Topology};
+use crate::topology::{MeshKind, Topology, TopologyError};
 use serde::Serialize;
 
 /// Options of a reconstruction. `Default` gives object mode, quads, interpolated voids and
@@ -39,6 +39,9 @@ pub enum ReconstructError {
     /// The void stage refused the scan.
     #[error(transparent)]
     Voids(#[from] VoidError),
+    /// The mesh kind does not fit the grid.
+    #[error(transparent)]
+    Topology(#[from] TopologyError),
     /// The assembly failed (an internal error).
     #[error(transparent)]
     Assembly(#[from] AssemblyError),
@@ -203,7 +206,7 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     }
     let (scan, voids) = fill_voids(&scan, opts.voids)?;
     let placement = scan.placement()?;
-    let topology = Topology::new(placement.grid, opts.kind);
+    let topology = Topology::new(placement.grid, opts.kind)?;
     let frame = CylFrame::new(&placement);
     let (inner, outer) = match (opts.mode, cutoff) {
         (Mode::Scene, Some(r_cut)) => (scan.radii().to_vec(), vec![r_cut; scan.radii().len()]),

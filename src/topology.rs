@@ -6,9 +6,20 @@
 //! Faces are generated into a sink (a closure), so the same generator can fill an in-memory
 //! mesh, feed a streaming writer or just count.
 
-use crate::grid::{CellIdx, Closure, GridSpec, VertexId};
+use crate::grid::{CellIdx, Closure, GridSpec, Sampling, VertexId};
 use crate::mesh::PolyList;
 use serde::{Deserialize, Serialize};
+
+/// Errors of the topology stage (a kind asked of a grid it does not fit: user input).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TopologyError {
+    /// The kind needs sequential sampling.
+    #[error("mesh kind '{kind}' needs sequential sampling: on interlaced rows its long diagonals can fold the surface (use 'tri' or 'quad')")]
+    KindNeedsSequential {
+        /// The kind asked for.
+        kind: &'static str,
+    },
+}
 
 /// The face shapes of the sheet.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -17,7 +28,8 @@ pub enum MeshKind {
     /// One quadrilateral per cell.
     #[default]
     Quad,
-    /// Two triangles per cell, always split along the `(i,j)–(i+1,j+1)` diagonal.
+    /// Two triangles per cell, always split along the `(i,j)–(i+1,j+1)` diagonal (on
+    /// interlaced rows, the short diagonal: the full triangular lattice).
     Tri,
     /// Two triangles per cell, the diagonal alternating in a checkerboard on `i + j`
     /// (on a full turn with an odd column count the two seam cells share a parity).
@@ -64,8 +76,17 @@ pub struct Topology {
 
 impl Topology {
     /// The listing of `kind` on `grid`.
-    pub fn new(grid: GridSpec, kind: MeshKind) -> Self {
-        Topology { grid, kind }
+    ///
+    /// On interlaced rows a cell is a parallelogram skewed by half a step: one diagonal spans
+    /// half a step, the other one and a half, and only the short one keeps every edge inside
+    /// its own angular band (so the sheet stays a radial graph for any radii). `quad` and `tri`
+    /// therefore use the short diagonal there, and `tri-alt`, which needs the long one in every
+    /// other cell, is refused.
+    pub fn new(grid: GridSpec, kind: MeshKind) -> Result<Self, TopologyError> {
+        if grid.sampling() == Sampling::Interlaced && kind == MeshKind::TriAlt {
+            return Err(TopologyError::KindNeedsSequential { kind: kind.name() });
+        }
+        Ok(Topology { grid, kind })
     }
     /// The grid.
     pub fn grid(&self) -> &GridSpec {
@@ -83,24 +104,24 @@ impl Topology {
             MeshKind::Tri | MeshKind::TriAlt => 2 * self.grid.cells(),
         }
     }
-    /// Emits the faces of one cell, counter-clockwise seen from outside.
+    /// Emits the faces of one cell, counter-clockwise seen from outside. A quad's first
+    /// vertex starts its fan-triangulation diagonal, which fixes the volume convention.
     #[inline]
     pub fn cell_faces(&self, c: CellIdx, mut sink: impl FnMut(&[u32])) {
         let [a, b, cc, d] = self.grid.cell_corners(c).map(|v| v.0);
+        // Interlaced even rows: row i+1 is shifted forward, so b–d is the short diagonal.
+        let short_bd = self.grid.sampling() == Sampling::Interlaced && c.i % 2 == 0;
+        let alt_bd = self.kind == MeshKind::TriAlt && (c.i + c.j) % 2 == 1;
         match self.kind {
+            MeshKind::Quad if short_bd => sink(&[b, cc, d, a]),
             MeshKind::Quad => sink(&[a, b, cc, d]),
-            MeshKind::Tri => {
+            MeshKind::Tri | MeshKind::TriAlt if short_bd || alt_bd => {
+                sink(&[a, b, d]);
+                sink(&[b, cc, d]);
+            }
+            MeshKind::Tri | MeshKind::TriAlt => {
                 sink(&[a, b, cc]);
                 sink(&[a, cc, d]);
-            }
-            MeshKind::TriAlt => {
-                if (c.i + c.j) % 2 == 0 {
-                    sink(&[a, b, cc]);
-                    sink(&[a, cc, d]);
-                } else {
-                    sink(&[a, b, d]);
-                    sink(&[b, cc, d]);
-                }
             }
         }
     }

@@ -96,7 +96,7 @@ fn face_counts_follow_closed_formulas() {
         let cells = (rows - 1) * if sector.is_some() { cols - 1 } else { cols };
         for kind in KINDS {
             let sheet = if kind == MeshKind::Quad { cells } else { 2 * cells };
-            let topo = Topology::new(reconstruct(&scan, &opts(Mode::Object, kind, CapStyle::Fan)).unwrap().placement.grid, kind);
+            let topo = Topology::new(reconstruct(&scan, &opts(Mode::Object, kind, CapStyle::Fan)).unwrap().placement.grid, kind).unwrap();
             assert_eq!(topo.face_count(), sheet);
             assert_eq!(topo.faces().len(), sheet);
             let cap_edges = if sector.is_some() { cols - 1 } else { cols };
@@ -144,7 +144,7 @@ fn boundary_matches_edges_used_once() {
         let scan = synth::sample(6, 7, 0.0, 5.0, sector, |_, _| 1.0);
         let grid = scan.placement().unwrap().grid;
         for kind in KINDS {
-            let topo = Topology::new(grid, kind);
+            let topo = Topology::new(grid, kind).unwrap();
             let mut count = std::collections::HashMap::new();
             for f in topo.faces().iter() {
                 for k in 0..f.len() {
@@ -314,7 +314,7 @@ fn analyzer_catches_traps() {
 fn assembly_rejects_empty_intervals() {
     let scan = synth::sample(3, 4, 0.0, 2.0, None, |_, _| 1.0);
     let p = scan.placement().unwrap();
-    let topo = Topology::new(p.grid, MeshKind::Quad);
+    let topo = Topology::new(p.grid, MeshKind::Quad).unwrap();
     let frame = CylFrame::new(&p);
     let outer = vec![1.0; 12];
     let mut inner = vec![0.5; 12];

@@ -133,6 +133,14 @@ pub enum ScanError {
         /// Span `(cols-1) × step`.
         span_deg: f64,
     },
+    /// A cell would span 180° or more, so its wedge is not convex.
+    #[error("an angle step of {step_deg}° makes cells span {cell_span_deg}°; cells must span less than 180°")]
+    WideCell {
+        /// Angle step.
+        step_deg: f64,
+        /// Angular span of one cell (1.5 steps when interlaced).
+        cell_span_deg: f64,
+    },
     /// Every sample is void.
     #[error("every one of the {samples} samples is void (NaN, non-finite, r <= 0 or beyond the sensor range)")]
     AllVoid {
@@ -249,6 +257,10 @@ impl Scan {
                 let span = (cols.saturating_sub(1)) as f64 * step_given;
                 if span >= 360.0 {
                     return Err(ScanError::Overlap { cols, step_deg: step_given, span_deg: span });
+                }
+                let cell_span = step_given * if m.sampling == Sampling::Interlaced { 1.5 } else { 1.0 };
+                if cell_span >= 180.0 {
+                    return Err(ScanError::WideCell { step_deg: step_given, cell_span_deg: cell_span });
                 }
                 step_given
             }

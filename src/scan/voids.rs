@@ -79,7 +79,8 @@ pub struct VoidStats {
     pub trimmed_right: usize,
 }
 
-/// Trims all-void border rows (and border columns of a sector), then fills voids by `policy`.
+/// Trims all-void border rows (and border columns of a sector, keeping two of each), then
+/// fills voids by `policy`.
 /// The result has no void sample; its metadata is adjusted (`z0`, `theta0`, closure fixed).
 pub fn fill_voids(scan: &Scan, policy: VoidPolicy) -> Result<(Scan, VoidStats), VoidError> {
     let placement = scan.placement()?;
@@ -91,15 +92,10 @@ pub fn fill_voids(scan: &Scan, policy: VoidPolicy) -> Result<(Scan, VoidStats), 
     let void = |i: usize, j: usize| scan.status()[i * cols + j] == SampleStatus::Void;
     let row_empty = |i: usize| (0..cols).all(|j| void(i, j));
     let col_empty = |j: usize| (0..rows).all(|i| void(i, j));
-    let bottom = (0..rows).take_while(|&i| row_empty(i)).count();
-    let top = (0..rows).rev().take_while(|&i| row_empty(i)).count();
-    let (left, right) = if placement.grid.closure() == Closure::Sector {
-        let l = (0..cols).take_while(|&j| col_empty(j)).count();
-        let r = (0..cols).rev().take_while(|&j| col_empty(j)).count();
-        (l, r)
-    } else {
-        (0, 0)
-    };
+    // Trim, but keep at least two rows (and two sector columns) so that any scan with one
+    // valid sample still forms cells; the kept void rows are filled like any void.
+    let (bottom, top) = trim_counts(rows, row_empty);
+    let (left, right) = if placement.grid.closure() == Closure::Sector { trim_counts(cols, col_empty) } else { (0, 0) };
     let (nr, nc) = (rows - bottom - top, cols - left - right);
     let mut out = scan.clone();
     {
@@ -153,6 +149,18 @@ pub fn fill_voids(scan: &Scan, policy: VoidPolicy) -> Result<(Scan, VoidStats), 
         trimmed_right: right,
     };
     Ok((out, stats))
+}
+
+/// How many all-empty lines to drop at the low and high end of `n` lines, keeping two.
+fn trim_counts(n: usize, empty: impl Fn(usize) -> bool) -> (usize, usize) {
+    let low = (0..n).take_while(|&k| empty(k)).count();
+    let high = (0..n).rev().take_while(|&k| empty(k)).count();
+    if low + high + 2 <= n {
+        return (low, high);
+    }
+    // Only lines [n-high-?..] hold data: keep the data plus a neighbour.
+    let first = low.min(n - 2);
+    (first, n - first - 2)
 }
 
 /// The sub-matrix without `b`ottom/`t`op rows and `l`eft/`r`ight columns.

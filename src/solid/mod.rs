@@ -16,6 +16,7 @@ pub mod elements;
 pub mod validity;
 
 use crate::geometry::CylFrame;
+use crate::grid::Sampling;
 use crate::mesh::{FaceTag, PolyList, PolyMesh};
 use crate::topology::{BoundaryEdge, BoundaryLine, Topology};
 use serde::{Deserialize, Serialize};
@@ -200,12 +201,19 @@ pub fn assemble(
         });
     }
     for (line, group) in group_by_line(&boundary) {
+        // Rows lie at one height, so caps are planar; a sector's end columns lie in one
+        // half-plane only when every row samples the same angles.
+        let planar = match line {
+            BoundaryLine::Row(_) => true,
+            BoundaryLine::Col(_) => g.sampling() == Sampling::Sequential,
+        };
         let tag = match line {
             BoundaryLine::Row(_) => FaceTag::Cap,
-            BoundaryLine::Col(_) => FaceTag::Wall,
+            BoundaryLine::Col(_) if planar => FaceTag::Wall,
+            BoundaryLine::Col(_) => FaceTag::Sheet,
         };
         let path = chain(&group);
-        let merged = opts.cap == CapStyle::Polygon && (!path.closed || axis);
+        let merged = opts.cap == CapStyle::Polygon && planar && (!path.closed || axis);
         if merged {
             buf.clear();
             // Outer side against the sheet direction, then the inner side along it.
