@@ -1,1 +1,334 @@
-fn main(){}
+//! The `orgmesh` command line. It uses only the library's public API.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use orgmesh::io::scan_file::{read_scan, MetaPatch};
+use orgmesh::io::atomic::write_atomic;
+use orgmesh::io::{read_mesh, write_mesh, Encoding, MeshFormat, WriteOptions};
+use orgmesh::scan::ClosureSpec;
+use orgmesh::{analyze, reconstruct, synth, CapStyle, MeshKind, Mode, ReconstructOptions, Sampling, Scan, VoidPolicy};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(name = "orgmesh", version, about = "Topology-first watertight solids from cylindrical range scans")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Reconstruct the built-in demo scan (a lobed vase with a dropout, spikes and colour).
+    Demo {
+        /// Output mesh (.stl, .obj, .ply or .off).
+        #[arg(short, long, default_value = "orgmesh-demo.ply")]
+        output: PathBuf,
+        /// Also write the report JSON here.
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
+    /// Reconstruct a scan (NPY or text matrix) into a watertight solid.
+    Reconstruct(Box<ReconstructArgs>),
+    /// Check a mesh file (STL, OBJ, PLY, OFF) as a solid. Exit code 0: valid solid,
+    /// 3: not a valid solid, 2: the file cannot be read.
+    Check {
+        /// Mesh file.
+        file: PathBuf,
+        /// Print the full report as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ModeArg {
+    Object,
+    Scene,
+}
+#[derive(Clone, Copy, ValueEnum)]
+enum MeshArg {
+    Quad,
+    Tri,
+    TriAlt,
+}
+#[derive(Clone, Copy, ValueEnum)]
+enum CapArg {
+    Polygon,
+    Fan,
+}
+#[derive(Clone, Copy, ValueEnum)]
+enum ClosureArg {
+    Auto,
+    Full,
+    Sector,
+}
+#[derive(Clone, Copy, ValueEnum)]
+enum SamplingArg {
+    Sequential,
+    Interlaced,
+}
+
+#[derive(clap::Args)]
+struct ReconstructArgs {
+    /// Scan matrix: NPY (f32/f64, 2-D) or text (comma or white-space separated, `nan` = void).
+    scan: PathBuf,
+    /// Metadata JSON (default: NAME.json beside the scan, if present).
+    #[arg(long)]
+    meta: Option<PathBuf>,
+    /// Angle step in degrees (default 360/cols: a full turn).
+    #[arg(long, allow_negative_numbers = true)]
+    theta_step: Option<f64>,
+    /// Angle of column 0 in degrees.
+    #[arg(long, allow_negative_numbers = true)]
+    theta0: Option<f64>,
+    /// Height step between rows (default 1).
+    #[arg(long, allow_negative_numbers = true)]
+    z_step: Option<f64>,
+    /// Height of row 0.
+    #[arg(long, allow_negative_numbers = true)]
+    z0: Option<f64>,
+    /// Full turn or sector (auto: full turn when cols × step ≈ 360°).
+    #[arg(long, value_enum)]
+    closure: Option<ClosureArg>,
+    /// Sequential, or interlaced (odd rows shifted by half a step).
+    #[arg(long, value_enum)]
+    sampling: Option<SamplingArg>,
+    /// Object on the turntable, or sensor on the axis (scene).
+    #[arg(long, value_enum, default_value = "object")]
+    mode: ModeArg,
+    /// Scene-mode cut-off cylinder radius (default 1.25 × the largest radius).
+    #[arg(long, allow_negative_numbers = true)]
+    cutoff: Option<f64>,
+    /// Sensor range: larger radii are voids.
+    #[arg(long, allow_negative_numbers = true)]
+    max_range: Option<f64>,
+    /// Face kind of the surface sheet.
+    #[arg(long = "mesh", value_enum, default_value = "quad")]
+    mesh: MeshArg,
+    /// Void policy: interpolate, constant:RADIUS or error.
+    #[arg(long, default_value = "interpolate")]
+    voids: String,
+    /// Cap faceting (default: fan for STL, polygon for OBJ/PLY/OFF).
+    #[arg(long, value_enum)]
+    cap: Option<CapArg>,
+    /// Colour matrix NPY (rows × cols × 3, uint8).
+    #[arg(long)]
+    rgb: Option<PathBuf>,
+    /// Write ASCII instead of binary (STL, PLY).
+    #[arg(long)]
+    ascii: bool,
+    /// Output mesh (.stl, .obj, .ply or .off).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Write the report JSON here.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Also write the volume elements (wedges or hexahedra) as a .vtu file.
+    #[arg(long)]
+    elements: Option<PathBuf>,
+}
+
+type CliResult<T> = Result<T, String>;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Demo { output, report } => run_demo(&output, report.as_deref()),
+        Command::Reconstruct(args) => run_reconstruct(&args),
+        Command::Check { file, json } => return run_check(&file, json),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn progress(stages: u64) -> ProgressBar {
+    let pb = ProgressBar::with_draw_target(Some(stages), ProgressDrawTarget::stderr());
+    if let Ok(style) = ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}") {
+        pb.set_style(style);
+    }
+    pb
+}
+
+fn output_format(path: &Path) -> CliResult<MeshFormat> {
+    MeshFormat::from_extension(path)
+        .ok_or_else(|| format!("{}: unknown output format (use .stl, .obj, .ply or .off)", path.display()))
+}
+
+struct Job<'a> {
+    scan: Scan,
+    opts: ReconstructOptions,
+    output: &'a Path,
+    encoding: Encoding,
+    report: Option<&'a Path>,
+    elements: Option<&'a Path>,
+    source: String,
+}
+
+fn run_demo(output: &Path, report: Option<&Path>) -> CliResult<()> {
+    let format = output_format(output)?;
+    let cap = if format == MeshFormat::Stl { CapStyle::Fan } else { CapStyle::Polygon };
+    let opts = ReconstructOptions { cap, ..Default::default() };
+    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, source: "built-in demo scan".into() })
+}
+
+fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
+    let format = output_format(&a.output)?;
+    if let Some(e) = &a.elements {
+        if e.extension().and_then(|x| x.to_str()).map(|x| x.eq_ignore_ascii_case("vtu")) != Some(true) {
+            return Err(format!("{}: element meshes are written as .vtu", e.display()));
+        }
+    }
+    let voids: VoidPolicy = a.voids.parse().map_err(|e| format!("--voids: {e}"))?;
+    let overrides = MetaPatch {
+        theta_step_deg: a.theta_step,
+        theta0_deg: a.theta0,
+        z_step: a.z_step,
+        z0: a.z0,
+        closure: a.closure.map(|c| match c {
+            ClosureArg::Auto => ClosureSpec::Auto,
+            ClosureArg::Full => ClosureSpec::Full,
+            ClosureArg::Sector => ClosureSpec::Sector,
+        }),
+        sampling: a.sampling.map(|s| match s {
+            SamplingArg::Sequential => Sampling::Sequential,
+            SamplingArg::Interlaced => Sampling::Interlaced,
+        }),
+        cutoff: a.cutoff,
+        max_range: a.max_range,
+        rgb: a.rgb.clone(),
+        ..MetaPatch::default()
+    };
+    let scan = read_scan(&a.scan, a.meta.as_deref(), &overrides).map_err(|e| e.to_string())?;
+    let cap = match a.cap {
+        Some(CapArg::Polygon) => CapStyle::Polygon,
+        Some(CapArg::Fan) => CapStyle::Fan,
+        None if format == MeshFormat::Stl => CapStyle::Fan,
+        None => CapStyle::Polygon,
+    };
+    let opts = ReconstructOptions {
+        mode: match a.mode {
+            ModeArg::Object => Mode::Object,
+            ModeArg::Scene => Mode::Scene,
+        },
+        kind: match a.mesh {
+            MeshArg::Quad => MeshKind::Quad,
+            MeshArg::Tri => MeshKind::Tri,
+            MeshArg::TriAlt => MeshKind::TriAlt,
+        },
+        voids,
+        cap,
+        ..Default::default()
+    };
+    let encoding = if a.ascii { Encoding::Ascii } else { Encoding::Binary };
+    run_job(Job {
+        scan,
+        opts,
+        output: &a.output,
+        encoding,
+        report: a.report.as_deref(),
+        elements: a.elements.as_deref(),
+        source: a.scan.display().to_string(),
+    })
+}
+
+fn run_job(job: Job<'_>) -> CliResult<()> {
+    let t0 = Instant::now();
+    let format = output_format(job.output)?;
+    let pb = progress(3);
+    pb.set_message("assembling the solid");
+    let rec = reconstruct(&job.scan, &job.opts).map_err(|e| format!("{}: {e}", job.source))?;
+    pb.inc(1);
+    pb.set_message("writing the mesh");
+    let wopts = WriteOptions { encoding: job.encoding };
+    if format == MeshFormat::Stl {
+        write_mesh(job.output, &rec.mesh.triangulated(), format, &wopts).map_err(|e| e.to_string())?;
+    } else {
+        write_mesh(job.output, &rec.mesh, format, &wopts).map_err(|e| e.to_string())?;
+    }
+    pb.inc(1);
+    if let Some(path) = job.elements {
+        pb.set_message("writing the elements");
+        let el = rec.elements();
+        write_atomic::<std::io::Error, _>(path, |w| orgmesh::io::vtu::write_vtu(w, &el)).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    pb.inc(1);
+    pb.finish_and_clear();
+    let mut summary = serde_json::to_value(rec.summary()).map_err(|e| e.to_string())?;
+    summary["seconds"] = serde_json::json!(t0.elapsed().as_secs_f64());
+    summary["input"] = serde_json::json!(job.source);
+    summary["output"] = serde_json::json!(job.output.display().to_string());
+    summary["units"] = serde_json::json!(rec.scan.meta.units);
+    if let Some(path) = job.report {
+        let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+        write_atomic::<std::io::Error, _>(path, |w| w.write_all(text.as_bytes())).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    let s = rec.summary();
+    println!(
+        "{}: {}×{} {} {} scan → {} ({} vertices, {} faces, volume {:.6} {}³, {:?}, {} voids filled) in {:.3} s",
+        job.source,
+        s.rows,
+        s.cols,
+        s.closure,
+        s.mode,
+        job.output.display(),
+        s.vertices,
+        s.faces,
+        s.volume,
+        rec.scan.meta.units,
+        s.condition,
+        s.voids_filled,
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn run_check(file: &Path, json: bool) -> ExitCode {
+    let mesh = match read_mesh(file) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let r = analyze(&mesh);
+    if json {
+        let mut v = serde_json::to_value(&r).unwrap_or_default();
+        v["closed"] = serde_json::json!(r.closed());
+        v["oriented"] = serde_json::json!(r.oriented());
+        v["manifold"] = serde_json::json!(r.manifold());
+        v["solid"] = serde_json::json!(r.is_solid());
+        v["file"] = serde_json::json!(file.display().to_string());
+        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+    } else {
+        println!(
+            "{}: {:?} — {} vertices, {} edges, {} faces, euler {}, genus {}, {} component(s), volume {}, area {}; {} boundary, {} non-manifold, {} misoriented edges, {} pinched vertices, {} degenerate faces",
+            file.display(),
+            r.condition,
+            r.vertices,
+            r.edges,
+            r.faces,
+            r.euler,
+            r.genus.map_or("n/a".to_string(), |g| g.to_string()),
+            r.components,
+            r.volume,
+            r.area,
+            r.boundary_edges,
+            r.non_manifold_edges,
+            r.misoriented_edges,
+            r.pinched_vertices,
+            r.degenerate_faces
+        );
+    }
+    if r.is_solid() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(3)
+    }
+}

@@ -1,0 +1,9 @@
+#![no_main]
+//! Fuzz target: the stl reader must return Ok or Err for any input, never panic or hang.
+use libfuzzer_sys::fuzz_target;
+use orgmesh::io::MeshFormat;
+
+fuzz_target!(|data: &[u8]| {
+    let _ = orgmesh::io::read_mesh_bytes(data, MeshFormat::Stl);
+    let _ = MeshFormat::sniff(data);
+});

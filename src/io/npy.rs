@@ -1,0 +1,450 @@
+//! NumPy `.npy` scan matrices, plus the [`Matrix`] and [`MatrixError`] types shared with
+//! the text reader.
+//!
+//! Only what scans need is supported: 2-D float matrices (`f4`/`f8`, either byte order,
+//! C or Fortran order) and `(rows, cols, 3)` uint8 colour images. Sizes are checked
+//! against the file before allocating.
+
+use super::atomic::write_atomic;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// A dense row-major matrix: element `(i, j)` is `data[i * cols + j]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Matrix {
+    pub rows: usize,
+    pub cols: usize,
+    pub data: Vec<f64>,
+}
+
+impl Matrix {
+    /// Element `(i, j)`.
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        self.data[i * self.cols + j]
+    }
+}
+
+/// Errors of the matrix readers (NPY and text) and of [`write_npy`].
+///
+/// Content variants name the place; [`MatrixError::InFile`] adds the file name, so the
+/// message reads e.g. `scan.txt line 7: has 511 values, expected 512 as on line 2`.
+#[derive(Debug, thiserror::Error)]
+pub enum MatrixError {
+    /// The operating system failed to read or write the file.
+    #[error("cannot {op} {}: {error}", .path.display())]
+    Io { path: PathBuf, op: &'static str, error: std::io::Error },
+    /// Writing to a stream failed (the path is attached by the path-level functions).
+    #[error("writing the matrix failed: {0}")]
+    Write(std::io::Error),
+    /// A content error, with the file it was found in.
+    #[error("{}{}{}", .path.display(), if .error.has_place() { " " } else { ": " }, .error)]
+    InFile { path: PathBuf, error: Box<MatrixError> },
+    /// Not an NPY file.
+    #[error("header: does not start with the NPY magic \\x93NUMPY")]
+    BadMagic,
+    /// An NPY format version we do not know.
+    #[error("header: unsupported NPY version {major}.{minor} (expected 1.0, 2.0 or 3.0)")]
+    UnsupportedVersion { major: u8, minor: u8 },
+    /// The NPY header dictionary is malformed.
+    #[error("header: {reason}")]
+    BadHeader { reason: String },
+    /// The element type is not one we read.
+    #[error("header: wrong dtype {dtype}, expected {expected}")]
+    WrongDtype { dtype: String, expected: &'static str },
+    /// The array does not have the expected dimensions.
+    #[error("header: shape {shape} is not {expected}")]
+    BadShape { shape: String, expected: &'static str },
+    /// A matrix with no elements.
+    #[error("header: empty matrix {rows}×{cols}")]
+    EmptyMatrix { rows: usize, cols: usize },
+    /// The shape is too large to exist (overflow).
+    #[error("header: shape {shape} is too large to address")]
+    TooLarge { shape: String },
+    /// The data is shorter than the shape requires.
+    #[error("data: truncated, the shape needs {expected} bytes of data but only {present} are present")]
+    Truncated { expected: u64, present: u64 },
+    /// Text: a row with a different number of values than the first row.
+    #[error("line {line}: has {count} values, expected {expected} as on line {first_line}")]
+    Ragged { line: usize, count: usize, expected: usize, first_line: usize },
+    /// Text: a field that is not a number.
+    #[error("line {line} field {field}: {token:?} is not a number")]
+    BadNumber { line: usize, field: usize, token: String },
+    /// Text: nothing between two commas.
+    #[error("line {line} field {field}: empty field (two commas with no value between)")]
+    EmptyField { line: usize, field: usize },
+    /// Text: the file holds no data rows.
+    #[error("no data rows (file is empty or has only comments)")]
+    NoData,
+    /// Text: bytes that are not UTF-8.
+    #[error("line {line}: invalid UTF-8 at byte {byte}")]
+    InvalidUtf8 { line: usize, byte: usize },
+    /// The in-memory matrix is inconsistent.
+    #[error("matrix cannot be written: {reason}")]
+    InvalidMatrix { reason: String },
+}
+
+impl From<std::io::Error> for MatrixError {
+    fn from(e: std::io::Error) -> Self {
+        MatrixError::Write(e)
+    }
+}
+
+impl MatrixError {
+    fn has_place(&self) -> bool {
+        !matches!(self, MatrixError::Io { .. } | MatrixError::Write(_) | MatrixError::InFile { .. } | MatrixError::NoData | MatrixError::InvalidMatrix { .. })
+    }
+
+    /// Attaches `path` (stream errors become [`MatrixError::Io`]).
+    pub fn in_file(self, path: &Path, op: &'static str) -> MatrixError {
+        match self {
+            MatrixError::Write(error) => MatrixError::Io { path: path.to_path_buf(), op, error },
+            e @ (MatrixError::Io { .. } | MatrixError::InFile { .. }) => e,
+            e => MatrixError::InFile { path: path.to_path_buf(), error: Box::new(e) },
+        }
+    }
+
+    /// The content error without the file wrapper.
+    pub fn inner(&self) -> &MatrixError {
+        match self {
+            MatrixError::InFile { error, .. } => error.inner(),
+            e => e,
+        }
+    }
+}
+
+fn bad(reason: impl Into<String>) -> MatrixError {
+    MatrixError::BadHeader { reason: reason.into() }
+}
+
+/// A Python literal as found in NPY headers.
+#[derive(Debug, Clone, PartialEq)]
+enum Value {
+    Str(String),
+    Bool(bool),
+    Int(u64),
+    None,
+    Tuple(Vec<Value>),
+}
+
+/// Tiny parser for the header's Python dict literal (spaces, trailing commas, either quote).
+struct Lit<'a> {
+    s: &'a [u8],
+    i: usize,
+}
+
+impl Lit<'_> {
+    fn ws(&mut self) {
+        while self.i < self.s.len() && self.s[self.i].is_ascii_whitespace() {
+            self.i += 1;
+        }
+    }
+    fn eat(&mut self, c: u8) -> bool {
+        self.ws();
+        if self.s.get(self.i) == Some(&c) {
+            self.i += 1;
+            true
+        } else {
+            false
+        }
+    }
+    fn value(&mut self, depth: usize) -> Result<Value, MatrixError> {
+        if depth > 16 {
+            return Err(bad("header dictionary is nested too deeply"));
+        }
+        self.ws();
+        match self.s.get(self.i) {
+            Some(&q @ (b'\'' | b'"')) => {
+                let start = self.i + 1;
+                let end = self.s[start..].iter().position(|&b| b == q).ok_or_else(|| bad("unterminated string in header"))? + start;
+                self.i = end + 1;
+                Ok(Value::Str(String::from_utf8_lossy(&self.s[start..end]).into_owned()))
+            }
+            Some(&open @ (b'(' | b'[')) => {
+                let close = if open == b'(' { b')' } else { b']' };
+                self.i += 1;
+                let mut items = Vec::new();
+                loop {
+                    if self.eat(close) {
+                        return Ok(Value::Tuple(items));
+                    }
+                    items.push(self.value(depth + 1)?);
+                    if !self.eat(b',') {
+                        if self.eat(close) {
+                            return Ok(Value::Tuple(items));
+                        }
+                        return Err(bad("malformed tuple in header"));
+                    }
+                }
+            }
+            Some(b'{') => Err(bad("nested dictionary in header")),
+            Some(_) => {
+                let start = self.i;
+                while self.i < self.s.len() && (self.s[self.i].is_ascii_alphanumeric() || self.s[self.i] == b'_') {
+                    self.i += 1;
+                }
+                let word = std::str::from_utf8(&self.s[start..self.i]).unwrap_or("");
+                match word {
+                    "True" => Ok(Value::Bool(true)),
+                    "False" => Ok(Value::Bool(false)),
+                    "None" => Ok(Value::None),
+                    w => {
+                        let digits = w.strip_suffix('L').unwrap_or(w); // Python 2 longs
+                        digits.parse::<u64>().map(Value::Int).map_err(|_| bad(format!("unexpected token {:?} in header", if w.is_empty() { "?" } else { w })))
+                    }
+                }
+            }
+            None => Err(bad("header dictionary ends early")),
+        }
+    }
+    fn dict(&mut self) -> Result<Vec<(String, Value)>, MatrixError> {
+        if !self.eat(b'{') {
+            return Err(bad("header is not a dictionary"));
+        }
+        let mut out = Vec::new();
+        loop {
+            if self.eat(b'}') {
+                return Ok(out);
+            }
+            let Value::Str(k) = self.value(0)? else {
+                return Err(bad("header dictionary key is not a string"));
+            };
+            if !self.eat(b':') {
+                return Err(bad(format!("missing ':' after key {k:?}")));
+            }
+            let v = self.value(0)?;
+            out.push((k, v));
+            if !self.eat(b',') {
+                if self.eat(b'}') {
+                    return Ok(out);
+                }
+                return Err(bad("expected ',' or '}' in header dictionary"));
+            }
+        }
+    }
+}
+
+fn show_value(v: &Value) -> String {
+    match v {
+        Value::Str(s) => format!("'{s}'"),
+        Value::Bool(b) => if *b { "True" } else { "False" }.into(),
+        Value::Int(i) => i.to_string(),
+        Value::None => "None".into(),
+        Value::Tuple(t) => {
+            let inner: Vec<String> = t.iter().map(show_value).collect();
+            if inner.len() == 1 {
+                format!("({},)", inner[0])
+            } else {
+                format!("({})", inner.join(", "))
+            }
+        }
+    }
+}
+
+/// Parsed NPY header: dtype text, Fortran flag, shape, and the data bytes.
+struct Npy<'a> {
+    descr: String,
+    fortran: bool,
+    shape: Vec<u64>,
+    data: &'a [u8],
+}
+
+fn parse_npy(bytes: &[u8]) -> Result<Npy<'_>, MatrixError> {
+    if bytes.len() < 8 || &bytes[..6] != b"\x93NUMPY" {
+        return Err(MatrixError::BadMagic);
+    }
+    let (major, minor) = (bytes[6], bytes[7]);
+    let (hlen, start) = match major {
+        1 if bytes.len() >= 10 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
+        2 | 3 if bytes.len() >= 12 => (u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize, 12),
+        1..=3 => return Err(MatrixError::Truncated { expected: 12, present: bytes.len() as u64 }),
+        _ => return Err(MatrixError::UnsupportedVersion { major, minor }),
+    };
+    if hlen > bytes.len() - start {
+        return Err(bad(format!("header length {hlen} runs past the end of the {}-byte file", bytes.len())));
+    }
+    let header = &bytes[start..start + hlen];
+    let dict = Lit { s: header, i: 0 }.dict()?;
+    let get = |k: &str| dict.iter().find(|(key, _)| key == k).map(|(_, v)| v);
+    let descr = match get("descr") {
+        Some(Value::Str(s)) => s.clone(),
+        Some(other) => return Err(MatrixError::WrongDtype { dtype: show_value(other), expected: "a plain numeric dtype" }),
+        None => return Err(bad("no 'descr' key")),
+    };
+    let fortran = match get("fortran_order") {
+        Some(Value::Bool(b)) => *b,
+        Some(other) => return Err(bad(format!("'fortran_order' is {}, expected True or False", show_value(other)))),
+        None => return Err(bad("no 'fortran_order' key")),
+    };
+    let shape = match get("shape") {
+        Some(Value::Tuple(t)) => t
+            .iter()
+            .map(|v| match v {
+                Value::Int(i) => Ok(*i),
+                other => Err(bad(format!("shape entry {} is not an integer", show_value(other)))),
+            })
+            .collect::<Result<Vec<u64>, _>>()?,
+        Some(other) => return Err(bad(format!("'shape' is {}, expected a tuple", show_value(other)))),
+        None => return Err(bad("no 'shape' key")),
+    };
+    Ok(Npy { descr, fortran, shape, data: &bytes[start + hlen..] })
+}
+
+fn shape_text(shape: &[u64]) -> String {
+    show_value(&Value::Tuple(shape.iter().map(|&i| Value::Int(i)).collect()))
+}
+
+/// Byte order marker: `<` little, `>` big, `=`/none native, `|` not applicable.
+fn little_endian(marker: Option<char>) -> bool {
+    match marker {
+        Some('<') => true,
+        Some('>') => false,
+        _ => cfg!(target_endian = "little"),
+    }
+}
+
+/// Checks that the shape's data fits in the file and returns the element count.
+fn check_size(npy: &Npy, itemsize: u64) -> Result<usize, MatrixError> {
+    let n = npy.shape.iter().try_fold(1u64, |a, &d| a.checked_mul(d));
+    let bytes = n.and_then(|n| n.checked_mul(itemsize)).filter(|&b| b <= isize::MAX as u64);
+    let Some(bytes) = bytes else {
+        return Err(MatrixError::TooLarge { shape: shape_text(&npy.shape) });
+    };
+    if bytes > npy.data.len() as u64 {
+        return Err(MatrixError::Truncated { expected: bytes, present: npy.data.len() as u64 });
+    }
+    Ok(n.unwrap_or(0) as usize)
+}
+
+/// Parses a 2-D float NPY file (`f4` or `f8`, any byte order; Fortran order is
+/// transposed to row-major). Trailing bytes after the data are ignored, as numpy does.
+pub fn read_npy_bytes(bytes: &[u8]) -> Result<Matrix, MatrixError> {
+    let npy = parse_npy(bytes)?;
+    let d = npy.descr.as_str();
+    let (marker, code) = match d.chars().next() {
+        Some(c @ ('<' | '>' | '=' | '|')) => (Some(c), &d[1..]),
+        _ => (None, d),
+    };
+    let itemsize = match code {
+        "f4" => 4,
+        "f8" => 8,
+        _ => return Err(MatrixError::WrongDtype { dtype: format!("'{d}'"), expected: "'<f4', '>f4', '<f8' or '>f8'" }),
+    };
+    if npy.shape.len() != 2 {
+        return Err(MatrixError::BadShape { shape: shape_text(&npy.shape), expected: "2-D (rows, cols)" });
+    }
+    let (rows, cols) = (npy.shape[0], npy.shape[1]);
+    if rows == 0 || cols == 0 {
+        return Err(MatrixError::EmptyMatrix { rows: rows as usize, cols: cols as usize });
+    }
+    let n = check_size(&npy, itemsize)?;
+    let (rows, cols) = (rows as usize, cols as usize);
+    let le = little_endian(marker);
+    let raw = &npy.data[..n * itemsize as usize];
+    let mut data: Vec<f64> = if itemsize == 8 {
+        raw.chunks_exact(8)
+            .map(|c| {
+                let b: [u8; 8] = c.try_into().unwrap();
+                if le { f64::from_le_bytes(b) } else { f64::from_be_bytes(b) }
+            })
+            .collect()
+    } else {
+        raw.chunks_exact(4)
+            .map(|c| {
+                let b: [u8; 4] = c.try_into().unwrap();
+                (if le { f32::from_le_bytes(b) } else { f32::from_be_bytes(b) }) as f64
+            })
+            .collect()
+    };
+    if npy.fortran {
+        data = transpose_from_fortran(&data, rows, cols);
+    }
+    Ok(Matrix { rows, cols, data })
+}
+
+/// Column-major `src` (element (i,j) at `j*rows + i`) to row-major.
+fn transpose_from_fortran<T: Copy>(src: &[T], rows: usize, cols: usize) -> Vec<T> {
+    let mut out = Vec::with_capacity(src.len());
+    for i in 0..rows {
+        for j in 0..cols {
+            out.push(src[j * rows + i]);
+        }
+    }
+    out
+}
+
+/// Reads a 2-D float NPY file.
+pub fn read_npy(path: &Path) -> Result<Matrix, MatrixError> {
+    let bytes = std::fs::read(path).map_err(|error| MatrixError::Io { path: path.to_path_buf(), op: "read", error })?;
+    read_npy_bytes(&bytes).map_err(|e| e.in_file(path, "read"))
+}
+
+/// Parses a `(rows, cols, 3)` uint8 NPY colour image into row-major RGB triples.
+pub fn read_npy_rgb_bytes(bytes: &[u8]) -> Result<(usize, usize, Vec<[u8; 3]>), MatrixError> {
+    let npy = parse_npy(bytes)?;
+    if !matches!(npy.descr.as_str(), "|u1" | "<u1" | ">u1" | "=u1" | "u1") {
+        return Err(MatrixError::WrongDtype { dtype: format!("'{}'", npy.descr), expected: "'|u1' (uint8)" });
+    }
+    if npy.shape.len() != 3 || npy.shape[2] != 3 {
+        return Err(MatrixError::BadShape { shape: shape_text(&npy.shape), expected: "(rows, cols, 3)" });
+    }
+    let (rows, cols) = (npy.shape[0], npy.shape[1]);
+    if rows == 0 || cols == 0 {
+        return Err(MatrixError::EmptyMatrix { rows: rows as usize, cols: cols as usize });
+    }
+    let n = check_size(&npy, 1)?;
+    let (rows, cols) = (rows as usize, cols as usize);
+    let raw = &npy.data[..n];
+    let px = if npy.fortran {
+        // (i, j, k) lives at i + j*rows + k*rows*cols.
+        let plane = rows * cols;
+        let mut out = Vec::with_capacity(plane);
+        for i in 0..rows {
+            for j in 0..cols {
+                let o = i + j * rows;
+                out.push([raw[o], raw[o + plane], raw[o + 2 * plane]]);
+            }
+        }
+        out
+    } else {
+        raw.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+    };
+    Ok((rows, cols, px))
+}
+
+/// Reads a `(rows, cols, 3)` uint8 NPY colour image (e.g. a scan's texture).
+pub fn read_npy_rgb(path: &Path) -> Result<(usize, usize, Vec<[u8; 3]>), MatrixError> {
+    let bytes = std::fs::read(path).map_err(|error| MatrixError::Io { path: path.to_path_buf(), op: "read", error })?;
+    read_npy_rgb_bytes(&bytes).map_err(|e| e.in_file(path, "read"))
+}
+
+/// Writes `m` as NPY v1.0 (`'<f8'`, C order) to a stream. The header is padded with
+/// spaces and a newline so the data starts on a 64-byte boundary, as numpy does.
+pub fn write_npy_to(w: &mut dyn Write, m: &Matrix) -> Result<(), MatrixError> {
+    if m.data.len() != m.rows.saturating_mul(m.cols) {
+        return Err(MatrixError::InvalidMatrix { reason: format!("it has {} values for shape {}×{}", m.data.len(), m.rows, m.cols) });
+    }
+    if m.rows == 0 || m.cols == 0 {
+        return Err(MatrixError::InvalidMatrix { reason: format!("empty matrix {}×{}", m.rows, m.cols) });
+    }
+    let mut header = format!("{{'descr': '<f8', 'fortran_order': False, 'shape': ({}, {}), }}", m.rows, m.cols);
+    let total = 10 + header.len() + 1;
+    header.push_str(&" ".repeat((64 - total % 64) % 64));
+    header.push('\n');
+    w.write_all(b"\x93NUMPY\x01\x00")?;
+    w.write_all(&(header.len() as u16).to_le_bytes())?;
+    w.write_all(header.as_bytes())?;
+    let mut buf = Vec::with_capacity(8 * 1024);
+    for chunk in m.data.chunks(1024) {
+        buf.clear();
+        for x in chunk {
+            buf.extend_from_slice(&x.to_le_bytes());
+        }
+        w.write_all(&buf)?;
+    }
+    Ok(())
+}
+
+/// Writes `m` as NPY atomically (no file is left on error).
+pub fn write_npy(path: &Path, m: &Matrix) -> Result<(), MatrixError> {
+    write_atomic(path, |w| write_npy_to(w, m)).map_err(|e| e.in_file(path, "write"))
+}

@@ -1,0 +1,143 @@
+//! Reading scans from files: NPY or text matrices, a JSON sidecar `NAME.json` beside
+//! `NAME.npy`/`NAME.txt` (or an explicit one), optional RGB, and overrides that win over both.
+
+use super::{read_npy, read_npy_rgb, read_text_matrix, MatrixError};
+use crate::grid::Sampling;
+use crate::scan::{ClosureSpec, Scan, ScanError, ScanMeta};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// A partial [`ScanMeta`]: what a sidecar file or the command line says. Fields left `None`
+/// keep the value underneath. In a sidecar, unknown keys are errors (a typo must not be
+/// silently ignored).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetaPatch {
+    /// Angle step in degrees.
+    pub theta_step_deg: Option<f64>,
+    /// Angle of column 0 in degrees.
+    pub theta0_deg: Option<f64>,
+    /// Height step.
+    pub z_step: Option<f64>,
+    /// Height of row 0.
+    pub z0: Option<f64>,
+    /// "auto", "full" or "sector".
+    pub closure: Option<ClosureSpec>,
+    /// "sequential" or "interlaced".
+    pub sampling: Option<Sampling>,
+    /// Length unit.
+    pub units: Option<String>,
+    /// Scene cut-off radius.
+    pub cutoff: Option<f64>,
+    /// Sensor range.
+    pub max_range: Option<f64>,
+    /// Full-turn tolerance (fraction of a step).
+    pub full_turn_tolerance: Option<f64>,
+    /// Colour matrix (NPY, rows × cols × 3, uint8); relative to the sidecar's folder.
+    pub rgb: Option<PathBuf>,
+}
+
+impl MetaPatch {
+    /// Writes the fields this patch sets onto `meta`.
+    pub fn apply(&self, meta: &mut ScanMeta) {
+        if self.theta_step_deg.is_some() {
+            meta.theta_step_deg = self.theta_step_deg;
+        }
+        macro_rules! set {
+            ($($f:ident),*) => { $( if let Some(v) = &self.$f { meta.$f = v.clone(); } )* };
+        }
+        set!(theta0_deg, z_step, z0, closure, sampling, units, max_range, full_turn_tolerance);
+        if self.cutoff.is_some() {
+            meta.cutoff = self.cutoff;
+        }
+    }
+}
+
+/// Errors reading a scan file (all caused by the input).
+#[derive(Debug, thiserror::Error)]
+pub enum ScanFileError {
+    /// The matrix file is malformed.
+    #[error(transparent)]
+    Matrix(#[from] MatrixError),
+    /// The sidecar cannot be read.
+    #[error("{path}: cannot read the metadata file: {source}")]
+    SidecarIo {
+        /// Sidecar path.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// The sidecar is not valid metadata JSON.
+    #[error("{path} line {line}, column {column}: {message}")]
+    Sidecar {
+        /// Sidecar path.
+        path: PathBuf,
+        /// Line (1-based).
+        line: usize,
+        /// Column (1-based).
+        column: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// The matrix and metadata do not form a scan.
+    #[error("{path}: {source}")]
+    Scan {
+        /// Scan path.
+        path: PathBuf,
+        /// Cause.
+        source: ScanError,
+    },
+}
+
+/// The sidecar that belongs to a scan file: `NAME.json` beside it, if present.
+pub fn sidecar_of(scan_path: &Path) -> Option<PathBuf> {
+    let p = scan_path.with_extension("json");
+    (p != scan_path && p.is_file()).then_some(p)
+}
+
+/// Reads a metadata patch from a JSON file.
+pub fn read_meta(path: &Path) -> Result<MetaPatch, ScanFileError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ScanFileError::SidecarIo { path: path.into(), source })?;
+    let mut patch: MetaPatch = serde_json::from_str(&text).map_err(|e| ScanFileError::Sidecar {
+        path: path.into(),
+        line: e.line(),
+        column: e.column(),
+        message: e.to_string().split(" at line ").next().unwrap_or_default().to_string(),
+    })?;
+    if let Some(rgb) = &patch.rgb {
+        if rgb.is_relative() {
+            patch.rgb = Some(path.parent().unwrap_or(Path::new(".")).join(rgb));
+        }
+    }
+    Ok(patch)
+}
+
+/// True when a file starts with the NPY magic.
+fn is_npy(path: &Path) -> bool {
+    use std::io::Read;
+    let mut magic = [0u8; 6];
+    std::fs::File::open(path).and_then(|mut f| f.read_exact(&mut magic)).is_ok() && &magic == b"\x93NUMPY"
+}
+
+/// Reads a scan: the matrix (NPY by content, else text), then metadata from the explicit
+/// `meta` file or the sidecar, then `overrides` on top.
+pub fn read_scan(path: &Path, meta: Option<&Path>, overrides: &MetaPatch) -> Result<Scan, ScanFileError> {
+    let m = if is_npy(path) { read_npy(path)? } else { read_text_matrix(path)? };
+    let mut patch = match meta.map(Path::to_path_buf).or_else(|| sidecar_of(path)) {
+        Some(p) => read_meta(&p)?,
+        None => MetaPatch::default(),
+    };
+    if overrides.rgb.is_some() {
+        patch.rgb = overrides.rgb.clone();
+    }
+    let mut scan_meta = ScanMeta::default();
+    patch.apply(&mut scan_meta);
+    overrides.apply(&mut scan_meta);
+    let scan_err = |source| ScanFileError::Scan { path: path.into(), source };
+    let mut scan = Scan::new(m.rows, m.cols, m.data, scan_meta).map_err(scan_err)?;
+    if let Some(rgb) = &patch.rgb {
+        let (r, c, px) = read_npy_rgb(rgb)?;
+        scan = scan.with_rgb(r, c, px).map_err(scan_err)?;
+    }
+    Ok(scan)
+}

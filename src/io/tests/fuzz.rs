@@ -1,0 +1,123 @@
+//! Readers must never panic: arbitrary bytes and mutated valid files give Ok or Err.
+
+use super::{poly_mesh, tri_mesh};
+use crate::io::npy::{read_npy_bytes, read_npy_rgb_bytes, write_npy_to};
+use crate::io::text::parse_text_bytes;
+use crate::io::*;
+use proptest::prelude::*;
+
+fn all_readers(b: &[u8]) {
+    for f in [MeshFormat::Stl, MeshFormat::Obj, MeshFormat::Ply, MeshFormat::Off] {
+        let _ = read_mesh_bytes(b, f);
+    }
+    let _ = MeshFormat::sniff(b);
+    let _ = read_npy_bytes(b);
+    let _ = read_npy_rgb_bytes(b);
+    let _ = parse_text_bytes(b);
+}
+
+fn valid_files() -> Vec<Vec<u8>> {
+    let mut out = Vec::new();
+    let small = {
+        let mut m = poly_mesh(true);
+        m.positions.truncate(5);
+        m.colors.as_mut().unwrap().truncate(5);
+        let mut f = crate::mesh::PolyList::new();
+        f.push(&[0, 1, 2, 3]);
+        f.push(&[0, 1, 2, 3, 4]);
+        m.faces = f;
+        m
+    };
+    for (format, enc) in [(MeshFormat::Obj, Encoding::Ascii), (MeshFormat::Off, Encoding::Ascii), (MeshFormat::Ply, Encoding::Ascii), (MeshFormat::Ply, Encoding::Binary)] {
+        let mut b = Vec::new();
+        write_mesh_to(&mut b, &small, format, &WriteOptions { encoding: enc }).unwrap();
+        out.push(b);
+    }
+    let mut tri = tri_mesh();
+    tri.positions.truncate(5);
+    let mut f = crate::mesh::PolyList::new();
+    f.push(&[0, 1, 2]);
+    f.push(&[2, 3, 4]);
+    tri.faces = f;
+    for enc in [Encoding::Binary, Encoding::Ascii] {
+        let mut b = Vec::new();
+        write_mesh_to(&mut b, &tri, MeshFormat::Stl, &WriteOptions { encoding: enc }).unwrap();
+        out.push(b);
+    }
+    let mut b = Vec::new();
+    write_npy_to(&mut b, &Matrix { rows: 2, cols: 2, data: vec![1.0, 2.0, 3.0, 4.0] }).unwrap();
+    out.push(b);
+    out.push(b"# c\n1, 2, nan\n4 5 6\n".to_vec());
+    out
+}
+
+#[derive(Debug, Clone)]
+enum Mutation {
+    Set(usize, u8),
+    Insert(usize, u8),
+    Remove(usize),
+    Truncate(usize),
+    Digit(usize, u8),
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    prop_oneof![
+        (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Mutation::Set(i, b)),
+        (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Mutation::Insert(i, b)),
+        any::<usize>().prop_map(Mutation::Remove),
+        any::<usize>().prop_map(Mutation::Truncate),
+        (any::<usize>(), b'0'..=b'9').prop_map(|(i, b)| Mutation::Digit(i, b)),
+    ]
+}
+
+fn apply(b: &mut Vec<u8>, m: &Mutation) {
+    if b.is_empty() {
+        return;
+    }
+    match *m {
+        Mutation::Set(i, v) => {
+            let n = b.len();
+            b[i % n] = v
+        }
+        Mutation::Insert(i, v) => b.insert(i % (b.len() + 1), v),
+        Mutation::Remove(i) => {
+            let n = b.len();
+            b.remove(i % n);
+        }
+        Mutation::Truncate(i) => b.truncate(i % (b.len() + 1)),
+        // Inserting digits next to digits turns counts into absurd counts.
+        Mutation::Digit(i, v) => {
+            let n = b.len();
+            if let Some(p) = (0..n).map(|k| (i + k) % n).find(|&k| b[k].is_ascii_digit()) {
+                b.insert(p, v);
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    #[test]
+    fn arbitrary_bytes_never_panic(b in proptest::collection::vec(any::<u8>(), 0..512)) {
+        all_readers(&b);
+    }
+
+    #[test]
+    fn arbitrary_bytes_with_magic_never_panic(which in 0usize..6, tail in proptest::collection::vec(any::<u8>(), 0..256)) {
+        let heads: [&[u8]; 6] = [b"ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n", b"OFF\n", b"solid x\n", b"\x93NUMPY\x01\x00", b"v 1 2 3\nf ", b"ply\nformat ascii 1.0\n"];
+        let mut b = heads[which].to_vec();
+        b.extend_from_slice(&tail);
+        all_readers(&b);
+    }
+
+    #[test]
+    fn mutated_valid_files_never_panic(which in 0usize..8, muts in proptest::collection::vec(mutation(), 1..6)) {
+        let files = valid_files();
+        let mut b = files[which % files.len()].clone();
+        for m in &muts {
+            apply(&mut b, m);
+        }
+        all_readers(&b);
+    }
+}
