@@ -18,7 +18,11 @@ sys.path.append("/usr/lib/freecad-python3/lib")
 import meshfile  # noqa: E402
 from check_mesh import find_mesh_files, orphan_reports, rel_close  # noqa: E402
 
-VOL_TOL = 1e-4  # FreeCAD stores float32 points
+# FreeCAD stores float32 points and accumulates its unsigned volume in float32: measured
+# -3.2e-3 relative on the 643k-triangle Fran scene solid (whose own double-precision volume from
+# the same float32 points agrees with the report to 5e-6). The exact volume checks are
+# check_mesh.py (own, manifold3d, trimesh: 1e-9 for double formats); this one is a sanity bound.
+VOL_TOL = 1e-2
 
 
 def freecad_check(verts, faces, report_volume=None):

@@ -24,8 +24,8 @@ KINDS = ("tri-alt", "quad", "tri")
 MODES = ("object", "scene")
 # relative volume tolerances: polygon formats store doubles exactly, STL float32
 VOL_TOL = {"stl": 1e-5, "obj": 1e-9, "ply": 1e-9, "off": 1e-9}
-# area is a sanity check only (polygon-area convention may differ for non-planar faces)
-AREA_TOL = 1e-3
+# area: fan triangles for faces of <= 4 sides, vector area for larger (planar) polygons
+AREA_TOL = VOL_TOL  # same convention as the Rust report: exact up to storage precision
 
 
 def rel_close(a, b, tol):
@@ -256,8 +256,8 @@ def check_report(path, report, info, fmt, own_vol, own_area, ntris):
             reasons.append("own volume %.12g != report %.12g (tol %g)" % (own_vol, rv, tol))
     if need("area"):
         ra = report["area"]
-        if not isinstance(ra, (int, float)) or not rel_close(own_area, ra, AREA_TOL):
-            reasons.append("own area %.9g != report %r (tol %g)" % (own_area, ra, AREA_TOL))
+        if not isinstance(ra, (int, float)) or not rel_close(own_area, ra, AREA_TOL[fmt]):
+            reasons.append("own area %.9g != report %r (tol %g)" % (own_area, ra, AREA_TOL[fmt]))
     mode, kind = split_name(path)
     if mode is not None:
         if "mode" in report and _norm(report["mode"]) != mode:

@@ -372,9 +372,25 @@ def polygon_area(verts, face):
     return 0.5 * math.sqrt(sx * sx + sy * sy + sz * sz)
 
 
+def fan_area(verts, face):
+    """Sum of the unsigned areas of the fan triangles from vertex 0."""
+    total = 0.0
+    ax, ay, az = verts[face[0]]
+    for i in range(1, len(face) - 1):
+        bx, by, bz = verts[face[i]]
+        cx, cy, cz = verts[face[i + 1]]
+        ux, uy, uz = bx - ax, by - ay, bz - az
+        vx, vy, vz = cx - ax, cy - ay, cz - az
+        total += 0.5 * math.sqrt((uy * vz - uz * vy) ** 2 + (uz * vx - ux * vz) ** 2
+                                 + (ux * vy - uy * vx) ** 2)
+    return total
+
+
 def area(verts, faces):
-    """Surface area: sum of polygon vector areas (= triangle areas for triangles)."""
-    return math.fsum(polygon_area(verts, f) for f in faces)
+    """Surface area in orgmesh's convention: triangles and quads (possibly non-planar sheet
+    faces) by their fan triangles from vertex 0 -- the triangles an STL export holds --, and
+    polygons of 5 or more sides (planar caps and walls) by their vector area."""
+    return math.fsum(fan_area(verts, f) if len(f) <= 4 else polygon_area(verts, f) for f in faces)
 
 
 # ---------------------------------------------------------------- writers (for tests)
