@@ -157,16 +157,26 @@ impl PolyMesh {
                     }
                     let ax = (0..3).max_by(|&x, &y| nn[x].abs().total_cmp(&nn[y].abs())).unwrap_or(2);
                     let (u, w) = ((ax + 1) % 3, (ax + 2) % 3);
-                    ear.earcut(f.iter().map(|&v| [p(v)[u], p(v)[w]]), &[] as &[u32], &mut tri_out);
-                    if tri_out.len() == 3 * (n - 2) {
+                    let q: Vec<[f64; 2]> = f.iter().map(|&v| [p(v)[u], p(v)[w]]).collect();
+                    ear.earcut(q.iter().copied(), &[] as &[u32], &mut tri_out);
+                    // Earcut winds all its triangles one way; turn them to the polygon's way as
+                    // a set, and accept them only if they tile the polygon (their signed areas
+                    // add up to its own). Otherwise, for degenerate slivers, fall back to the
+                    // fan, whose signed area is the polygon's for any planar polygon.
+                    let area2 = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+                    let poly: f64 = (1..n - 1).map(|k| area2(q[0], q[k], q[k + 1])).sum();
+                    let (mut sum, mut abs) = (0.0, 0.0);
+                    for t in tri_out.chunks_exact(3) {
+                        let a = area2(q[t[0] as usize], q[t[1] as usize], q[t[2] as usize]);
+                        sum += a;
+                        abs += a.abs();
+                    }
+                    let flip = sum * poly < 0.0;
+                    let tiles = tri_out.len() == 3 * (n - 2) && (sum.abs() - poly.abs()).abs() <= 1e-9 * abs && abs <= sum.abs() * (1.0 + 1e-9);
+                    if tiles {
                         for t in tri_out.chunks_exact(3) {
                             let t = [f[t[0] as usize], f[t[1] as usize], f[t[2] as usize]];
-                            let tn = cross(sub(p(t[1]), p(t[0])), sub(p(t[2]), p(t[0])));
-                            if dot(tn, nn) >= 0.0 {
-                                emit(t);
-                            } else {
-                                emit([t[0], t[2], t[1]]);
-                            }
+                            emit(if flip { [t[0], t[2], t[1]] } else { t });
                         }
                     } else {
                         for k in 1..n - 1 {

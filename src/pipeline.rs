@@ -204,7 +204,10 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
         }
         cutoff = Some(r_cut);
     }
-    let (scan, voids) = fill_voids(&scan, opts.voids)?;
+    let (scan, voids) = fill_voids(&scan, opts.voids).map_err(|e| match e {
+        VoidError::Scan(s) => ReconstructError::Scan(s),
+        other => ReconstructError::Voids(other),
+    })?;
     let placement = scan.placement()?;
     let topology = Topology::new(placement.grid, opts.kind)?;
     let frame = CylFrame::new(&placement);
