@@ -245,6 +245,15 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     pb.set_message("assembling the solid");
     let rec = reconstruct(&job.scan, &job.opts).map_err(|e| format!("{}: {e}", job.source))?;
     pb.inc(1);
+    if rec.beyond_cutoff > 0 {
+        pb.suspend(|| {
+            eprintln!(
+                "warning: {} samples lie at or beyond the cut-off radius {} and were treated as voids",
+                rec.beyond_cutoff,
+                rec.cutoff.unwrap_or_default()
+            )
+        });
+    }
     pb.set_message("writing the mesh");
     let wopts = WriteOptions { encoding: job.encoding };
     if format == MeshFormat::Stl {

@@ -69,6 +69,8 @@ pub struct Reconstruction {
     pub mode: Mode,
     /// Scene-mode cut-off radius used.
     pub cutoff: Option<f64>,
+    /// Scene mode: valid samples at or beyond the cut-off, treated as voids.
+    pub beyond_cutoff: usize,
     inner: Vec<f64>,
     outer: Vec<f64>,
 }
@@ -102,6 +104,7 @@ impl Reconstruction {
             theta_step_deg: self.placement.theta_step_deg,
             z_step: self.placement.z_step,
             cutoff: self.cutoff,
+            beyond_cutoff: self.beyond_cutoff,
             vertices: r.vertices,
             faces: r.faces,
             triangles: r.triangles,
@@ -142,6 +145,8 @@ pub struct Summary {
     pub z_step: f64,
     /// Scene cut-off radius.
     pub cutoff: Option<f64>,
+    /// Valid samples at or beyond the cut-off (scene mode), treated as voids.
+    pub beyond_cutoff: usize,
     /// Vertices of the boundary mesh.
     pub vertices: usize,
     /// Faces (polygons).
@@ -182,6 +187,7 @@ pub struct Summary {
 pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruction, ReconstructError> {
     let mut scan = scan.clone();
     let mut cutoff = None;
+    let mut beyond_cutoff = 0;
     if opts.mode == Mode::Scene {
         let given = scan.meta.cutoff;
         let max_r = scan
@@ -200,6 +206,7 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
         for k in 0..scan.radii().len() {
             if scan.status()[k] != SampleStatus::Void && scan.radii()[k] >= r_cut {
                 scan.mark_void(k);
+                beyond_cutoff += 1;
             }
         }
         cutoff = Some(r_cut);
@@ -224,5 +231,5 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     if !report.is_solid() {
         return Err(ReconstructError::Invalid(Box::new(report)));
     }
-    Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, inner, outer })
+    Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, beyond_cutoff, inner, outer })
 }
