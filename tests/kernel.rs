@@ -197,13 +197,13 @@ fn element_volumes_sum_to_solid_volume() {
 /// corner as the solid does.
 fn element_volume(p: &[[f64; 3]], e: &[u32]) -> f64 {
     let faces: Vec<Vec<u32>> = if e.len() == 6 {
-        // wedge: base (0,1,2) normal outward (away from 3,4,5).
+        // wedge: (0,1,2) = (axis, a, b) counter-clockwise from +z, (3,4,5) = (axis, d, c) above.
         vec![
-            vec![e[0], e[1], e[2]],
-            vec![e[3], e[5], e[4]],
-            vec![e[0], e[3], e[4], e[1]],
-            vec![e[2], e[1], e[4], e[5]],
-            vec![e[2], e[5], e[3], e[0]],
+            vec![e[0], e[2], e[1]],
+            vec![e[3], e[4], e[5]],
+            vec![e[0], e[1], e[4], e[3]],
+            vec![e[1], e[2], e[5], e[4]],
+            vec![e[2], e[0], e[3], e[5]],
         ]
     } else {
         // hexahedron: base (0,1,2,3) normal toward (4..7).

@@ -223,12 +223,26 @@ impl Scan {
     pub fn mark_void(&mut self, k: usize) {
         self.status[k] = SampleStatus::Void;
     }
-    pub(crate) fn parts_mut(&mut self) -> (&mut Vec<f64>, &mut Vec<SampleStatus>, &mut Option<Vec<[u8; 3]>>) {
-        (&mut self.radii, &mut self.status, &mut self.rgb)
+    /// Radii and mask together, for stages that fill or replace samples.
+    pub(crate) fn samples_mut(&mut self) -> (&mut [f64], &mut [SampleStatus]) {
+        (&mut self.radii, &mut self.status)
     }
-    pub(crate) fn set_shape(&mut self, rows: usize, cols: usize) {
-        self.rows = rows;
-        self.cols = cols;
+    /// The sub-scan without `b` rows at the bottom, `t` at the top, `l` columns at the start
+    /// and `r` at the end (metadata copied unchanged).
+    pub(crate) fn cropped(&self, b: usize, t: usize, l: usize, r: usize) -> Scan {
+        let (rows, cols) = (self.rows, self.cols);
+        fn crop<T: Copy>(src: &[T], rows: usize, cols: usize, (b, t, l, r): (usize, usize, usize, usize)) -> Vec<T> {
+            (b..rows - t).flat_map(|i| src[i * cols + l..i * cols + cols - r].iter().copied()).collect()
+        }
+        let k = (b, t, l, r);
+        Scan {
+            rows: rows - b - t,
+            cols: cols - l - r,
+            radii: crop(&self.radii, rows, cols, k),
+            status: crop(&self.status, rows, cols, k),
+            rgb: self.rgb.as_ref().map(|c| crop(c, rows, cols, k)),
+            meta: self.meta.clone(),
+        }
     }
 
     /// Resolves the placement: checks the metadata and decides the closure.

@@ -97,16 +97,7 @@ pub fn fill_voids(scan: &Scan, policy: VoidPolicy) -> Result<(Scan, VoidStats), 
     let (bottom, top) = trim_counts(rows, row_empty);
     let (left, right) = if placement.grid.closure() == Closure::Sector { trim_counts(cols, col_empty) } else { (0, 0) };
     let (nr, nc) = (rows - bottom - top, cols - left - right);
-    let mut out = scan.clone();
-    {
-        let (radii, status, rgb) = out.parts_mut();
-        *radii = crop(scan.radii(), rows, cols, (bottom, top, left, right));
-        *status = crop(scan.status(), rows, cols, (bottom, top, left, right));
-        if let Some(c) = scan.rgb() {
-            *rgb = Some(crop(c, rows, cols, (bottom, top, left, right)));
-        }
-    }
-    out.set_shape(nr, nc);
+    let mut out = scan.cropped(bottom, top, left, right);
     out.meta.z0 += bottom as f64 * placement.z_step;
     if placement.grid.closure() == Closure::Sector {
         out.meta.theta0_deg += left as f64 * placement.theta_step_deg;
@@ -127,7 +118,7 @@ pub fn fill_voids(scan: &Scan, policy: VoidPolicy) -> Result<(Scan, VoidStats), 
         }
         VoidPolicy::Error => {}
         VoidPolicy::Constant(r) => {
-            let (radii, status, _) = out.parts_mut();
+            let (radii, status) = out.samples_mut();
             for (x, s) in radii.iter_mut().zip(status.iter_mut()) {
                 if *s == SampleStatus::Void {
                     *x = r;
@@ -136,7 +127,7 @@ pub fn fill_voids(scan: &Scan, policy: VoidPolicy) -> Result<(Scan, VoidStats), 
             }
         }
         VoidPolicy::Interpolate => {
-            let (radii, status, _) = out.parts_mut();
+            let (radii, status) = out.samples_mut();
             interpolate(radii, status, nr, nc, full_turn);
         }
     }
@@ -161,11 +152,6 @@ fn trim_counts(n: usize, empty: impl Fn(usize) -> bool) -> (usize, usize) {
     // Only lines [n-high-?..] hold data: keep the data plus a neighbour.
     let first = low.min(n - 2);
     (first, n - first - 2)
-}
-
-/// The sub-matrix without `b`ottom/`t`op rows and `l`eft/`r`ight columns.
-fn crop<T: Copy>(src: &[T], rows: usize, cols: usize, (b, t, l, r): (usize, usize, usize, usize)) -> Vec<T> {
-    (b..rows - t).flat_map(|i| src[i * cols + l..i * cols + cols - r].iter().copied()).collect()
 }
 
 /// Linear estimate at each position of a 1-D line from its known samples, with the gap length

@@ -78,9 +78,11 @@ pub fn elements(topo: &Topology, frame: &CylFrame, iv: &Intervals<'_>) -> Elemen
             for c in g.cell_iter() {
                 let [a, b, cc, d] = g.cell_corners(c).map(|v| v.0);
                 let (o0, o1) = (n + a / cols, n + d / cols);
-                // VTK wedge: base triangle (0,1,2) whose right-hand normal points away from
-                // the opposite triangle (3,4,5); here the base is row i, seen clockwise from +z.
-                conn.extend([o0, b, a, o1, cc, d]);
+                // VTK wedge: triangle (0,1,2) then (3,4,5) above it, (0,1,2) counter-clockwise
+                // seen from +z. (VTK's class docs say the base normal points away from the top;
+                // vtkMeshQuality gives negative volumes for that order, so the verifier checks
+                // this one with VTK itself.)
+                conn.extend([o0, a, b, o1, d, cc]);
             }
         }
         Inner::Radii(inner) => {

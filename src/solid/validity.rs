@@ -251,9 +251,8 @@ pub fn analyze(mesh: &PolyMesh) -> MeshReport {
     let mut pinched = 0usize;
     if condition >= Condition::Oriented {
         let mut dsu = Dsu::new(corners);
-        for h in 0..corners {
-            let incoming = prev_in_face[h] as usize;
-            let t = twin[incoming];
+        for (h, &incoming) in prev_in_face.iter().enumerate() {
+            let t = twin[incoming as usize];
             if t != u32::MAX {
                 dsu.union(h as u32, t);
             }
