@@ -52,6 +52,9 @@ enum MeshArg {
     Quad,
     Tri,
     TriAlt,
+    Hex,
+    Trapezoid,
+    Rhombus,
 }
 #[derive(Clone, Copy, ValueEnum)]
 enum CapArg {
@@ -221,6 +224,9 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
             MeshArg::Quad => MeshKind::Quad,
             MeshArg::Tri => MeshKind::Tri,
             MeshArg::TriAlt => MeshKind::TriAlt,
+            MeshArg::Hex => MeshKind::Hex,
+            MeshArg::Trapezoid => MeshKind::Trapezoid,
+            MeshArg::Rhombus => MeshKind::Rhombus,
         },
         voids,
         cap,
@@ -259,7 +265,7 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     if format == MeshFormat::Stl {
         write_mesh(job.output, &rec.mesh.triangulated(), format, &wopts).map_err(|e| e.to_string())?;
     } else {
-        write_mesh(job.output, &rec.mesh, format, &wopts).map_err(|e| e.to_string())?;
+        write_mesh(job.output, &rec.mesh.compacted(), format, &wopts).map_err(|e| e.to_string())?;
     }
     pb.inc(1);
     if let Some(path) = job.elements {

@@ -16,6 +16,9 @@ pub enum FaceTag {
     Cap,
     /// A planar face in a column half-plane (sector side wall).
     Wall,
+    /// A sheet polygon (a hexagon) enclosing the sample vertex it carries: triangulation fans
+    /// it around that vertex (its measured centre) instead of from its first vertex.
+    Centred(u32),
     /// A face read from a file: nothing is known about it.
     Unknown,
 }
@@ -132,6 +135,12 @@ impl PolyMesh {
                 faces.push(&t);
                 tags.push(tag);
             };
+            if let FaceTag::Centred(c) = tag {
+                for k in 0..f.len() {
+                    emit([c, f[k], f[(k + 1) % f.len()]]);
+                }
+                continue;
+            }
             match f.len() {
                 0..=2 => {}
                 3 => emit([f[0], f[1], f[2]]),
@@ -191,6 +200,64 @@ impl PolyMesh {
                 }
             }
         }
-        PolyMesh { positions: self.positions.clone(), colors: self.colors.clone(), faces, tags }
+        let mut out = PolyMesh { positions: self.positions.clone(), colors: self.colors.clone(), faces, tags };
+        out.compact(false);
+        out
+    }
+
+    /// True when some face is fanned around a centre vertex in triangulated output, so the
+    /// triangles differ from the polygons' fan convention.
+    pub fn has_centred_faces(&self) -> bool {
+        self.tags.iter().any(|t| matches!(t, FaceTag::Centred(_)))
+    }
+
+    /// The mesh without vertices that no face uses (for polygon files, where a hexagon's
+    /// centre sample is not a vertex). Order is kept.
+    pub fn compacted(&self) -> PolyMesh {
+        let mut m = self.clone();
+        m.compact(false);
+        m
+    }
+
+    /// Drops unused vertices in place, keeping their order; `keep_centres` keeps the centres
+    /// of centred faces (needed until the mesh is triangulated). Centres that are dropped turn
+    /// their faces into plain sheet faces.
+    pub fn compact(&mut self, keep_centres: bool) {
+        let nv = self.positions.len();
+        let mut used = vec![false; nv];
+        for f in self.faces.iter() {
+            for &v in f {
+                used[v as usize] = true;
+            }
+        }
+        if keep_centres {
+            for t in &self.tags {
+                if let FaceTag::Centred(c) = t {
+                    used[*c as usize] = true;
+                }
+            }
+        }
+        if used.iter().all(|&u| u) {
+            return;
+        }
+        let mut map = vec![u32::MAX; nv];
+        let mut next = 0u32;
+        for (k, &u) in used.iter().enumerate() {
+            if u {
+                map[k] = next;
+                next += 1;
+            }
+        }
+        self.faces.remap(&map);
+        for t in &mut self.tags {
+            if let FaceTag::Centred(c) = *t {
+                *t = if used[c as usize] { FaceTag::Centred(map[c as usize]) } else { FaceTag::Sheet };
+            }
+        }
+        let keep = |k: &usize| used[*k];
+        self.positions = (0..nv).filter(keep).map(|k| self.positions[k]).collect();
+        if let Some(c) = &self.colors {
+            self.colors = Some((0..nv).filter(keep).map(|k| c[k]).collect());
+        }
     }
 }

@@ -45,6 +45,14 @@ pub enum ReconstructError {
     /// The assembly failed (an internal error).
     #[error(transparent)]
     Assembly(#[from] AssemblyError),
+    /// Faces of a kind that skips samples fold over on this scan.
+    #[error("the {kind} faces fold over on this scan (signed volume {volume} in their fan convention): radii jump by orders of magnitude within single faces; use --mesh quad, tri or rhombus, or remove the spikes first")]
+    Folded {
+        /// Kind name.
+        kind: &'static str,
+        /// Signed volume found.
+        volume: f64,
+    },
     /// The assembled mesh is not a valid solid (an internal error: it should never happen).
     #[error("internal error: the assembled mesh is not a valid solid ({0:?})")]
     Invalid(Box<MeshReport>),
@@ -59,7 +67,9 @@ pub struct Reconstruction {
     pub placement: Placement,
     /// The face listing of the sheet.
     pub topology: Topology,
-    /// The boundary of the solid (polygons).
+    /// The boundary of the solid (polygons). Vertex `k < rows·cols` is sample `k`; hexagon
+    /// centres are kept (unused by faces) for triangulation — write [`PolyMesh::compacted`]
+    /// to polygon files.
     pub mesh: PolyMesh,
     /// Validity and measures of `mesh`.
     pub report: MeshReport,
@@ -71,6 +81,9 @@ pub struct Reconstruction {
     pub cutoff: Option<f64>,
     /// Scene mode: valid samples at or beyond the cut-off, treated as voids.
     pub beyond_cutoff: usize,
+    /// Triangle count and volume of [`PolyMesh::triangulated`] (differ from the polygons'
+    /// only when hexagons fan around their centres).
+    pub triangulated: (usize, f64),
     inner: Vec<f64>,
     outer: Vec<f64>,
 }
@@ -107,7 +120,8 @@ impl Reconstruction {
             beyond_cutoff: self.beyond_cutoff,
             vertices: r.vertices,
             faces: r.faces,
-            triangles: r.triangles,
+            triangles: self.triangulated.0,
+            triangulated_volume: self.triangulated.1,
             faces_by_sides: r.faces_by_sides.iter().map(|&(s, c)| (s.to_string(), c)).collect(),
             volume: r.volume,
             area: r.area,
@@ -151,8 +165,11 @@ pub struct Summary {
     pub vertices: usize,
     /// Faces (polygons).
     pub faces: usize,
-    /// Triangles after triangulation.
+    /// Triangles of the triangulated (STL) mesh.
     pub triangles: usize,
+    /// Volume of the triangulated (STL) mesh; equals `volume` unless hexagons fan around
+    /// their centre samples there.
+    pub triangulated_volume: f64,
     /// Polygon size → count.
     pub faces_by_sides: std::collections::BTreeMap<String, usize>,
     /// Signed volume.
@@ -181,6 +198,21 @@ pub struct Summary {
     pub trimmed_rows: usize,
     /// All-void sector columns trimmed.
     pub trimmed_cols: usize,
+}
+
+/// Every representation written must be a valid solid. Faces that skip a sample (hexagons
+/// as polygons, trapezoids) can fold over when radii jump by orders of magnitude inside one
+/// face: that is a property of the input for that kind, reported as such; any other defect
+/// is an internal error.
+fn gate(r: &MeshReport, kind: MeshKind) -> Result<(), ReconstructError> {
+    if r.is_solid() {
+        return Ok(());
+    }
+    let skips_samples = matches!(kind, MeshKind::Hex | MeshKind::Trapezoid);
+    if skips_samples && r.condition == crate::solid::validity::Condition::VertexManifold {
+        return Err(ReconstructError::Folded { kind: kind.name(), volume: r.volume });
+    }
+    Err(ReconstructError::Invalid(Box::new(r.clone())))
 }
 
 /// Reconstructs the solid of a scan.
@@ -216,6 +248,10 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
         other => ReconstructError::Voids(other),
     })?;
     let placement = scan.placement()?;
+    let span = opts.kind.span_steps(placement.grid.sampling()) * placement.theta_step_deg;
+    if span >= 180.0 {
+        return Err(ScanError::WideCell { step_deg: placement.theta_step_deg, cell_span_deg: span }.into());
+    }
     let topology = Topology::new(placement.grid, opts.kind)?;
     let frame = CylFrame::new(&placement);
     let (inner, outer) = match (opts.mode, cutoff) {
@@ -228,8 +264,15 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     };
     let mesh = assemble(&topology, &frame, &iv, scan.rgb(), &SolidOptions { cap: opts.cap })?;
     let report = analyze(&mesh);
-    if !report.is_solid() {
-        return Err(ReconstructError::Invalid(Box::new(report)));
-    }
-    Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, beyond_cutoff, inner, outer })
+    gate(&report, opts.kind)?;
+    // Hexagons fan around their centre samples when triangulated, which is another surface
+    // than the polygons' fan convention: measure it too, and check it.
+    let triangulated = if mesh.has_centred_faces() {
+        let t = analyze(&mesh.triangulated());
+        gate(&t, opts.kind)?;
+        (t.faces, t.volume)
+    } else {
+        (report.triangles, report.volume)
+    };
+    Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, beyond_cutoff, triangulated, inner, outer })
 }

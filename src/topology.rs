@@ -34,6 +34,16 @@ pub enum MeshKind {
     /// Two triangles per cell, the diagonal alternating in a checkerboard on `i + j`
     /// (on a full turn with an odd column count the two seam cells share a parity).
     TriAlt,
+    /// Hexagons: the six `tri` triangles around every third sample merged into one face
+    /// (Doi & Sato's Fig. 3 on interlaced rows; a brick layout on sequential rows). The centre
+    /// sample is not a vertex of its hexagon; triangulated output fans the hexagon around it.
+    /// Triangles remain where no whole hexagon fits (border rows, a seam whose column count is
+    /// not a multiple of 3).
+    Hex,
+    /// Each hexagon as two trapezoids split along the row through its centre.
+    Trapezoid,
+    /// Each hexagon as three rhombi sharing its centre sample (two `tri` triangles each).
+    Rhombus,
 }
 
 impl MeshKind {
@@ -43,6 +53,23 @@ impl MeshKind {
             MeshKind::Quad => "quad",
             MeshKind::Tri => "tri",
             MeshKind::TriAlt => "tri-alt",
+            MeshKind::Hex => "hex",
+            MeshKind::Trapezoid => "trapezoid",
+            MeshKind::Rhombus => "rhombus",
+        }
+    }
+    /// True for the kinds built by merging the triangular lattice around centre samples.
+    pub fn is_hex_family(self) -> bool {
+        matches!(self, MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Rhombus)
+    }
+    /// Widest angular extent of one face, in angle steps: 1 for quads and triangles (1.5 on
+    /// interlaced rows, whose cells are skewed), 2 for the hexagon family. Faces must span
+    /// less than 180° to stay inside a convex wedge.
+    pub fn span_steps(self, sampling: Sampling) -> f64 {
+        match (self.is_hex_family(), sampling) {
+            (true, _) => 2.0,
+            (false, Sampling::Sequential) => 1.0,
+            (false, Sampling::Interlaced) => 1.5,
         }
     }
 }
@@ -65,6 +92,14 @@ pub struct BoundaryEdge {
     pub to: VertexId,
     /// The grid line it lies on.
     pub line: BoundaryLine,
+}
+
+/// A hexagon centre with its ring (counter-clockwise from the right-hand neighbour in its
+/// row) and the six lattice triangles it replaces.
+struct HexCentre {
+    centre: u32,
+    ring: [u32; 6],
+    triangles: [u32; 6],
 }
 
 /// A face listing generator for one grid and one mesh kind.
@@ -98,16 +133,29 @@ impl Topology {
     }
     /// Number of sheet faces: `cells` quads or `2 * cells` triangles, where
     /// `cells = (rows-1) * cols` on a full turn and `(rows-1) * (cols-1)` on a sector.
+    ///
+    /// For the hexagon family the count follows from the centres chosen (see
+    /// [`Topology::hex_centres`]): `2·cells − 6h` triangles plus `h` hexagons, `2h` trapezoids
+    /// or `3h` rhombi for `h` centres.
     pub fn face_count(&self) -> usize {
         match self.kind {
             MeshKind::Quad => self.grid.cells(),
             MeshKind::Tri | MeshKind::TriAlt => 2 * self.grid.cells(),
+            k => {
+                let h = self.hex_centres().len();
+                let per = match k {
+                    MeshKind::Hex => 1,
+                    MeshKind::Trapezoid => 2,
+                    _ => 3,
+                };
+                2 * self.grid.cells() - 6 * h + per * h
+            }
         }
     }
     /// Emits the faces of one cell, counter-clockwise seen from outside. A quad's first
     /// vertex starts its fan-triangulation diagonal, which fixes the volume convention.
     #[inline]
-    pub fn cell_faces(&self, c: CellIdx, mut sink: impl FnMut(&[u32])) {
+    fn cell_faces(&self, c: CellIdx, mut sink: impl FnMut(&[u32])) {
         let [a, b, cc, d] = self.grid.cell_corners(c).map(|v| v.0);
         // Interlaced even rows: row i+1 is shifted forward, so b–d is the short diagonal.
         let short_bd = self.grid.sampling() == Sampling::Interlaced && c.i % 2 == 0;
@@ -115,27 +163,159 @@ impl Topology {
         match self.kind {
             MeshKind::Quad if short_bd => sink(&[b, cc, d, a]),
             MeshKind::Quad => sink(&[a, b, cc, d]),
-            MeshKind::Tri | MeshKind::TriAlt if short_bd || alt_bd => {
+            // The hexagon family's lattice is the `tri` listing.
+            MeshKind::Tri | MeshKind::TriAlt | MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Rhombus if short_bd || alt_bd => {
                 sink(&[a, b, d]);
                 sink(&[b, cc, d]);
             }
-            MeshKind::Tri | MeshKind::TriAlt => {
+            MeshKind::Tri | MeshKind::TriAlt | MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Rhombus => {
                 sink(&[a, b, cc]);
                 sink(&[a, cc, d]);
             }
         }
     }
-    /// Emits every sheet face, cell by cell in row-major order.
-    pub fn for_each_face(&self, mut sink: impl FnMut(CellIdx, &[u32])) {
-        for c in self.grid.cell_iter() {
-            self.cell_faces(c, |f| sink(c, f));
+    /// Emits every sheet face with, for hexagons, the centre sample they enclose (which a
+    /// triangulation fans around). Quads and triangles come cell by cell in row-major order;
+    /// the hexagon family in the order of the lattice triangles they replace.
+    pub fn for_each_face(&self, mut sink: impl FnMut(&[u32], Option<u32>)) {
+        if !self.kind.is_hex_family() {
+            for c in self.grid.cell_iter() {
+                self.cell_faces(c, |f| sink(f, None));
+            }
+            return;
+        }
+        let tris = self.lattice_triangles();
+        let centres = self.hex_centres_of(&tris);
+        // Which centre (if any) took each lattice triangle.
+        let mut owner = vec![u32::MAX; tris.len()];
+        for (k, c) in centres.iter().enumerate() {
+            for &t in &c.triangles {
+                owner[t as usize] = k as u32;
+            }
+        }
+        let mut emitted = vec![false; centres.len()];
+        for (t, tri) in tris.iter().enumerate() {
+            let k = owner[t];
+            if k == u32::MAX {
+                sink(tri, None);
+                continue;
+            }
+            if std::mem::replace(&mut emitted[k as usize], true) {
+                continue;
+            }
+            let c = &centres[k as usize];
+            let [v0, v1, v2, v3, v4, v5] = c.ring;
+            let g = c.centre;
+            match self.kind {
+                MeshKind::Hex => sink(&c.ring, Some(g)),
+                MeshKind::Trapezoid => {
+                    sink(&[v0, v1, v2, v3], None);
+                    sink(&[v3, v4, v5, v0], None);
+                }
+                _ => {
+                    sink(&[g, v0, v1, v2], None);
+                    sink(&[g, v2, v3, v4], None);
+                    sink(&[g, v4, v5, v0], None);
+                }
+            }
         }
     }
+
+    /// The triangular lattice under the hexagon family: the `tri` listing (fixed diagonal on
+    /// sequential rows, short diagonal on interlaced rows; every interior sample has six).
+    fn lattice_triangles(&self) -> Vec<[u32; 3]> {
+        let lattice = Topology { grid: self.grid, kind: MeshKind::Tri };
+        let mut tris = Vec::with_capacity(2 * self.grid.cells());
+        for c in self.grid.cell_iter() {
+            lattice.cell_faces(c, |f| tris.push([f[0], f[1], f[2]]));
+        }
+        tris
+    }
+
+    /// The samples chosen as hexagon centres, in row-major order.
+    ///
+    /// A sample is a centre when its lattice colour is 0 (a proper 3-colouring of the
+    /// triangular lattice, so no two are neighbours), all six of its lattice triangles exist
+    /// (it is not on the border), and none of them is taken by an earlier centre (which only
+    /// happens across the seam of a full turn whose column count is not a multiple of 3).
+    pub fn hex_centres(&self) -> Vec<u32> {
+        self.hex_centres_of(&self.lattice_triangles()).into_iter().map(|c| c.centre).collect()
+    }
+
+    fn hex_centres_of(&self, tris: &[[u32; 3]]) -> Vec<HexCentre> {
+        let g = &self.grid;
+        let n = g.samples();
+        let mut count = vec![0u8; n];
+        let mut inc = vec![[u32::MAX; 6]; n];
+        for (t, tri) in tris.iter().enumerate() {
+            for &v in tri {
+                let c = &mut count[v as usize];
+                if (*c as usize) < 6 {
+                    inc[v as usize][*c as usize] = t as u32;
+                }
+                *c = c.saturating_add(1);
+            }
+        }
+        let mut taken = vec![false; tris.len()];
+        let mut out = Vec::new();
+        for v in 0..n as u32 {
+            if count[v as usize] != 6 || self.lattice_colour(v) != 0 {
+                continue;
+            }
+            let ts = inc[v as usize];
+            if ts.iter().any(|&t| taken[t as usize]) {
+                continue;
+            }
+            // The ring: each triangle (v, x, y) counter-clockwise gives the ring edge x → y.
+            let mut next = [(u32::MAX, u32::MAX); 6];
+            for (k, &t) in ts.iter().enumerate() {
+                let tri = tris[t as usize];
+                let p = tri.iter().position(|&x| x == v).unwrap_or(0);
+                next[k] = (tri[(p + 1) % 3], tri[(p + 2) % 3]);
+            }
+            let (i, j) = g.sample_of(VertexId(v));
+            let right = g.vertex(i, (j + 1) % g.cols()).0;
+            let mut ring = [0u32; 6];
+            let mut cur = right;
+            let mut ok = true;
+            for slot in ring.iter_mut() {
+                *slot = cur;
+                match next.iter().find(|(x, _)| *x == cur) {
+                    Some(&(_, y)) => cur = y,
+                    None => {
+                        ok = false;
+                        break;
+                    }
+                }
+            }
+            if !ok || cur != right {
+                continue;
+            }
+            for &t in &ts {
+                taken[t as usize] = true;
+            }
+            out.push(HexCentre { centre: v, ring, triangles: ts });
+        }
+        out
+    }
+
+    /// A proper 3-colouring of the lattice: `(i + j) mod 3` on sequential rows (neighbours
+    /// differ by (0,±1), (±1,0), ±(1,1)); on interlaced rows the same in axial coordinates
+    /// `(j − ⌊i/2⌋ − i) mod 3`.
+    fn lattice_colour(&self, v: u32) -> u32 {
+        let (i, j) = self.grid.sample_of(VertexId(v));
+        let c = match self.grid.sampling() {
+            Sampling::Sequential => (i + j) as i64,
+            Sampling::Interlaced => j as i64 - (i / 2) as i64 - i as i64,
+        };
+        c.rem_euclid(3) as u32
+    }
+
     /// The whole listing.
     pub fn faces(&self) -> PolyList {
         let sides = if self.kind == MeshKind::Quad { 4 } else { 3 };
-        let mut out = PolyList::with_capacity(self.face_count(), sides);
-        self.for_each_face(|_, f| out.push(f));
+        let mut out = PolyList::with_capacity(2 * self.grid.cells(), sides);
+        self.for_each_face(|f, _| out.push(f));
         out
     }
     /// Boundary half-edges of the sheet, each in the direction its face uses: the bottom row

@@ -8,6 +8,7 @@ use orgmesh::synth;
 use orgmesh::*;
 
 const KINDS: [MeshKind; 3] = [MeshKind::Quad, MeshKind::Tri, MeshKind::TriAlt];
+const ALL_KINDS: [MeshKind; 6] = [MeshKind::Quad, MeshKind::Tri, MeshKind::TriAlt, MeshKind::Hex, MeshKind::Trapezoid, MeshKind::Rhombus];
 const CAPS: [CapStyle; 2] = [CapStyle::Polygon, CapStyle::Fan];
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -28,10 +29,15 @@ fn revolution_volumes_are_exact_polyhedral_frusta() {
     for sector in [None, Some(100.0), Some(250.0)] {
         let scan = synth::sample(rows, cols, z0, z1, sector, |_, z| profile(z));
         let exact_obj = synth::revolution_volume(rows, cols, z0, z1, sector, profile);
-        for kind in KINDS {
+        // Every kind whose triangles are lattice triangles is exact: quads and triangles by
+        // their polygons, rhombi (two lattice triangles each), hexagons once fanned around their
+        // centres. Trapezoids skip the centre sample, so they are another polyhedron.
+        for kind in ALL_KINDS.into_iter().filter(|&k| k != MeshKind::Trapezoid) {
+            // Measured volume of the exact representation.
+            let exact_of = |rec: &Reconstruction| if kind == MeshKind::Hex { rec.triangulated.1 } else { rec.report.volume };
             for cap in CAPS {
                 let rec = reconstruct(&scan, &opts(Mode::Object, kind, cap)).unwrap();
-                assert!(rel(rec.report.volume, exact_obj) < 1e-9, "object {sector:?} {kind:?} {cap:?}: {} vs {exact_obj}", rec.report.volume);
+                assert!(rel(exact_of(&rec), exact_obj) < 1e-9, "object {sector:?} {kind:?} {cap:?}: {} vs {exact_obj}", rec.report.volume);
                 assert_eq!(rec.report.condition, Condition::Solid);
                 assert_eq!(rec.report.euler, 2);
                 // Scene mode: the cut-off prism minus the object.
@@ -39,7 +45,7 @@ fn revolution_volumes_are_exact_polyhedral_frusta() {
                 s2.meta.cutoff = Some(40.0);
                 let rec = reconstruct(&s2, &opts(Mode::Scene, kind, cap)).unwrap();
                 let prism = synth::revolution_volume(rows, cols, z0, z1, sector, |_| 40.0);
-                assert!(rel(rec.report.volume, prism - exact_obj) < 1e-9, "scene {sector:?} {kind:?} {cap:?}");
+                assert!(rel(exact_of(&rec), prism - exact_obj) < 1e-9, "scene {sector:?} {kind:?} {cap:?}");
                 assert_eq!(rec.report.condition, Condition::Solid);
                 let want_euler = if sector.is_none() { 0 } else { 2 };
                 assert_eq!(rec.report.euler, want_euler, "scene {sector:?}");
@@ -126,7 +132,7 @@ fn face_counts_follow_closed_formulas() {
 fn face_listing_does_not_depend_on_radii() {
     let a = synth::sample(9, 12, 0.0, 8.0, None, |t, z| 3.0 + t.sin() + z);
     let b = synth::sample(9, 12, 0.0, 8.0, None, |t, z| 50.0 + 40.0 * (7.0 * t + z).cos());
-    for kind in KINDS {
+    for kind in ALL_KINDS {
         for mode in [Mode::Object, Mode::Scene] {
             for cap in CAPS {
                 let ra = reconstruct(&a, &opts(mode, kind, cap)).unwrap();
@@ -143,7 +149,7 @@ fn boundary_matches_edges_used_once() {
     for sector in [None, Some(120.0)] {
         let scan = synth::sample(6, 7, 0.0, 5.0, sector, |_, _| 1.0);
         let grid = scan.placement().unwrap().grid;
-        for kind in KINDS {
+        for kind in ALL_KINDS {
             let topo = Topology::new(grid, kind).unwrap();
             let mut count = std::collections::HashMap::new();
             for f in topo.faces().iter() {

@@ -42,7 +42,7 @@ fn case() -> impl Strategy<Value = Case> {
             prop_oneof![Just(None), (5.0f64..350.0).prop_map(Some)],
             any::<bool>(),
             prop_oneof![Just(Mode::Object), Just(Mode::Scene)],
-            prop_oneof![Just(MeshKind::Quad), Just(MeshKind::Tri), Just(MeshKind::TriAlt)],
+            prop_oneof![Just(MeshKind::Quad), Just(MeshKind::Tri), Just(MeshKind::TriAlt), Just(MeshKind::Hex), Just(MeshKind::Trapezoid), Just(MeshKind::Rhombus)],
             prop_oneof![Just(CapStyle::Polygon), Just(CapStyle::Fan)],
         )
             .prop_map(|(rows, cols, mut samples, sector, interlaced, mode, kind, cap)| {
@@ -54,7 +54,14 @@ fn case() -> impl Strategy<Value = Case> {
                 } else {
                     cols
                 };
-                let max_step = if interlaced { 110.0 } else { 170.0 };
+                // Hexagon-family faces span two steps.
+                let max_step = if matches!(kind, MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Rhombus) { 85.0 } else if interlaced { 110.0 } else { 170.0 };
+                let cols = if kind != MeshKind::Quad && kind != MeshKind::Tri && kind != MeshKind::TriAlt && sector.is_none() && cols < 5 {
+                    samples.extend(samples[..rows * (5 - cols)].to_vec());
+                    5
+                } else {
+                    cols
+                };
                 let sector = sector.map(|s: f64| s.min(max_step * (cols - 1) as f64));
                 Case {
                 rows,
@@ -68,6 +75,8 @@ fn case() -> impl Strategy<Value = Case> {
             }})
     })
 }
+
+static FOLDED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
 proptest! {
     // A fixed seed keeps CI reproducible; PROPTEST_CASES / PROPTEST_RNG_SEED explore further.
@@ -103,12 +112,23 @@ proptest! {
                 let want = if full && c.mode == Mode::Scene { 0 } else { 2 };
                 prop_assert_eq!(r.euler, want);
                 prop_assert_eq!(rec.scan.count(SampleStatus::Void), 0);
-                // Triangulated output stays a valid solid with the same volume.
+                // Triangulated output stays a valid solid, with the same volume unless hexagons
+                // fan around their centres there (then it is the reported triangulated volume).
                 let t = analyze(&rec.mesh.triangulated());
                 prop_assert_eq!(t.condition, Condition::Solid);
-                prop_assert!((t.volume - r.volume).abs() <= 1e-9 * r.volume.abs());
+                let want = if rec.mesh.has_centred_faces() { rec.triangulated.1 } else { r.volume };
+                prop_assert!((t.volume - want).abs() <= 1e-9 * want.abs());
+                // Polygon files hold the compacted mesh: same solid, no unused vertex.
+                let c = analyze(&rec.mesh.compacted());
+                prop_assert_eq!((c.condition, c.unused_vertices), (Condition::Solid, 0));
             }
             Err(ReconstructError::Scan(ScanError::AllVoid { .. })) => prop_assert!(all_void),
+            // Only kinds whose faces skip samples may fold, and only on wild radii.
+            Err(ReconstructError::Folded { .. }) => {
+                prop_assert!(matches!(kind, MeshKind::Hex | MeshKind::Trapezoid));
+                let n = FOLDED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                if std::env::var_os("ORGMESH_COUNT_FOLDS").is_some() { eprintln!("folded #{}", n + 1); }
+            }
             Err(e) => prop_assert!(false, "unexpected error: {e}"),
         }
     }

@@ -183,21 +183,21 @@ pub fn assemble(
     let mut tags = Vec::with_capacity(faces.len());
     let mut buf: Vec<u32> = Vec::with_capacity(8);
 
-    topo.for_each_face(|_, f| {
+    topo.for_each_face(|f, centre| {
         buf.clear();
         buf.extend(f.iter().map(|&v| layout.outer(v)));
         faces.push(&buf);
-        tags.push(FaceTag::Sheet);
+        tags.push(centre.map_or(FaceTag::Sheet, |c| FaceTag::Centred(layout.outer(c))));
     });
     if !axis {
         // The inner sheet faces inward: reverse each face, keeping its first vertex so that a
         // quad's fan diagonal (and hence the volume convention) is the same on both sheets.
-        topo.for_each_face(|_, f| {
+        topo.for_each_face(|f, centre| {
             buf.clear();
             buf.push(layout.inner(f[0]));
             buf.extend(f[1..].iter().rev().map(|&v| layout.inner(v)));
             faces.push(&buf);
-            tags.push(FaceTag::Sheet);
+            tags.push(centre.map_or(FaceTag::Sheet, |c| FaceTag::Centred(layout.inner(c))));
         });
     }
     for (line, group) in group_by_line(&boundary) {
@@ -239,7 +239,8 @@ pub fn assemble(
         }
     }
     let mut mesh = PolyMesh { positions, colors, faces, tags };
-    drop_unused_vertices(&mut mesh);
+    // Axis points that no face uses go; hexagon centres stay for triangulation.
+    mesh.compact(true);
     Ok(mesh)
 }
 
@@ -322,31 +323,3 @@ fn dedup_cyclic(v: &mut Vec<u32>) {
     }
 }
 
-/// Drops vertices no face uses (axis points of a full-turn solid with polygon caps),
-/// keeping the order of the rest so measured samples stay `0..samples`.
-fn drop_unused_vertices(mesh: &mut PolyMesh) {
-    let nv = mesh.positions.len();
-    let mut used = vec![false; nv];
-    for f in mesh.faces.iter() {
-        for &v in f {
-            used[v as usize] = true;
-        }
-    }
-    if used.iter().all(|&u| u) {
-        return;
-    }
-    let mut map = vec![u32::MAX; nv];
-    let mut next = 0u32;
-    for (k, &u) in used.iter().enumerate() {
-        if u {
-            map[k] = next;
-            next += 1;
-        }
-    }
-    mesh.faces.remap(&map);
-    let keep = |k: &usize| used[*k];
-    mesh.positions = (0..nv).filter(keep).map(|k| mesh.positions[k]).collect();
-    if let Some(c) = &mesh.colors {
-        mesh.colors = Some((0..nv).filter(keep).map(|k| c[k]).collect());
-    }
-}
