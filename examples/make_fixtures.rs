@@ -99,6 +99,23 @@ fn main() {
         })
         .collect();
     save(&dir, "relief-sector-voids", rows, cols, r, serde_json::json!({"theta_step_deg": 40.0 / 30.0, "z_step": 1.0, "closure": "sector"}));
+    // Half-interlaced rows (odd rows half a step further on), an odd column count that is a
+    // multiple of 3, and a few voids: the hexagon family's home grid.
+    let (rows, cols) = (40, 99);
+    let step = 360.0 / cols as f64;
+    let r: Vec<f64> = (0..rows * cols)
+        .map(|k| {
+            let (i, j) = (k / cols, k % cols);
+            let shift = if i % 2 == 1 { 0.5 } else { 0.0 };
+            let theta = ((j as f64 + shift) * step).to_radians();
+            if rng.next() < 0.03 {
+                f64::NAN
+            } else {
+                synth::vase_radius(18.0, 6.0, 58.5, 0.12, 4.0, theta, i as f64 * 1.5)
+            }
+        })
+        .collect();
+    save(&dir, "vase-interlaced", rows, cols, r, serde_json::json!({"theta_step_deg": step, "z_step": 1.5, "sampling": "interlaced"}));
     println!("fixtures written to {}", dir.display());
 }
 

@@ -81,9 +81,9 @@ pub struct Reconstruction {
     pub cutoff: Option<f64>,
     /// Scene mode: valid samples at or beyond the cut-off, treated as voids.
     pub beyond_cutoff: usize,
-    /// Triangle count and volume of [`PolyMesh::triangulated`] (differ from the polygons'
-    /// only when hexagons fan around their centres).
-    pub triangulated: (usize, f64),
+    /// Measures of [`PolyMesh::triangulated`] (they differ from the polygons' only when
+    /// hexagons fan around their centres).
+    pub triangulated: Triangulated,
     inner: Vec<f64>,
     outer: Vec<f64>,
 }
@@ -114,14 +114,19 @@ impl Reconstruction {
                 Closure::FullTurn => "full",
                 Closure::Sector => "sector",
             },
+            sampling: match self.placement.grid.sampling() {
+                crate::grid::Sampling::Sequential => "sequential",
+                crate::grid::Sampling::Interlaced => "interlaced",
+            },
             theta_step_deg: self.placement.theta_step_deg,
             z_step: self.placement.z_step,
             cutoff: self.cutoff,
             beyond_cutoff: self.beyond_cutoff,
             vertices: r.vertices,
             faces: r.faces,
-            triangles: self.triangulated.0,
-            triangulated_volume: self.triangulated.1,
+            triangles: self.triangulated.triangles,
+            triangulated_volume: self.triangulated.volume,
+            triangulated_area: self.triangulated.area,
             faces_by_sides: r.faces_by_sides.iter().map(|&(s, c)| (s.to_string(), c)).collect(),
             volume: r.volume,
             area: r.area,
@@ -140,6 +145,17 @@ impl Reconstruction {
     }
 }
 
+/// Measures of the triangulated (STL) form of a solid.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Triangulated {
+    /// Triangle count.
+    pub triangles: usize,
+    /// Signed volume.
+    pub volume: f64,
+    /// Area.
+    pub area: f64,
+}
+
 /// The figures a report JSON carries.
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
@@ -153,6 +169,8 @@ pub struct Summary {
     pub kind: &'static str,
     /// "full" or "sector".
     pub closure: &'static str,
+    /// "sequential" or "interlaced".
+    pub sampling: &'static str,
     /// Angle step used.
     pub theta_step_deg: f64,
     /// Height step used.
@@ -170,6 +188,8 @@ pub struct Summary {
     /// Volume of the triangulated (STL) mesh; equals `volume` unless hexagons fan around
     /// their centre samples there.
     pub triangulated_volume: f64,
+    /// Area of the triangulated (STL) mesh.
+    pub triangulated_area: f64,
     /// Polygon size → count.
     pub faces_by_sides: std::collections::BTreeMap<String, usize>,
     /// Signed volume.
@@ -270,9 +290,9 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     let triangulated = if mesh.has_centred_faces() {
         let t = analyze(&mesh.triangulated());
         gate(&t, opts.kind)?;
-        (t.faces, t.volume)
+        Triangulated { triangles: t.faces, volume: t.volume, area: t.area }
     } else {
-        (report.triangles, report.volume)
+        Triangulated { triangles: report.triangles, volume: report.volume, area: report.area }
     };
     Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, beyond_cutoff, triangulated, inner, outer })
 }

@@ -34,7 +34,7 @@ fn revolution_volumes_are_exact_polyhedral_frusta() {
         // centres. Trapezoids skip the centre sample, so they are another polyhedron.
         for kind in ALL_KINDS.into_iter().filter(|&k| k != MeshKind::Trapezoid) {
             // Measured volume of the exact representation.
-            let exact_of = |rec: &Reconstruction| if kind == MeshKind::Hex { rec.triangulated.1 } else { rec.report.volume };
+            let exact_of = |rec: &Reconstruction| if kind == MeshKind::Hex { rec.triangulated.volume } else { rec.report.volume };
             for cap in CAPS {
                 let rec = reconstruct(&scan, &opts(Mode::Object, kind, cap)).unwrap();
                 assert!(rel(exact_of(&rec), exact_obj) < 1e-9, "object {sector:?} {kind:?} {cap:?}: {} vs {exact_obj}", rec.report.volume);

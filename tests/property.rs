@@ -116,7 +116,7 @@ proptest! {
                 // fan around their centres there (then it is the reported triangulated volume).
                 let t = analyze(&rec.mesh.triangulated());
                 prop_assert_eq!(t.condition, Condition::Solid);
-                let want = if rec.mesh.has_centred_faces() { rec.triangulated.1 } else { r.volume };
+                let want = if rec.mesh.has_centred_faces() { rec.triangulated.volume } else { r.volume };
                 prop_assert!((t.volume - want).abs() <= 1e-9 * want.abs());
                 // Polygon files hold the compacted mesh: same solid, no unused vertex.
                 let c = analyze(&rec.mesh.compacted());

@@ -45,11 +45,17 @@ def tet(a, b, c, d):
     return np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a)) / 6.0
 
 
-def bilinear_correction(points, cells):
+def bilinear_correction(points, cells, first_bd):
+    """first_bd[k]: element k's sheet quads start at corner b (interlaced even rows, where the
+    b-d diagonal is the short one), so their first split is b-d rather than a-c."""
     ref = points[cells].mean(axis=1)
     corr = 0.0
     for q in SHEET_QUADS[cells.shape[1]]:
-        p0, p1, p2, p3 = (points[cells[:, k]] for k in q)
+        # The same quad listed from b: rotate the outer (a, b, c, d) once, the inner reversed
+        # (a, d, c, b) three times.
+        rot = (q[1], q[2], q[3], q[0]) if q[0] != 0 else (q[3], q[0], q[1], q[2])
+        idx = np.where(first_bd[:, None], np.asarray(rot)[None, :], np.asarray(q)[None, :])
+        p0, p1, p2, p3 = (points[cells[np.arange(len(cells)), idx[:, k]]] for k in range(4))
         first = tet(ref, p0, p1, p2) + tet(ref, p0, p2, p3)
         other = tet(ref, p0, p1, p3) + tet(ref, p1, p2, p3)
         corr += float(np.sum(other - first)) / 2.0
@@ -89,7 +95,9 @@ def check(path):
     total = float(vols.sum())
     m = meshio.read(path)
     cells = np.vstack([c.data for c in m.cells])
-    expect = rep["volume"] + bilinear_correction(np.asarray(m.points, dtype=np.float64), cells)
+    rows_of = np.arange(len(cells)) // cell_cols
+    first_bd = (rows_of % 2 == 0) if rep.get("sampling") == "interlaced" else np.zeros(len(cells), dtype=bool)
+    expect = rep["volume"] + bilinear_correction(np.asarray(m.points, dtype=np.float64), cells, first_bd)
     if abs(total - expect) > VOL_TOL * abs(expect):
         reasons.append("VTK volume sum %.12g != report %.12g + bilinear correction = %.12g"
                        % (total, rep["volume"], expect))

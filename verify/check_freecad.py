@@ -61,6 +61,7 @@ def check_file(path):
     try:
         with open(rpath) as fh:
             report = json.load(fh)
+            report = meshfile.report_for_file(path, report)
     except FileNotFoundError:
         return ["no report %s" % os.path.basename(rpath)]
     except ValueError as e:

@@ -20,7 +20,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import meshfile  # noqa: E402
 
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off")
-KINDS = ("tri-alt", "quad", "tri")
+KINDS = ("tri-alt", "quad", "tri", "hex", "trapezoid", "rhombus")
 MODES = ("object", "scene")
 # relative volume tolerances: polygon formats store doubles exactly, STL float32
 VOL_TOL = {"stl": 1e-5, "obj": 1e-9, "ply": 1e-9, "off": 1e-9}
@@ -125,9 +125,9 @@ def topology(verts, faces):
 # ------------------------------------------------------------------ external judges
 
 def manifold3d_triangles(verts, faces):
-    """Triangles for manifold3d: fan for triangles/quads, and a proper planar
-    triangulation (manifold3d.triangulate in the polygon's Newell plane) for
-    larger polygons. A fan from vertex 0 of a non-convex n-gon (e.g. a cap)
+    """Triangles for manifold3d: fan for triangles/quads and non-planar polygons, and a
+    proper planar triangulation (manifold3d.triangulate in the polygon's Newell plane) for
+    larger planar polygons. A fan from vertex 0 of a non-convex n-gon (e.g. a cap)
     overlaps itself, and manifold3d silently re-meshes such input and then
     reports a different volume."""
     import numpy as np
@@ -145,6 +145,11 @@ def manifold3d_triangles(verts, faces):
             tris.extend(meshfile.fan_triangulate([f]))
             continue
         nrm /= ln
+        # Non-planar polygons (sheet hexagons) have no planar triangulation: they keep the fan
+        # from vertex 0, the convention their reported volume uses.
+        if np.abs(c @ nrm).max() > 1e-9 * max(np.abs(c).max(), 1e-300):
+            tris.extend(meshfile.fan_triangulate([f]))
+            continue
         u = np.cross(nrm, [1.0, 0.0, 0.0] if abs(nrm[0]) < 0.9 else [0.0, 1.0, 0.0])
         u /= np.linalg.norm(u)
         v = np.cross(nrm, u)
@@ -306,6 +311,7 @@ def check_file(path, external=True):
     try:
         with open(rpath) as fh:
             report = json.load(fh)
+            report = meshfile.report_for_file(path, report)
     except FileNotFoundError:
         return ["no report %s" % os.path.basename(rpath)]
     except ValueError as e:

@@ -38,6 +38,18 @@ def mesh_kind(path):
     return None
 
 
+def report_for_file(path, report):
+    """The report figures that describe this file. STL holds the triangulated mesh, in which
+    hexagons fan around their centre samples: its volume and area are the report's
+    `triangulated_volume` / `triangulated_area` (equal to `volume` / `area` for other kinds)."""
+    if isinstance(report, dict) and mesh_kind(path) == "stl":
+        report = dict(report)
+        for key in ("volume", "area"):
+            if isinstance(report.get("triangulated_" + key), (int, float)):
+                report[key] = report["triangulated_" + key]
+    return report
+
+
 def read_mesh(path):
     kind = mesh_kind(path)
     if kind is None:
