@@ -1,0 +1,151 @@
+//! The organized mesh family (issue: hexagonal, rhombic, trapezoidal meshing): closed face-count
+//! formulas, validity in every mode and closure, and volume relations between kinds.
+
+use orgmesh::scan::ClosureSpec;
+use orgmesh::solid::validity::{analyze, Condition};
+use orgmesh::*;
+
+const FAMILY: [MeshKind; 3] = [MeshKind::Hex, MeshKind::Trapezoid, MeshKind::Rhombus];
+
+fn scan(rows: usize, cols: usize, sector: Option<f64>, sampling: Sampling) -> Scan {
+    let mut s = synth::sample(rows, cols, 0.0, 30.0, sector, |t, z| synth::vase_radius(12.0, 3.0, 30.0, 0.1, 3.0, t, z));
+    s.meta.sampling = sampling;
+    s
+}
+
+fn rec(s: &Scan, kind: MeshKind, mode: Mode) -> Reconstruction {
+    reconstruct(s, &ReconstructOptions { kind, mode, cap: CapStyle::Fan, ..Default::default() }).unwrap()
+}
+
+/// Integers in `[a, b]` congruent to `r` mod 3.
+fn count_mod3(a: i64, b: i64, r: i64) -> i64 {
+    if b < a {
+        return 0;
+    }
+    let f = |x: i64| (x - r).div_euclid(3);
+    f(b) - f(a - 1)
+}
+
+/// Hexagon centres by the closed formula: interior samples of lattice colour 0.
+/// Full turn with `cols % 3 == 0`: `(rows − 2)·cols/3`. Sector: per interior row `i`, the
+/// columns `1..=cols−2` congruent to `−i` (sequential) or `⌊i/2⌋ + i` (interlaced) mod 3.
+fn centres_formula(rows: usize, cols: usize, sector: bool, sampling: Sampling) -> usize {
+    if !sector {
+        assert_eq!(cols % 3, 0);
+        return (rows - 2) * cols / 3;
+    }
+    (1..rows as i64 - 1)
+        .map(|i| {
+            let r = match sampling {
+                Sampling::Sequential => (-i).rem_euclid(3),
+                Sampling::Interlaced => (i / 2 + i).rem_euclid(3),
+            };
+            count_mod3(1, cols as i64 - 2, r)
+        })
+        .sum::<i64>() as usize
+}
+
+#[test]
+fn family_face_counts_follow_closed_formulas() {
+    for sampling in [Sampling::Sequential, Sampling::Interlaced] {
+        for (rows, cols, sector) in [(9usize, 12usize, None), (10, 21, None), (8, 11, Some(60.0)), (11, 14, Some(150.0)), (3, 9, None)] {
+            let s = scan(rows, cols, sector, sampling);
+            let grid = s.placement().unwrap().grid;
+            let h = centres_formula(rows, cols, sector.is_some(), sampling);
+            let cells = (rows - 1) * if sector.is_some() { cols - 1 } else { cols };
+            let tris = 2 * cells - 6 * h;
+            for (kind, per) in [(MeshKind::Hex, 1), (MeshKind::Trapezoid, 2), (MeshKind::Rhombus, 3)] {
+                let topo = Topology::new(grid, kind).unwrap();
+                assert_eq!(topo.hex_centres().len(), h, "{sampling:?} {rows}x{cols} {sector:?}");
+                assert_eq!(topo.face_count(), tris + per * h);
+                let faces = topo.faces();
+                assert_eq!(faces.len(), tris + per * h);
+                let sides = |n: usize| faces.iter().filter(|f| f.len() == n).count();
+                let (want6, want4) = match kind {
+                    MeshKind::Hex => (h, 0),
+                    _ => (0, per * h),
+                };
+                assert_eq!((sides(6), sides(4), sides(3)), (want6, want4, tris), "{kind:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn seams_whose_column_count_is_not_a_multiple_of_three_still_close() {
+    for sampling in [Sampling::Sequential, Sampling::Interlaced] {
+        for cols in [10usize, 11, 13, 14, 64] {
+            let s = scan(12, cols, None, sampling);
+            for kind in FAMILY {
+                for mode in [Mode::Object, Mode::Scene] {
+                    let r = rec(&s, kind, mode);
+                    assert_eq!(r.report.condition, Condition::Solid);
+                    let h = r.topology.hex_centres().len();
+                    // Each of the 10 interior rows holds ⌊C/3⌋ or ⌈C/3⌉ colour-0 samples and
+                    // loses at most one of them to a conflict across the seam.
+                    assert!(h <= 10 * cols.div_ceil(3) && h + 10 >= 10 * (cols / 3), "{cols}: {h}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn every_kind_mode_closure_and_sampling_is_a_valid_solid() {
+    for sampling in [Sampling::Sequential, Sampling::Interlaced] {
+        for sector in [None, Some(120.0), Some(300.0)] {
+            for kind in FAMILY {
+                for mode in [Mode::Object, Mode::Scene] {
+                    for cap in [CapStyle::Polygon, CapStyle::Fan] {
+                        let s = scan(14, 31, sector, sampling);
+                        let r = reconstruct(&s, &ReconstructOptions { kind, mode, cap, ..Default::default() }).unwrap();
+                        assert_eq!(r.report.condition, Condition::Solid);
+                        let poly = analyze(&r.mesh.compacted());
+                        assert_eq!((poly.condition, poly.unused_vertices), (Condition::Solid, 0));
+                        let tri = analyze(&r.mesh.triangulated());
+                        assert_eq!(tri.condition, Condition::Solid);
+                        assert!((tri.volume - r.triangulated.volume).abs() < 1e-9 * tri.volume);
+                        let euler = if sector.is_none() && mode == Mode::Scene { 0 } else { 2 };
+                        assert_eq!((r.report.euler, tri.euler), (euler, euler));
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn lattice_kinds_share_one_volume() {
+    // Rhombi are two lattice triangles each and hexagons fan around their centre into the
+    // same six, so rhombus polygons, triangulated hexagons and `tri` are one polyhedron.
+    for sampling in [Sampling::Sequential, Sampling::Interlaced] {
+        let s = scan(20, 45, None, sampling);
+        let tri = rec(&s, MeshKind::Tri, Mode::Object).report.volume;
+        let rh = rec(&s, MeshKind::Rhombus, Mode::Object).report.volume;
+        let hex = rec(&s, MeshKind::Hex, Mode::Object).triangulated.volume;
+        assert!((rh - tri).abs() < 1e-12 * tri && (hex - tri).abs() < 1e-12 * tri, "{tri} {rh} {hex}");
+    }
+}
+
+#[test]
+fn hexagons_use_far_fewer_faces_than_quads() {
+    let s = synth::sample(129, 255, 0.0, 60.0, None, |t, z| synth::vase_radius(20.0, 6.0, 60.0, 0.15, 5.0, t, z));
+    let quad = rec(&s, MeshKind::Quad, Mode::Object).report.faces;
+    let hex = rec(&s, MeshKind::Hex, Mode::Object).report.faces;
+    assert!((hex as f64) <= 0.7 * quad as f64, "hex {hex} vs quad {quad}");
+}
+
+#[test]
+fn interlaced_scans_refuse_tri_alt_and_too_coarse_hexagons() {
+    let s = scan(6, 12, None, Sampling::Interlaced);
+    assert!(matches!(
+        reconstruct(&s, &ReconstructOptions { kind: MeshKind::TriAlt, ..Default::default() }),
+        Err(ReconstructError::Topology(_))
+    ));
+    let mut coarse = scan(6, 4, None, Sampling::Sequential);
+    coarse.meta.closure = ClosureSpec::Full;
+    assert!(matches!(
+        reconstruct(&coarse, &ReconstructOptions { kind: MeshKind::Hex, ..Default::default() }),
+        Err(ReconstructError::Scan(orgmesh::scan::ScanError::WideCell { .. }))
+    ));
+}
