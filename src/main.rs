@@ -5,6 +5,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use orgmesh::io::scan_file::{read_scan, MetaPatch};
 use orgmesh::io::atomic::write_atomic;
 use orgmesh::io::{read_mesh, write_mesh, Encoding, MeshFormat, WriteOptions};
+use orgmesh::scan::resample::{resample, Resample, ResampleMode};
 use orgmesh::scan::ClosureSpec;
 use orgmesh::{analyze, reconstruct, synth, CapStyle, MeshKind, Mode, ReconstructOptions, Sampling, Scan, VoidPolicy};
 use std::path::{Path, PathBuf};
@@ -119,6 +120,12 @@ struct ReconstructArgs {
     /// Colour matrix NPY (rows × cols × 3, uint8).
     #[arg(long)]
     rgb: Option<PathBuf>,
+    /// Resample first, keeping every K-th angle step and M-th row ("K,M", e.g. "10,10").
+    #[arg(long, value_name = "K,M")]
+    resample: Option<String>,
+    /// How resampling gets values: average (k×m block means, default) or pick.
+    #[arg(long, default_value = "average")]
+    resample_mode: String,
     /// Write ASCII instead of binary (STL, PLY).
     #[arg(long)]
     ascii: bool,
@@ -208,7 +215,14 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         rgb: a.rgb.clone(),
         ..MetaPatch::default()
     };
-    let scan = read_scan(&a.scan, a.meta.as_deref(), &overrides).map_err(|e| e.to_string())?;
+    let mut scan = read_scan(&a.scan, a.meta.as_deref(), &overrides).map_err(|e| e.to_string())?;
+    if let Some(spec) = &a.resample {
+        let bad = || format!("--resample: expected K,M with positive integers, got '{spec}'");
+        let (k, m) = spec.split_once(',').ok_or_else(bad)?;
+        let (k, m): (usize, usize) = (k.trim().parse().map_err(|_| bad())?, m.trim().parse().map_err(|_| bad())?);
+        let mode: ResampleMode = a.resample_mode.parse().map_err(|e| format!("--resample-mode: {e}"))?;
+        scan = resample(&scan, &Resample { theta: k, z: m, mode }).map_err(|e| format!("{}: {e}", a.scan.display()))?;
+    }
     let cap = match a.cap {
         Some(CapArg::Polygon) => CapStyle::Polygon,
         Some(CapArg::Fan) => CapStyle::Fan,

@@ -149,3 +149,77 @@ fn interlaced_scans_refuse_tri_alt_and_too_coarse_hexagons() {
         Err(ReconstructError::Scan(orgmesh::scan::ScanError::WideCell { .. }))
     ));
 }
+
+mod resampling {
+    use orgmesh::scan::resample::{resample, Resample, ResampleError, ResampleMode};
+    use orgmesh::*;
+
+    fn profile(z: f64) -> f64 {
+        15.0 + 4.0 * (z / 7.0).sin()
+    }
+
+    #[test]
+    fn picking_gives_the_coarse_grid_exactly() {
+        // 61 rows × 120 columns picked at 1/4 × 1/3 is the 21 × 30 grid itself.
+        let fine = synth::sample(61, 120, 0.0, 60.0, None, |_, z| profile(z));
+        let coarse = resample(&fine, &Resample { theta: 4, z: 3, mode: ResampleMode::Pick }).unwrap();
+        assert_eq!((coarse.rows(), coarse.cols()), (21, 30));
+        let direct = synth::sample(21, 30, 0.0, 60.0, None, |_, z| profile(z));
+        assert_eq!(coarse.radii(), direct.radii());
+        let v = reconstruct(&coarse, &ReconstructOptions::default()).unwrap().report.volume;
+        let exact = synth::revolution_volume(21, 30, 0.0, 60.0, None, profile);
+        assert!((v - exact).abs() < 1e-9 * exact);
+    }
+
+    #[test]
+    fn averaging_places_samples_at_block_centres() {
+        // A radius linear in i and j averages to its value at the block centre.
+        let meta = ScanMeta { theta_step_deg: Some(2.0), z_step: 0.5, closure: orgmesh::scan::ClosureSpec::Sector, ..ScanMeta::default() };
+        let s = Scan::from_fn(40, 31, meta, |i, j| 10.0 + 0.1 * i as f64 + 0.05 * j as f64).unwrap();
+        let a = resample(&s, &Resample { theta: 3, z: 4, mode: ResampleMode::Average }).unwrap();
+        assert_eq!((a.rows(), a.cols()), (10, 10));
+        let p = a.placement().unwrap();
+        assert!((p.theta_step_deg - 6.0).abs() < 1e-12 && (p.theta0_deg - 2.0).abs() < 1e-12);
+        assert!((p.z_step - 2.0).abs() < 1e-12 && (p.z0 - 0.75).abs() < 1e-12);
+        for i in 0..10 {
+            for j in 0..10 {
+                let want = 10.0 + 0.1 * (4.0 * i as f64 + 1.5) + 0.05 * (3.0 * j as f64 + 1.0);
+                assert!((a.r(i, j) - want).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn averaging_skips_voids_and_keeps_all_void_blocks_void() {
+        let meta = ScanMeta { theta_step_deg: Some(10.0), ..ScanMeta::default() };
+        let mut r = vec![5.0; 8 * 36];
+        r[0] = f64::NAN; // one void in block (0, 0)
+        for q in [2, 3, 38, 39] {
+            r[q] = f64::NAN; // block (0, 1) entirely void
+        }
+        let s = Scan::new(8, 36, r, meta).unwrap();
+        let a = resample(&s, &Resample { theta: 2, z: 2, mode: ResampleMode::Average }).unwrap();
+        assert_eq!(a.status()[0], SampleStatus::Valid);
+        assert_eq!(a.status()[1], SampleStatus::Void);
+        assert_eq!(a.count(SampleStatus::Void), 1);
+    }
+
+    #[test]
+    fn seams_and_interlacing_constrain_the_factors() {
+        let s = synth::sample(10, 30, 0.0, 9.0, None, |_, _| 3.0);
+        assert!(matches!(resample(&s, &Resample { theta: 4, z: 1, mode: ResampleMode::Pick }), Err(ResampleError::SeamMismatch { cols: 30, k: 4 })));
+        assert!(matches!(resample(&s, &Resample { theta: 0, z: 1, mode: ResampleMode::Pick }), Err(ResampleError::ZeroFactor { .. })));
+        let mut il = s.clone();
+        il.meta.sampling = Sampling::Interlaced;
+        assert!(matches!(resample(&il, &Resample { theta: 2, z: 1, mode: ResampleMode::Pick }), Err(ResampleError::Interlaced { .. })));
+        assert!(matches!(resample(&il, &Resample { theta: 1, z: 3, mode: ResampleMode::Average }), Err(ResampleError::Interlaced { .. })));
+        let odd = resample(&il, &Resample { theta: 1, z: 3, mode: ResampleMode::Pick }).unwrap();
+        assert_eq!(odd.meta.sampling, Sampling::Interlaced);
+        let even = resample(&il, &Resample { theta: 1, z: 2, mode: ResampleMode::Pick }).unwrap();
+        assert_eq!(even.meta.sampling, Sampling::Sequential);
+        // The paper's 1/10 × 1/10 on the real head scan.
+        let fran = Scan::new(512, 510, vec![100.0; 512 * 510], ScanMeta { z_step: 0.8, ..ScanMeta::default() }).unwrap();
+        let t = resample(&fran, &Resample { theta: 10, z: 10, mode: ResampleMode::Average }).unwrap();
+        assert_eq!((t.rows(), t.cols()), (51, 51));
+    }
+}

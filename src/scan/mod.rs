@@ -5,6 +5,7 @@
 //! later stage (void filling now, spike replacement and Booleans later) records what it did to
 //! a sample there, so any sample stays addressable and explainable by `(i, j)`.
 
+pub mod resample;
 pub mod voids;
 
 use crate::grid::{Closure, GridError, GridSpec, Sampling};
@@ -222,6 +223,11 @@ impl Scan {
     /// scene cut-off).
     pub fn mark_void(&mut self, k: usize) {
         self.status[k] = SampleStatus::Void;
+    }
+    /// Replaces the status mask (same length), for stages that carry statuses over.
+    pub(crate) fn set_status(&mut self, status: Vec<SampleStatus>) {
+        debug_assert_eq!(status.len(), self.status.len());
+        self.status = status;
     }
     /// Radii and mask together, for stages that fill or replace samples.
     pub(crate) fn samples_mut(&mut self) -> (&mut [f64], &mut [SampleStatus]) {
