@@ -8,7 +8,8 @@
 //! Modules, in their one-way dependency order:
 //! [`grid`], [`scan`] (data model) → [`topology`] (face listings) → [`geometry`] (`(r, θ, z)`
 //! to points) → [`mesh`], [`solid`] (assembly and validity) → [`pipeline`] → [`io`] → CLI.
-//! [`synth`] makes analytic test scans (the demo uses one).
+//! [`synth`] makes analytic test scans (the demo uses one); [`scanner`] (an operator) ray-casts
+//! a mesh into a scan.
 
 pub mod geometry;
 pub mod grid;
@@ -16,6 +17,7 @@ pub mod io;
 pub mod mesh;
 pub mod pipeline;
 pub mod scan;
+pub mod scanner;
 pub mod solid;
 pub mod synth;
 pub mod topology;
@@ -23,6 +25,7 @@ pub mod topology;
 pub use grid::{CellIdx, Closure, GridSpec, Sampling, VertexId};
 pub use mesh::{FaceTag, PolyList, PolyMesh};
 pub use pipeline::{reconstruct, ReconstructError, ReconstructOptions, Reconstruction};
+pub use scanner::{scan_mesh, Axis, NoiseOptions, ScanFrame, ScanOptions, Scanner, ScannerError, VirtualScan};
 pub use scan::{voids::VoidPolicy, SampleStatus, Scan, ScanMeta};
 pub use solid::validity::{analyze, Condition, MeshReport};
 pub use solid::{CapStyle, Mode};
