@@ -6,8 +6,9 @@
 //! on, so vertex `(i, j)` of a reconstruction lies on the ray that measured it; map it back
 //! to the mesh's coordinates with [`ScanFrame::to_world`].
 //!
-//! Ray casting uses parry3d-f64's `TriMesh` (a BVH over the triangles, f64 throughout so
-//! that ground-truth comparisons are not limited by f32 rounding). Rows are cast in parallel;
+//! Ray casting uses parry3d-f64's `TriMesh` BVH for candidates (f64 throughout, so that
+//! ground-truth comparisons are not limited by f32 rounding) and a crack-free triangle test
+//! of our own. Rows are cast in parallel;
 //! every sample depends only on its own ray and its own random draws, so the output is the
 //! same, bit for bit, for any thread count.
 
@@ -17,7 +18,7 @@ use crate::mesh::{FaceTag, PolyMesh};
 use crate::scan::{ClosureSpec, Placement, Scan, ScanError, ScanMeta};
 use crate::solid::Mode;
 use parry3d_f64::math::Vector;
-use parry3d_f64::query::{Ray, RayCast};
+use parry3d_f64::query::{PointQuery, Ray};
 use parry3d_f64::shape::TriMesh;
 use rayon::prelude::*;
 
@@ -320,10 +321,30 @@ impl Scanner {
     pub fn max_radius(&self) -> f64 {
         self.r_max
     }
-    /// First-hit distance from `origin` along unit `dir` within `max_t`, if any.
+    /// Distance from a world point to the nearest point of the mesh's surface (for
+    /// Hausdorff measures of reconstructions against the original).
+    pub fn distance_to_surface(&self, world: [f64; 3]) -> f64 {
+        let p = self.frame.to_local(world);
+        let q = Vector::new(p[0], p[1], p[2]);
+        (self.tri.project_local_point(q, false).point - q).length()
+    }
+    /// First-hit distance from `origin` along unit `dir` within `max_t`, if any: parry's BVH
+    /// finds the candidates, [`ray_triangle`] tests them (parry's own triangle test can let a
+    /// ray through an edge shared by two triangles slip between both).
     fn first_hit(&self, origin: [f64; 3], dir: [f64; 3], max_t: f64) -> Option<f64> {
         let ray = Ray::new(Vector::new(origin[0], origin[1], origin[2]), Vector::new(dir[0], dir[1], dir[2]));
-        self.tri.cast_local_ray(&ray, max_t, false)
+        let (v, ix) = (self.tri.vertices(), self.tri.indices());
+        let at = |k: u32| {
+            let p = v[k as usize];
+            [p.x, p.y, p.z]
+        };
+        self.tri
+            .bvh()
+            .cast_ray(&ray, max_t, |prim, best| {
+                let [a, b, c] = ix[prim as usize].map(at);
+                ray_triangle(origin, dir, a, b, c).filter(|&t| t <= best)
+            })
+            .map(|(_, t)| t)
     }
 
     /// Scans the mesh. `opts.axis` must be the axis the scanner was built for.
@@ -397,6 +418,36 @@ fn check_noise(n: &NoiseOptions) -> Result<(), ScannerError> {
         return bad("spike scale", n.spike_scale, "finite, >= 0");
     }
     Ok(())
+}
+
+/// Barycentric slack of [`ray_triangle`]: rounding of the barycentrics is ~1e-16 relative, so
+/// 1e-9 closes every crack along shared edges and vertices with wide margin, while widening a
+/// silhouette by at most 1e-9 of a triangle's size.
+const BARY_TOL: f64 = 1e-9;
+
+/// Möller–Trumbore ray/triangle intersection with [`BARY_TOL`] slack: the distance `t >= 0`
+/// along unit `dir`, or `None` (also for rays in the triangle's plane, which its neighbours
+/// catch).
+fn ray_triangle(o: [f64; 3], dir: [f64; 3], a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> Option<f64> {
+    let (e1, e2) = (sub(b, a), sub(c, a));
+    let p = cross(dir, e2);
+    let det = dot(e1, p);
+    if det.abs() <= 1e-14 * norm(e1) * norm(e2) || !det.is_finite() {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = sub(o, a);
+    let u = dot(s, p) * inv;
+    if !(-BARY_TOL..=1.0 + BARY_TOL).contains(&u) {
+        return None;
+    }
+    let q = cross(s, e1);
+    let v = dot(dir, q) * inv;
+    if v < -BARY_TOL || u + v > 1.0 + BARY_TOL {
+        return None;
+    }
+    let t = dot(e2, q) * inv;
+    (t >= 0.0).then_some(t)
 }
 
 /// SplitMix64 (Steele, Lea & Flood 2014) used as a counter-based generator: draw `n` of a
