@@ -4,9 +4,9 @@ use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use orgmesh::io::scan_file::{read_scan, MetaPatch};
 use orgmesh::io::atomic::write_atomic;
-use orgmesh::io::{read_mesh, write_mesh, Encoding, MeshFormat, WriteOptions};
+use orgmesh::io::{read_mesh, write_mesh, write_npy, Encoding, Matrix, MeshFormat, WriteOptions};
 use orgmesh::scan::ClosureSpec;
-use orgmesh::{analyze, reconstruct, synth, CapStyle, MeshKind, Mode, ReconstructOptions, Sampling, Scan, VoidPolicy};
+use orgmesh::{analyze, reconstruct, scan_mesh, synth, Axis, CapStyle, NoiseOptions, ScanOptions, MeshKind, Mode, ReconstructOptions, Sampling, Scan, VoidPolicy};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -31,6 +31,10 @@ enum Command {
     },
     /// Reconstruct a scan (NPY or text matrix) into a watertight solid.
     Reconstruct(Box<ReconstructArgs>),
+    /// Virtually scan a mesh (STL, OBJ, PLY, OFF) about an axis into a range matrix: writes
+    /// SCAN.npy, its metadata sidecar SCAN.json (read back by `reconstruct`) and the axis frame
+    /// SCAN.frame.json (reconstructions are in that frame; world = origin + x·e1 + y·e2 + z·e3).
+    Scan(Box<ScanArgs>),
     /// Check a mesh file (STL, OBJ, PLY, OFF) as a solid. Exit code 0: valid solid,
     /// 3: not a valid solid, 2: the file cannot be read.
     Check {
@@ -130,6 +134,55 @@ struct ReconstructArgs {
     elements: Option<PathBuf>,
 }
 
+#[derive(clap::Args)]
+struct ScanArgs {
+    /// Mesh to scan (.stl, .obj, .ply, .off); meant to be closed.
+    mesh: PathBuf,
+    /// Axis as PX,PY,PZ,DX,DY,DZ (point and direction), or DX,DY,DZ through the mesh's
+    /// area-weighted surface centroid. Default: +z through that centroid.
+    #[arg(long, allow_hyphen_values = true)]
+    axis: Option<String>,
+    /// Rows (height steps), at least 2.
+    #[arg(long)]
+    rows: usize,
+    /// Columns (a full turn of 360/cols degree steps), at least 4.
+    #[arg(long)]
+    cols: usize,
+    /// Object: from outside toward the axis; scene: from the axis outward. First hit either way.
+    #[arg(long, value_enum, default_value = "object")]
+    mode: ModeArg,
+    /// Heights A,B along the axis (default: the mesh's extent); rows sit half a step inside.
+    #[arg(long, allow_hyphen_values = true)]
+    z_range: Option<String>,
+    /// Angle of column 0 in degrees.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    theta0: f64,
+    /// Gaussian ranging noise: standard deviation in mesh units.
+    #[arg(long, default_value_t = 0.0)]
+    noise: f64,
+    /// Probability of an isolated spike per sample.
+    #[arg(long, default_value_t = 0.0)]
+    spikes: f64,
+    /// A spike multiplies r by 1 ± this.
+    #[arg(long, default_value_t = 0.5)]
+    spike_scale: f64,
+    /// Probability of a dropout (void) per sample.
+    #[arg(long, default_value_t = 0.0)]
+    dropouts: f64,
+    /// Stripe-laser blur: moving mean along z over this many rows (0 or 1: none).
+    #[arg(long, default_value_t = 0)]
+    blur: usize,
+    /// Seed of the noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Unit name recorded in the sidecar.
+    #[arg(long, default_value = "mm")]
+    units: String,
+    /// Output scan (.npy); the sidecars go beside it.
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
 type CliResult<T> = Result<T, String>;
 
 fn main() -> ExitCode {
@@ -137,6 +190,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Demo { output, report } => run_demo(&output, report.as_deref()),
         Command::Reconstruct(args) => run_reconstruct(&args),
+        Command::Scan(args) => run_scan(&args),
         Command::Check { file, json } => return run_check(&file, json),
     };
     match result {
@@ -293,6 +347,76 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
         rec.scan.meta.units,
         s.condition,
         s.voids_filled,
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn numbers(flag: &str, text: &str, counts: &[usize]) -> CliResult<Vec<f64>> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().map_err(|_| format!("{flag}: '{x}' is not a number")))
+        .collect::<Result<_, _>>()?;
+    if !counts.contains(&v.len()) || v.iter().any(|x| !x.is_finite()) {
+        return Err(format!("{flag}: expected {} finite comma-separated numbers, got '{text}'", counts.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(" or ")));
+    }
+    Ok(v)
+}
+
+fn run_scan(a: &ScanArgs) -> CliResult<()> {
+    let t0 = Instant::now();
+    if a.output.extension().and_then(|x| x.to_str()).map(|x| x.eq_ignore_ascii_case("npy")) != Some(true) {
+        return Err(format!("{}: scans are written as .npy", a.output.display()));
+    }
+    let mesh = read_mesh(&a.mesh).map_err(|e| e.to_string())?;
+    let axis = match a.axis.as_deref().map(|t| numbers("--axis", t, &[3, 6])).transpose()? {
+        None => Axis::through_centroid(&mesh, [0.0, 0.0, 1.0]),
+        Some(v) if v.len() == 3 => Axis::through_centroid(&mesh, [v[0], v[1], v[2]]),
+        Some(v) => Axis { point: [v[0], v[1], v[2]], direction: [v[3], v[4], v[5]] },
+    };
+    let z_range = a.z_range.as_deref().map(|t| numbers("--z-range", t, &[2]).map(|v| (v[0], v[1]))).transpose()?;
+    let opts = ScanOptions {
+        axis,
+        rows: a.rows,
+        cols: a.cols,
+        z_range,
+        theta0_deg: a.theta0,
+        mode: match a.mode {
+            ModeArg::Object => Mode::Object,
+            ModeArg::Scene => Mode::Scene,
+        },
+        noise: NoiseOptions { sigma: a.noise, spike_prob: a.spikes, spike_scale: a.spike_scale, dropout_prob: a.dropouts, blur_rows: a.blur, seed: a.seed },
+        units: a.units.clone(),
+    };
+    let v = scan_mesh(&mesh, &opts).map_err(|e| format!("{}: {e}", a.mesh.display()))?;
+    let m = &v.scan.meta;
+    let sidecar = serde_json::json!({
+        "theta_step_deg": m.theta_step_deg, "theta0_deg": m.theta0_deg, "z_step": m.z_step, "z0": m.z0,
+        "closure": "full", "units": m.units,
+    });
+    let frame = serde_json::json!({
+        "mesh": a.mesh.display().to_string(), "axis_point": axis.point, "axis_direction": axis.direction,
+        "origin": v.frame.origin, "e1": v.frame.basis[0], "e2": v.frame.basis[1], "e3": v.frame.basis[2],
+        "mode": opts.mode.name(), "noise": { "sigma": a.noise, "spike_prob": a.spikes, "spike_scale": a.spike_scale,
+        "dropout_prob": a.dropouts, "blur_rows": a.blur, "seed": a.seed }, "stats": v.stats,
+    });
+    let matrix = Matrix { rows: v.scan.rows(), cols: v.scan.cols(), data: v.scan.radii().to_vec() };
+    write_npy(&a.output, &matrix).map_err(|e| e.to_string())?;
+    for (path, value) in [(a.output.with_extension("json"), sidecar), (a.output.with_extension("frame.json"), frame)] {
+        let text = serde_json::to_string_pretty(&value).map_err(|e| e.to_string())?;
+        write_atomic::<std::io::Error, _>(&path, |w| w.write_all(text.as_bytes())).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    println!(
+        "{}: {}×{} {} scan → {} ({} hits, {} misses, {} spikes, {} dropouts) in {:.3} s",
+        a.mesh.display(),
+        a.rows,
+        a.cols,
+        opts.mode.name(),
+        a.output.display(),
+        v.stats.hits,
+        v.stats.misses,
+        v.stats.spikes,
+        v.stats.dropouts,
         t0.elapsed().as_secs_f64()
     );
     Ok(())

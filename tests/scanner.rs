@@ -320,3 +320,31 @@ fn bunny_reconstruction_is_watertight_and_within_the_sampling_bound() {
         per.len()
     );
 }
+
+#[test]
+fn cli_scan_writes_npy_and_sidecars_that_reconstruct_reads() {
+    let d = std::env::temp_dir().join(format!("orgmesh-scanner-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let mesh_path = d.join("frustum.stl");
+    let mesh = frustum(8, 30.0, 20.0, 0.0, 40.0);
+    orgmesh::io::write_mesh(&mesh_path, &mesh.triangulated(), orgmesh::io::MeshFormat::Stl, &Default::default()).unwrap();
+    let bin = env!("CARGO_BIN_EXE_orgmesh");
+    let scan = d.join("s.npy");
+    let args = ["--axis", "0,0,0,0,0,1", "--rows", "20", "--cols", "64", "--noise", "0.1", "--dropouts", "0.05", "--seed", "3"];
+    let out = std::process::Command::new(bin).arg("scan").arg(&mesh_path).args(args).arg("-o").arg(&scan).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(d.join("s.json").is_file() && d.join("s.frame.json").is_file());
+    let read = orgmesh::io::scan_file::read_scan(&scan, None, &Default::default()).unwrap();
+    let noise = NoiseOptions { sigma: 0.1, dropout_prob: 0.05, seed: 3, ..Default::default() };
+    // The STL holds f32 coordinates: scan what the CLI read.
+    let lib = scan_mesh(&read_mesh(&mesh_path).unwrap(), &ScanOptions { noise, ..opts(20, 64) }).unwrap();
+    assert_eq!(read.meta, lib.scan.meta);
+    let same = read.radii().iter().zip(lib.scan.radii()).all(|(a, b)| a.to_bits() == b.to_bits());
+    assert!(same, "the NPY differs from the library's scan");
+    let stl = d.join("r.stl");
+    let out = std::process::Command::new(bin).arg("reconstruct").arg(&scan).arg("-o").arg(&stl).output().unwrap();
+    assert!(out.status.success() && stl.is_file(), "{}", String::from_utf8_lossy(&out.stderr));
+    let bad = std::process::Command::new(bin).arg("scan").arg(&mesh_path).args(["--rows", "4", "--cols", "8", "-o"]).arg(d.join("s.txt")).output().unwrap();
+    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains(".npy"));
+    let _ = std::fs::remove_dir_all(&d);
+}
