@@ -178,6 +178,10 @@ struct ScanArgs {
     /// Unit name recorded in the sidecar.
     #[arg(long, default_value = "mm")]
     units: String,
+    /// Multiply the mesh's coordinates by this before scanning (e.g. 1000 with `--units mm` for
+    /// a mesh in metres); the axis point is given in the scaled coordinates.
+    #[arg(long, default_value_t = 1.0)]
+    scale: f64,
     /// Output scan (.npy); the sidecars go beside it.
     #[arg(short, long)]
     output: PathBuf,
@@ -368,7 +372,15 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
     if a.output.extension().and_then(|x| x.to_str()).map(|x| x.eq_ignore_ascii_case("npy")) != Some(true) {
         return Err(format!("{}: scans are written as .npy", a.output.display()));
     }
-    let mesh = read_mesh(&a.mesh).map_err(|e| e.to_string())?;
+    let mut mesh = read_mesh(&a.mesh).map_err(|e| e.to_string())?;
+    if !(a.scale.is_finite() && a.scale > 0.0) {
+        return Err(format!("--scale must be a positive finite number, got {}", a.scale));
+    }
+    if a.scale != 1.0 {
+        for p in &mut mesh.positions {
+            *p = p.map(|x| x * a.scale);
+        }
+    }
     let axis = match a.axis.as_deref().map(|t| numbers("--axis", t, &[3, 6])).transpose()? {
         None => Axis::through_centroid(&mesh, [0.0, 0.0, 1.0]),
         Some(v) if v.len() == 3 => Axis::through_centroid(&mesh, [v[0], v[1], v[2]]),
@@ -395,7 +407,7 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
         "closure": "full", "units": m.units,
     });
     let frame = serde_json::json!({
-        "mesh": a.mesh.display().to_string(), "axis_point": axis.point, "axis_direction": axis.direction,
+        "mesh": a.mesh.display().to_string(), "scale": a.scale, "axis_point": axis.point, "axis_direction": axis.direction,
         "origin": v.frame.origin, "e1": v.frame.basis[0], "e2": v.frame.basis[1], "e3": v.frame.basis[2],
         "mode": opts.mode.name(), "noise": { "sigma": a.noise, "spike_prob": a.spikes, "spike_scale": a.spike_scale,
         "dropout_prob": a.dropouts, "blur_rows": a.blur, "seed": a.seed }, "stats": v.stats,
