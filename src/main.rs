@@ -2,7 +2,12 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use orgmesh::io::scan_file::{read_scan, MetaPatch};
+use orgmesh::io::depth::{auto_scale, write_npy_rgb, write_png16, write_text, DepthOptions};
+use orgmesh::io::import::{ImportOptions, Imported, InputFormat};
+use orgmesh::io::pointcloud::{Axis, BinOptions};
+use orgmesh::io::cyberware::CyberwareOptions;
+use orgmesh::io::scan_file::{read_scan_with, MetaPatch};
+use orgmesh::io::{write_npy, Matrix};
 use orgmesh::io::atomic::write_atomic;
 use orgmesh::io::{read_mesh, write_mesh, Encoding, MeshFormat, WriteOptions};
 use orgmesh::scan::ClosureSpec;
@@ -29,8 +34,13 @@ enum Command {
         #[arg(long)]
         report: Option<PathBuf>,
     },
-    /// Reconstruct a scan (NPY or text matrix) into a watertight solid.
+    /// Reconstruct a scan (NPY or text matrix, Cyberware file, point cloud or depth image)
+    /// into a watertight solid.
     Reconstruct(Box<ReconstructArgs>),
+    /// Convert a scanner file (Cyberware, PLY/XYZ/PTS/PCD point cloud, PNG/TIFF depth image,
+    /// or a matrix) into a scan matrix SCAN.{npy,txt,png} with its SCAN.json sidecar (and
+    /// SCAN.rgb.npy when there is colour, SCAN.counts.npy for point clouds).
+    Import(Box<ImportArgs>),
     /// Check a mesh file (STL, OBJ, PLY, OFF) as a solid. Exit code 0: valid solid,
     /// 3: not a valid solid, 2: the file cannot be read.
     Check {
@@ -70,10 +80,101 @@ enum SamplingArg {
     Interlaced,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum FormatArg {
+    Npy,
+    Text,
+    Cyberware,
+    Ply,
+    Xyz,
+    Pcd,
+    Png,
+    Tiff,
+}
+
+/// How scanner files are read (ignored for matrices).
+#[derive(clap::Args)]
+struct InputArgs {
+    /// Input format (default: recognised from the content, then the extension).
+    #[arg(long, value_enum)]
+    format: Option<FormatArg>,
+    /// Cyberware: crop to the header's LTMIN..LTMAX × LGMIN..LGMAX window (a sector).
+    #[arg(long)]
+    window: bool,
+    /// Point clouds: turntable axis as PX,PY,PZ,DX,DY,DZ (default 0,0,0,0,0,1: z through the origin).
+    #[arg(long, value_delimiter = ',', num_args = 6, allow_negative_numbers = true)]
+    axis: Option<Vec<f64>>,
+    /// Point clouds: fit the axis by least squares (starting from --axis) and report the residual.
+    #[arg(long)]
+    axis_fit: bool,
+    /// Point clouds: points per bin that the default steps aim for (default 4).
+    #[arg(long)]
+    points_per_bin: Option<f64>,
+    /// Depth images: radius per pixel unit (default: the sidecar's depth_scale, else 1).
+    #[arg(long, allow_negative_numbers = true)]
+    depth_scale: Option<f64>,
+    /// Depth images: radius of pixel value 0 (default: the sidecar's depth_offset, else 0).
+    #[arg(long, allow_negative_numbers = true)]
+    depth_offset: Option<f64>,
+}
+
+impl InputArgs {
+    fn options(&self) -> CliResult<ImportOptions> {
+        let mut bin = BinOptions::default();
+        if let Some(a) = &self.axis {
+            bin.axis = Axis { point: [a[0], a[1], a[2]], direction: [a[3], a[4], a[5]] };
+        }
+        if let Some(p) = self.points_per_bin {
+            bin.points_per_bin = p;
+        }
+        let depth = (self.depth_scale.is_some() || self.depth_offset.is_some())
+            .then(|| DepthOptions { scale: self.depth_scale.unwrap_or(1.0), offset: self.depth_offset.unwrap_or(0.0) });
+        Ok(ImportOptions {
+            format: self.format.map(|f| match f {
+                FormatArg::Npy => InputFormat::Npy,
+                FormatArg::Text => InputFormat::Text,
+                FormatArg::Cyberware => InputFormat::Cyberware,
+                FormatArg::Ply => InputFormat::Ply,
+                FormatArg::Xyz => InputFormat::Xyz,
+                FormatArg::Pcd => InputFormat::Pcd,
+                FormatArg::Png => InputFormat::Png,
+                FormatArg::Tiff => InputFormat::Tiff,
+            }),
+            cyberware: CyberwareOptions { window: self.window },
+            bin,
+            axis_fit: self.axis_fit,
+            depth,
+        })
+    }
+}
+
+#[derive(clap::Args)]
+struct ImportArgs {
+    /// Input file.
+    input: PathBuf,
+    #[command(flatten)]
+    input_args: InputArgs,
+    /// Metadata JSON applied on top of what the file says (default: NAME.json beside it).
+    #[arg(long)]
+    meta: Option<PathBuf>,
+    /// Angle step in degrees (point clouds: the bin step; default from the data).
+    #[arg(long, allow_negative_numbers = true)]
+    theta_step: Option<f64>,
+    /// Height step (point clouds: the bin step; default from the data).
+    #[arg(long, allow_negative_numbers = true)]
+    z_step: Option<f64>,
+    /// Output scan: .npy, .txt or .png (16-bit, scale in the sidecar).
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
 #[derive(clap::Args)]
 struct ReconstructArgs {
-    /// Scan matrix: NPY (f32/f64, 2-D) or text (comma or white-space separated, `nan` = void).
+    /// Scan: NPY (f32/f64, 2-D) or text matrix (`nan` = void), Cyberware file, point cloud
+    /// (PLY, XYZ/PTS, PCD) or 16-bit PNG/TIFF depth image.
     scan: PathBuf,
+    #[command(flatten)]
+    input_args: InputArgs,
     /// Metadata JSON (default: NAME.json beside the scan, if present).
     #[arg(long)]
     meta: Option<PathBuf>,
@@ -137,6 +238,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Demo { output, report } => run_demo(&output, report.as_deref()),
         Command::Reconstruct(args) => run_reconstruct(&args),
+        Command::Import(args) => run_import(&args),
         Command::Check { file, json } => return run_check(&file, json),
     };
     match result {
@@ -205,7 +307,10 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         rgb: a.rgb.clone(),
         ..MetaPatch::default()
     };
-    let scan = read_scan(&a.scan, a.meta.as_deref(), &overrides).map_err(|e| e.to_string())?;
+    let (scan, imported) = read_scan_with(&a.scan, a.meta.as_deref(), &overrides, &a.input_args.options()?).map_err(|e| e.to_string())?;
+    if let Some(imp) = &imported {
+        eprintln!("{}", import_note(&a.scan, imp));
+    }
     let cap = match a.cap {
         Some(CapArg::Polygon) => CapStyle::Polygon,
         Some(CapArg::Fan) => CapStyle::Fan,
@@ -236,6 +341,79 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         elements: a.elements.as_deref(),
         source: a.scan.display().to_string(),
     })
+}
+
+/// One line saying what an importer did.
+fn import_note(path: &Path, imp: &Imported) -> String {
+    let m = &imp.matrix;
+    let voids = m.data.iter().filter(|v| v.is_nan()).count();
+    let mut s = format!("{}: {:?} → {}×{} samples, {} void", path.display(), imp.format, m.rows, m.cols, voids);
+    if let Some(n) = imp.points {
+        s.push_str(&format!(" (empty bins), binned from {n} points"));
+    }
+    if let Some(f) = &imp.axis_fit {
+        let (p, d) = (f.axis.point, f.axis.direction);
+        s.push_str(&format!(
+            "; fitted axis through ({:.4}, {:.4}, {:.4}) along ({:.6}, {:.6}, {:.6}), RMS radial residual {:.4} over {} slices",
+            p[0], p[1], p[2], d[0], d[1], d[2], f.rms, f.slices
+        ));
+    }
+    s
+}
+
+fn run_import(a: &ImportArgs) -> CliResult<()> {
+    let out = &a.output;
+    let ext = out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
+    if !matches!(ext.as_str(), "npy" | "txt" | "png") {
+        return Err(format!("{}: unknown scan output format (use .npy, .txt or .png)", out.display()));
+    }
+    let overrides = MetaPatch { theta_step_deg: a.theta_step, z_step: a.z_step, ..MetaPatch::default() };
+    let (scan, imported) = read_scan_with(&a.input, a.meta.as_deref(), &overrides, &a.input_args.options()?).map_err(|e| e.to_string())?;
+    let placement = scan.placement().map_err(|e| format!("{}: {e}", a.input.display()))?;
+    // Voids are written as NaN whatever the reader stored.
+    let data = scan.radii().iter().zip(scan.status()).map(|(&r, s)| if *s == orgmesh::SampleStatus::Void { f64::NAN } else { r }).collect();
+    let m = Matrix { rows: scan.rows(), cols: scan.cols(), data };
+    let meta = &scan.meta;
+    let mut side = MetaPatch {
+        theta_step_deg: Some(placement.theta_step_deg),
+        theta0_deg: Some(meta.theta0_deg),
+        z_step: Some(meta.z_step),
+        z0: Some(meta.z0),
+        units: Some(meta.units.clone()),
+        ..MetaPatch::default()
+    };
+    let sidecar = out.with_extension("json");
+    let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("scan").to_string();
+    match ext.as_str() {
+        "npy" => write_npy(out, &m).map_err(|e| e.to_string())?,
+        "txt" => write_text(out, &m).map_err(|e| e.to_string())?,
+        _ => {
+            let d = auto_scale(&m).map_err(|e| format!("{}: {e}", out.display()))?;
+            write_png16(out, &m, &d).map_err(|e| e.to_string())?;
+            side.depth_scale = Some(d.scale);
+            side.depth_offset = Some(d.offset);
+        }
+    }
+    if let Some(rgb) = scan.rgb() {
+        let name = format!("{stem}.rgb.npy");
+        write_npy_rgb(&out.with_file_name(&name), m.rows, m.cols, rgb).map_err(|e| e.to_string())?;
+        side.rgb = Some(PathBuf::from(name));
+    }
+    if let Some(counts) = imported.as_ref().and_then(|i| i.counts.as_ref()) {
+        let c = Matrix { rows: m.rows, cols: m.cols, data: counts.iter().map(|&c| c as f64).collect() };
+        write_npy(&out.with_file_name(format!("{stem}.counts.npy")), &c).map_err(|e| e.to_string())?;
+    }
+    let mut v = serde_json::to_value(&side).map_err(|e| e.to_string())?;
+    if let Some(o) = v.as_object_mut() {
+        o.retain(|_, x| !x.is_null());
+    }
+    let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n";
+    write_atomic::<std::io::Error, _>(&sidecar, |w| w.write_all(text.as_bytes())).map_err(|e| format!("{}: {e}", sidecar.display()))?;
+    if let Some(imp) = &imported {
+        eprintln!("{}", import_note(&a.input, imp));
+    }
+    println!("{} → {} ({}×{}, {} void) + {}", a.input.display(), out.display(), m.rows, m.cols, m.data.iter().filter(|v| v.is_nan()).count(), sidecar.display());
+    Ok(())
 }
 
 fn run_job(job: Job<'_>) -> CliResult<()> {

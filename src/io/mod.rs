@@ -1,4 +1,5 @@
-//! File I/O: mesh formats (STL, OBJ, PLY, OFF) and scan matrices (NPY, text).
+//! File I/O: mesh formats (STL, OBJ, PLY, OFF), scan matrices (NPY, text) and scanner
+//! inputs (Cyberware, point clouds, depth images; see [`import`]).
 //!
 //! Byte-level readers (`read_mesh_bytes`, `read_npy_bytes`, `parse_text_matrix`) know no
 //! path, so their errors name only the place inside the data (line, element item, header);
@@ -8,10 +9,15 @@
 //! success (see [`atomic`]), so a failed write never leaves a partial file behind.
 
 pub mod atomic;
+pub mod cyberware;
+pub mod depth;
+pub mod import;
 pub mod npy;
 pub mod obj;
 pub mod off;
+pub mod pcd;
 pub mod ply;
+pub mod pointcloud;
 pub mod scan_file;
 pub mod stl;
 pub mod text;

@@ -1,16 +1,20 @@
-//! Reading scans from files: NPY or text matrices, a JSON sidecar `NAME.json` beside
-//! `NAME.npy`/`NAME.txt` (or an explicit one), optional RGB, and overrides that win over both.
+//! Reading scans from files: NPY or text matrices, Cyberware files, point clouds and depth
+//! images (see [`super::import`]), a JSON sidecar `NAME.json` beside the file (or an explicit
+//! one), optional RGB, and overrides that win over both. What the file itself says about
+//! placement (Cyberware header, binning) is the bottom layer, under the sidecar.
 
+use super::depth::DepthOptions;
+use super::import::{import, ImportError, ImportOptions, Imported, InputFormat};
 use super::{read_npy, read_npy_rgb, read_text_matrix, MatrixError};
 use crate::grid::Sampling;
 use crate::scan::{ClosureSpec, Scan, ScanError, ScanMeta};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// A partial [`ScanMeta`]: what a sidecar file or the command line says. Fields left `None`
 /// keep the value underneath. In a sidecar, unknown keys are errors (a typo must not be
 /// silently ignored).
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MetaPatch {
     /// Angle step in degrees.
@@ -35,6 +39,10 @@ pub struct MetaPatch {
     pub full_turn_tolerance: Option<f64>,
     /// Colour matrix (NPY, rows × cols × 3, uint8); relative to the sidecar's folder.
     pub rgb: Option<PathBuf>,
+    /// Depth images only: radius per pixel unit (`r = depth_offset + depth_scale · v`).
+    pub depth_scale: Option<f64>,
+    /// Depth images only: radius of pixel value 0 (which itself is a void).
+    pub depth_offset: Option<f64>,
 }
 
 impl MetaPatch {
@@ -79,6 +87,9 @@ pub enum ScanFileError {
         /// What is wrong.
         message: String,
     },
+    /// A Cyberware file, point cloud or depth image is malformed.
+    #[error(transparent)]
+    Import(#[from] ImportError),
     /// The matrix and metadata do not form a scan.
     #[error("{path}: {source}")]
     Scan {
@@ -112,17 +123,29 @@ pub fn read_meta(path: &Path) -> Result<MetaPatch, ScanFileError> {
     Ok(patch)
 }
 
-/// True when a file starts with the NPY magic.
-fn is_npy(path: &Path) -> bool {
+/// The first bytes of a file, for format recognition (empty when unreadable: the reader
+/// then reports the error).
+fn head(path: &Path) -> Vec<u8> {
     use std::io::Read;
-    let mut magic = [0u8; 6];
-    std::fs::File::open(path).and_then(|mut f| f.read_exact(&mut magic)).is_ok() && &magic == b"\x93NUMPY"
+    let mut buf = Vec::new();
+    if let Ok(f) = std::fs::File::open(path) {
+        let _ = f.take(4096).read_to_end(&mut buf);
+    }
+    buf
 }
 
 /// Reads a scan: the matrix (NPY by content, else text), then metadata from the explicit
 /// `meta` file or the sidecar, then `overrides` on top.
 pub fn read_scan(path: &Path, meta: Option<&Path>, overrides: &MetaPatch) -> Result<Scan, ScanFileError> {
-    let m = if is_npy(path) { read_npy(path)? } else { read_text_matrix(path)? };
+    read_scan_with(path, meta, overrides, &ImportOptions::default()).map(|(s, _)| s)
+}
+
+/// [`read_scan`] for every input format (recognised as [`InputFormat::detect`] says unless
+/// `opts.format` forces one). Point clouds take their bin steps from `overrides`'
+/// `theta_step_deg`/`z_step` (the sidecar's when the flags are absent), so those are not
+/// applied a second time. Also returns what the importer found (None for matrices).
+pub fn read_scan_with(path: &Path, meta: Option<&Path>, overrides: &MetaPatch, opts: &ImportOptions) -> Result<(Scan, Option<Imported>), ScanFileError> {
+    let format = opts.format.unwrap_or_else(|| InputFormat::detect(path, &head(path)));
     let mut patch = match meta.map(Path::to_path_buf).or_else(|| sidecar_of(path)) {
         Some(p) => read_meta(&p)?,
         None => MetaPatch::default(),
@@ -130,7 +153,26 @@ pub fn read_scan(path: &Path, meta: Option<&Path>, overrides: &MetaPatch) -> Res
     if overrides.rgb.is_some() {
         patch.rgb = overrides.rgb.clone();
     }
+    let mut overrides = overrides.clone();
+    let (m, imported) = match format {
+        InputFormat::Npy => (read_npy(path)?, None),
+        InputFormat::Text => (read_text_matrix(path)?, None),
+        _ => {
+            let mut o = *opts;
+            if format.is_cloud() {
+                o.bin.theta_step_deg = overrides.theta_step_deg.take().or(patch.theta_step_deg.take()).or(o.bin.theta_step_deg);
+                o.bin.z_step = overrides.z_step.take().or(patch.z_step.take()).or(o.bin.z_step);
+            }
+            let side_depth = (patch.depth_scale.is_some() || patch.depth_offset.is_some())
+                .then(|| DepthOptions { scale: patch.depth_scale.unwrap_or(1.0), offset: patch.depth_offset.unwrap_or(0.0) });
+            let imp = import(path, format, &o, side_depth)?;
+            (imp.matrix.clone(), Some(imp))
+        }
+    };
     let mut scan_meta = ScanMeta::default();
+    if let Some(imp) = &imported {
+        imp.meta.apply(&mut scan_meta);
+    }
     patch.apply(&mut scan_meta);
     overrides.apply(&mut scan_meta);
     let scan_err = |source| ScanFileError::Scan { path: path.into(), source };
@@ -138,6 +180,8 @@ pub fn read_scan(path: &Path, meta: Option<&Path>, overrides: &MetaPatch) -> Res
     if let Some(rgb) = &patch.rgb {
         let (r, c, px) = read_npy_rgb(rgb)?;
         scan = scan.with_rgb(r, c, px).map_err(scan_err)?;
+    } else if let Some(px) = imported.as_ref().and_then(|i| i.rgb.clone()) {
+        scan = scan.with_rgb(m.rows, m.cols, px).map_err(scan_err)?;
     }
-    Ok(scan)
+    Ok((scan, imported))
 }
