@@ -14,6 +14,20 @@ fn all_readers(b: &[u8]) {
     let _ = read_npy_bytes(b);
     let _ = read_npy_rgb_bytes(b);
     let _ = parse_text_bytes(b);
+    for window in [false, true] {
+        let _ = crate::io::cyberware::read_cyberware_bytes(b, &crate::io::cyberware::CyberwareOptions { window });
+    }
+    use crate::io::pointcloud::{bin_points, read_cloud_bytes, BinOptions, CloudFormat};
+    for f in [CloudFormat::Ply, CloudFormat::Xyz, CloudFormat::Pcd] {
+        if let Ok(c) = read_cloud_bytes(b, f) {
+            let _ = bin_points(&c, &BinOptions { max_samples: 1 << 16, ..BinOptions::default() });
+        }
+    }
+    use crate::io::depth::{read_depth_bytes, DepthOptions, ImageFormat};
+    for f in [ImageFormat::Png, ImageFormat::Tiff] {
+        let _ = read_depth_bytes(b, f, &DepthOptions::default());
+    }
+    let _ = crate::io::import::InputFormat::sniff(b);
 }
 
 fn valid_files() -> Vec<Vec<u8>> {
@@ -48,6 +62,14 @@ fn valid_files() -> Vec<Vec<u8>> {
     write_npy_to(&mut b, &Matrix { rows: 2, cols: 2, data: vec![1.0, 2.0, 3.0, 4.0] }).unwrap();
     out.push(b);
     out.push(b"# c\n1, 2, nan\n4 5 6\n".to_vec());
+    // Scanner inputs: a 3×4 Cyberware file, an ascii PCD, a PTS file.
+    let mut cyb = b"Cyberware Digitizer Data\nSPACE=CYLINDRICAL\nNLG=4\nLGINCR=12272\nNLT=3\nLTINCR=800\nRSHIFT=3\nLTMIN=1\nLTMAX=2\nLGMIN=0\nLGMAX=2\nDATA=\n".to_vec();
+    for k in 0..12i16 {
+        cyb.extend((100 + k).to_be_bytes());
+    }
+    out.push(cyb);
+    out.push(b"VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F U\nCOUNT 1 1 1 1\nWIDTH 3\nHEIGHT 1\nPOINTS 3\nDATA ascii\n1 0 0 255\n0 1 1 65280\n-1 0 2 16711680\n".to_vec());
+    out.push(b"3\n1 0 0 5 1 2 3\n0 1 1 5 4 5 6\n-1 0 2 5 7 8 9\n".to_vec());
     out
 }
 
@@ -104,15 +126,15 @@ proptest! {
     }
 
     #[test]
-    fn arbitrary_bytes_with_magic_never_panic(which in 0usize..6, tail in proptest::collection::vec(any::<u8>(), 0..256)) {
-        let heads: [&[u8]; 6] = [b"ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n", b"OFF\n", b"solid x\n", b"\x93NUMPY\x01\x00", b"v 1 2 3\nf ", b"ply\nformat ascii 1.0\n"];
+    fn arbitrary_bytes_with_magic_never_panic(which in 0usize..9, tail in proptest::collection::vec(any::<u8>(), 0..256)) {
+        let heads: [&[u8]; 9] = [b"Cyberware Digitizer Data\nNLT=2\nNLG=4\nLTINCR=1\nLGINCR=1\nRSHIFT=0\nDATA=\n", b"VERSION 0.7\nFIELDS x y z\nPOINTS 2\nDATA binary\n", b"\x89PNG\r\n\x1a\n", b"ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n", b"OFF\n", b"solid x\n", b"\x93NUMPY\x01\x00", b"v 1 2 3\nf ", b"ply\nformat ascii 1.0\n"];
         let mut b = heads[which].to_vec();
         b.extend_from_slice(&tail);
         all_readers(&b);
     }
 
     #[test]
-    fn mutated_valid_files_never_panic(which in 0usize..8, muts in proptest::collection::vec(mutation(), 1..6)) {
+    fn mutated_valid_files_never_panic(which in 0usize..11, muts in proptest::collection::vec(mutation(), 1..6)) {
         let files = valid_files();
         let mut b = files[which % files.len()].clone();
         for m in &muts {
