@@ -271,7 +271,7 @@ mod tests {
         }
         // Top image row is the last scan row.
         let raw = decode_png(&bytes).unwrap().2;
-        assert_eq!(raw[0], 65535u16.min(((30.0 - o.offset) / o.scale).round() as u16));
+        assert_eq!(raw[0], ((30.0 - o.offset) / o.scale).round() as u16);
     }
 
     #[test]

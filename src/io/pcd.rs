@@ -39,7 +39,9 @@ pub fn sniff(bytes: &[u8]) -> bool {
 /// Parses a PCD file.
 pub fn read_pcd_bytes(bytes: &[u8]) -> Result<PointCloud, PointCloudError> {
     let mut fields: Vec<Field> = Vec::new();
-    let (mut sizes, mut types, mut counts): (Option<Vec<usize>>, Option<Vec<Ty>>, Option<Vec<usize>>) = (None, None, None);
+    let mut sizes: Option<Vec<usize>> = None;
+    let mut types: Option<Vec<Ty>> = None;
+    let mut counts: Option<Vec<usize>> = None;
     let mut points: Option<usize> = None;
     let (mut width, mut height) = (None, None);
     let mut pos = 0usize;

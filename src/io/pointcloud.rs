@@ -392,7 +392,7 @@ pub fn fit_axis(cloud: &PointCloud, start: &Axis, slices: usize) -> Result<AxisF
             .collect();
         let (hmin, hmax) = local.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| (a.min(c[2]), b.max(c[2])));
         let dh = (hmax - hmin) / slices as f64;
-        if !(dh > 0.0) {
+        if dh.is_nan() || dh <= 0.0 {
             return Err(PointCloudError::AxisFit { needed, found: 0 });
         }
         let slab = |h: f64| (((h - hmin) / dh) as usize).min(slices - 1);
