@@ -5,6 +5,7 @@
 //! counter-clockwise seen from +z, which makes the grid's cell order face radially outward.
 
 use crate::grid::Sampling;
+use crate::vec3::{cross, dot, norm, sub};
 use crate::scan::Placement;
 
 /// Angles and heights of a placed grid, with cosines and sines precomputed once.
@@ -60,3 +61,62 @@ impl CylFrame {
         radii.par_iter().enumerate().map(|(k, &r)| self.point(k / cols, k % cols, r)).collect()
     }
 }
+
+/// A line in space: a turntable axis (of a virtual scan, a point cloud's binning).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Axis {
+    /// A point on the axis; height `z = 0` of the scan is the plane through it.
+    pub point: [f64; 3],
+    /// Direction of growing `z` (any non-zero length).
+    pub direction: [f64; 3],
+}
+
+impl Default for Axis {
+    /// The `z` axis through the origin.
+    fn default() -> Self {
+        Axis { point: [0.0; 3], direction: [0.0, 0.0, 1.0] }
+    }
+}
+
+/// The axis frame: origin on the axis, `e3` along it, `e1` the direction of `θ = 0`.
+///
+/// `e1` is the world `+x` axis projected onto the plane normal to the axis (world `+y` when
+/// the axis is within about 25° of `x`), and `e2 = e3 × e1`, so `θ` grows counter-clockwise
+/// seen from `+e3`, as [`CylFrame`] expects. For the `z` axis through the origin the frame is
+/// the identity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScanFrame {
+    /// Origin (the axis point).
+    pub origin: [f64; 3],
+    /// Unit vectors `e1, e2, e3` in world coordinates.
+    pub basis: [[f64; 3]; 3],
+}
+
+impl ScanFrame {
+    /// The frame of an axis, or `None` when its direction is zero or not finite.
+    pub fn new(axis: &Axis) -> Option<ScanFrame> {
+        let d = axis.direction;
+        let n = norm(d);
+        if !(n.is_finite() && n > 0.0) || axis.point.iter().any(|x| !x.is_finite()) {
+            return None;
+        }
+        let e3 = d.map(|x| x / n);
+        let seed = if e3[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+        let p = sub(seed, e3.map(|x| x * dot(seed, e3)));
+        let e1 = p.map(|x| x / norm(p));
+        let e2 = cross(e3, e1);
+        Some(ScanFrame { origin: axis.point, basis: [e1, e2, e3] })
+    }
+    /// World point → axis-frame coordinates `(x, y, z)` (`z` along the axis).
+    pub fn to_local(&self, p: [f64; 3]) -> [f64; 3] {
+        let q = sub(p, self.origin);
+        self.basis.map(|e| dot(q, e))
+    }
+    /// Axis-frame point (as a reconstruction places it) → world coordinates.
+    pub fn to_world(&self, p: [f64; 3]) -> [f64; 3] {
+        let [e1, e2, e3] = self.basis;
+        let o = self.origin;
+        [0, 1, 2].map(|k| o[k] + p[0] * e1[k] + p[1] * e2[k] + p[2] * e3[k])
+    }
+}
+

@@ -21,11 +21,13 @@ pub mod scanner;
 pub mod solid;
 pub mod synth;
 pub mod topology;
+mod vec3;
 
 pub use grid::{CellIdx, Closure, GridSpec, Sampling, VertexId};
 pub use mesh::{FaceTag, PolyList, PolyMesh};
 pub use pipeline::{reconstruct, ReconstructError, ReconstructOptions, Reconstruction};
-pub use scanner::{scan_mesh, Axis, NoiseOptions, ScanFrame, ScanOptions, Scanner, ScannerError, VirtualScan};
+pub use geometry::{Axis, ScanFrame};
+pub use scanner::{scan_mesh, NoiseOptions, ScanOptions, Scanner, ScannerError, VirtualScan};
 pub use scan::{voids::VoidPolicy, SampleStatus, Scan, ScanMeta};
 pub use solid::validity::{analyze, Condition, MeshReport};
 pub use solid::{CapStyle, Mode};

@@ -4,6 +4,7 @@
 //! [`PolyMesh`], the in-memory sink for generated faces. Polygons stay polygons here;
 //! [`PolyMesh::triangulated`] is the single place where they become triangles.
 
+use crate::vec3::{cross, dot, sub};
 /// Where a face of an assembled solid came from. Writers ignore it; triangulation uses it
 /// to tell curved (non-planar) sheet faces from planar closing faces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
@@ -97,15 +98,6 @@ pub struct PolyMesh {
     pub tags: Vec<FaceTag>,
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
 
 impl PolyMesh {
     /// Number of faces with each side count, sorted by side count.

@@ -12,7 +12,8 @@
 //! every sample depends only on its own ray and its own random draws, so the output is the
 //! same, bit for bit, for any thread count.
 
-use crate::geometry::CylFrame;
+use crate::vec3::{cross, dot, norm, sub};
+use crate::geometry::{Axis, CylFrame, ScanFrame};
 use crate::grid::{Closure, GridSpec, Sampling};
 use crate::mesh::{FaceTag, PolyMesh};
 use crate::scan::{ClosureSpec, Placement, Scan, ScanError, ScanMeta};
@@ -21,22 +22,6 @@ use parry3d_f64::math::Vector;
 use parry3d_f64::query::{PointQuery, Ray};
 use parry3d_f64::shape::TriMesh;
 use rayon::prelude::*;
-
-/// A line in space: the scanner's turntable axis.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Axis {
-    /// A point on the axis; height `z = 0` of the scan is the plane through it.
-    pub point: [f64; 3],
-    /// Direction of growing `z` (any non-zero length).
-    pub direction: [f64; 3],
-}
-
-impl Default for Axis {
-    /// The `z` axis through the origin.
-    fn default() -> Self {
-        Axis { point: [0.0; 3], direction: [0.0, 0.0, 1.0] }
-    }
-}
 
 impl Axis {
     /// The axis with `direction` through the area-weighted centroid of the mesh's surface
@@ -60,48 +45,6 @@ impl Axis {
             s.map(|x| x / n)
         };
         Axis { point, direction }
-    }
-}
-
-/// The axis frame: origin on the axis, `e3` along it, `e1` the direction of `θ = 0`.
-///
-/// `e1` is the world `+x` axis projected onto the plane normal to the axis (world `+y` when
-/// the axis is within about 25° of `x`), and `e2 = e3 × e1`, so `θ` grows counter-clockwise
-/// seen from `+e3`, as [`CylFrame`] expects. For the `z` axis through the origin the frame is
-/// the identity.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ScanFrame {
-    /// Origin (the axis point).
-    pub origin: [f64; 3],
-    /// Unit vectors `e1, e2, e3` in world coordinates.
-    pub basis: [[f64; 3]; 3],
-}
-
-impl ScanFrame {
-    /// The frame of an axis, or `None` when its direction is zero or not finite.
-    pub fn new(axis: &Axis) -> Option<ScanFrame> {
-        let d = axis.direction;
-        let n = norm(d);
-        if !(n.is_finite() && n > 0.0) || axis.point.iter().any(|x| !x.is_finite()) {
-            return None;
-        }
-        let e3 = d.map(|x| x / n);
-        let seed = if e3[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
-        let p = sub(seed, e3.map(|x| x * dot(seed, e3)));
-        let e1 = p.map(|x| x / norm(p));
-        let e2 = cross(e3, e1);
-        Some(ScanFrame { origin: axis.point, basis: [e1, e2, e3] })
-    }
-    /// World point → axis-frame coordinates `(x, y, z)` (`z` along the axis).
-    pub fn to_local(&self, p: [f64; 3]) -> [f64; 3] {
-        let q = sub(p, self.origin);
-        self.basis.map(|e| dot(q, e))
-    }
-    /// Axis-frame point (as a reconstruction places it) → world coordinates.
-    pub fn to_world(&self, p: [f64; 3]) -> [f64; 3] {
-        let [e1, e2, e3] = self.basis;
-        let o = self.origin;
-        [0, 1, 2].map(|k| o[k] + p[0] * e1[k] + p[1] * e2[k] + p[2] * e3[k])
     }
 }
 
@@ -538,18 +481,6 @@ fn triangles(mesh: &PolyMesh) -> Vec<[u32; 3]> {
     m.triangulated().faces.iter().filter(|f| f.len() == 3).map(|f| [f[0], f[1], f[2]]).collect()
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
 
 #[cfg(test)]
 mod tests {

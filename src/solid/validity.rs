@@ -5,6 +5,7 @@
 //! oriented mesh can still pinch at a vertex (two fans meeting at one point), and an
 //! inside-out mesh is closed and oriented with negative volume.
 
+use crate::vec3::{cross, dot, norm, sub};
 use crate::mesh::PolyMesh;
 use serde::Serialize;
 
@@ -108,18 +109,6 @@ impl Dsu {
     }
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
 
 /// Signed volume and area of a mesh (see [`MeshReport::volume`]), summed in face order.
 pub fn volume_and_area(mesh: &PolyMesh) -> (f64, f64) {
