@@ -192,9 +192,8 @@ impl PolyMesh {
                 }
             }
         }
-        let mut out = PolyMesh { positions: self.positions.clone(), colors: self.colors.clone(), faces, tags };
-        out.compact(false);
-        out
+        // Same vertices, same indices: callers index `positions` with the triangles.
+        PolyMesh { positions: self.positions.clone(), colors: self.colors.clone(), faces, tags }
     }
 
     /// True when some face is fanned around a centre vertex in triangulated output, so the
