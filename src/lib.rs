@@ -21,6 +21,7 @@ pub mod scanner;
 pub mod solid;
 pub mod synth;
 pub mod topology;
+pub mod watermark;
 mod vec3;
 
 pub use grid::{CellIdx, Closure, GridSpec, Sampling, VertexId};

@@ -45,6 +45,9 @@ enum Command {
     /// or a matrix) into a scan matrix SCAN.{npy,txt,png} with its SCAN.json sidecar (and
     /// SCAN.rgb.npy when there is colour, SCAN.counts.npy for point clouds).
     Import(Box<ImportArgs>),
+    /// Topology watermarks.
+    #[command(subcommand)]
+    Watermark(WatermarkCommand),
     /// Check a mesh file (STL, OBJ, PLY, OFF) as a solid. Exit code 0: valid solid,
     /// 3: not a valid solid, 2: the file cannot be read.
     Check {
@@ -53,6 +56,16 @@ enum Command {
         /// Print the full report as JSON.
         #[arg(long)]
         json: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum WatermarkCommand {
+    /// Read the watermark of a polygon file (OBJ, PLY, OFF) written with --watermark; prints
+    /// the payload as hex.
+    Read {
+        /// Mesh file.
+        file: PathBuf,
     },
 }
 
@@ -224,6 +237,10 @@ struct ReconstructArgs {
     /// Colour matrix NPY (rows × cols × 3, uint8).
     #[arg(long)]
     rgb: Option<PathBuf>,
+    /// Embed this hex string (up to 64 digits) as a topology watermark: with --mesh hex each
+    /// hexagon slot becomes a hexagon (0) or three rhombi (1); no vertex moves.
+    #[arg(long, value_name = "HEX")]
+    watermark: Option<String>,
     /// Resample first, keeping every K-th angle step and M-th row ("K,M", e.g. "10,10").
     #[arg(long, value_name = "K,M")]
     resample: Option<String>,
@@ -307,6 +324,7 @@ fn main() -> ExitCode {
         Command::Scan(args) => run_scan(&args),
         Command::Import(args) => run_import(&args),
         Command::Check { file, json } => return run_check(&file, json),
+        Command::Watermark(WatermarkCommand::Read { file }) => run_watermark_read(&file),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -406,6 +424,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         },
         voids,
         cap,
+        watermark: a.watermark.as_deref().map(orgmesh::watermark::parse_hex).transpose().map_err(|e| format!("--watermark: {e}"))?,
         ..Default::default()
     };
     let encoding = if a.ascii { Encoding::Ascii } else { Encoding::Binary };
@@ -627,6 +646,20 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
         v.stats.spikes,
         v.stats.dropouts,
         t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn run_watermark_read(file: &Path) -> CliResult<()> {
+    let mesh = read_mesh(file).map_err(|e| e.to_string())?;
+    let found = orgmesh::watermark::read(&mesh).map_err(|e| format!("{}: {e}", file.display()))?;
+    println!("{}", orgmesh::watermark::to_hex(&found.payload));
+    eprintln!(
+        "{}: {} hexagon slots, {} of {} valid frames carry this payload",
+        file.display(),
+        found.slots,
+        found.frames,
+        found.valid_frames
     );
     Ok(())
 }

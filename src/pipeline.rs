@@ -15,7 +15,7 @@ use serde::Serialize;
 
 /// Options of a reconstruction. `Default` gives object mode, quads, interpolated voids and
 /// polygon caps.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct ReconstructOptions {
     /// Object or scene mode.
     pub mode: Mode,
@@ -28,6 +28,8 @@ pub struct ReconstructOptions {
     /// Scene-mode cut-off factor applied to the largest radius when the scan gives no cut-off.
     /// Default 1.25.
     pub cutoff_factor: Option<f64>,
+    /// Embed this payload as a topology watermark (needs `kind` = `hex`).
+    pub watermark: Option<Vec<u8>>,
 }
 
 /// Errors of a reconstruction.
@@ -45,6 +47,12 @@ pub enum ReconstructError {
     /// The assembly failed (an internal error).
     #[error(transparent)]
     Assembly(#[from] AssemblyError),
+    /// A watermark was asked for with another kind than `hex`.
+    #[error("a topology watermark lives in the hexagon slots: use --mesh hex (got {kind})")]
+    WatermarkKind {
+        /// Kind asked for.
+        kind: &'static str,
+    },
     /// Faces of a kind that skips samples fold over on this scan.
     #[error("the {kind} faces fold over on this scan (signed volume {volume} in their fan convention): radii jump by orders of magnitude within single faces; use --mesh quad, tri or rhombus, or remove the spikes first")]
     Folded {
@@ -272,7 +280,11 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     if span >= 180.0 {
         return Err(ScanError::WideCell { step_deg: placement.theta_step_deg, cell_span_deg: span }.into());
     }
-    let topology = Topology::new(placement.grid, opts.kind)?;
+    let topology = match &opts.watermark {
+        Some(payload) if opts.kind == MeshKind::Hex => Topology::watermarked(placement.grid, payload)?,
+        Some(_) => return Err(ReconstructError::WatermarkKind { kind: opts.kind.name() }),
+        None => Topology::new(placement.grid, opts.kind)?,
+    };
     let frame = CylFrame::new(&placement);
     let (inner, outer) = match (opts.mode, cutoff) {
         (Mode::Scene, Some(r_cut)) => (scan.radii().to_vec(), vec![r_cut; scan.radii().len()]),

@@ -13,6 +13,9 @@ use serde::{Deserialize, Serialize};
 /// Errors of the topology stage (a kind asked of a grid it does not fit: user input).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum TopologyError {
+    /// A watermark cannot be embedded.
+    #[error(transparent)]
+    Watermark(#[from] crate::watermark::WatermarkError),
     /// The kind needs sequential sampling.
     #[error("mesh kind '{kind}' needs sequential sampling: on interlaced rows its long diagonals can fold the surface (use 'tri' or 'quad')")]
     KindNeedsSequential {
@@ -102,11 +105,15 @@ struct HexCentre {
     triangles: [u32; 6],
 }
 
-/// A face listing generator for one grid and one mesh kind.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// A face listing generator for one grid and one mesh kind, optionally with a recorded
+/// per-slot choice (a watermark) that the listing replays.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct Topology {
     grid: GridSpec,
     kind: MeshKind,
+    /// For `hex`: per hexagon centre (row-major order), true = three rhombi instead of the
+    /// hexagon.
+    rhombus_slots: Option<std::sync::Arc<[bool]>>,
 }
 
 impl Topology {
@@ -121,7 +128,17 @@ impl Topology {
         if grid.sampling() == Sampling::Interlaced && kind == MeshKind::TriAlt {
             return Err(TopologyError::KindNeedsSequential { kind: kind.name() });
         }
-        Ok(Topology { grid, kind })
+        Ok(Topology { grid, kind, rhombus_slots: None })
+    }
+
+    /// The `hex` listing carrying `payload` as a topology watermark (see [`crate::watermark`]):
+    /// each hexagon slot becomes a hexagon (bit 0) or three rhombi (bit 1).
+    pub fn watermarked(grid: GridSpec, payload: &[u8]) -> Result<Self, TopologyError> {
+        let plain = Topology::new(grid, MeshKind::Hex)?;
+        let tris = plain.lattice_triangles();
+        let rings: Vec<[u32; 6]> = plain.hex_centres_of(&tris).iter().map(|c| c.ring).collect();
+        let bits = crate::watermark::slot_bits(&rings, payload)?;
+        Ok(Topology { rhombus_slots: Some(bits.into()), ..plain })
     }
     /// The grid.
     pub fn grid(&self) -> &GridSpec {
@@ -130,6 +147,10 @@ impl Topology {
     /// The kind.
     pub fn kind(&self) -> MeshKind {
         self.kind
+    }
+    /// True when the listing carries a watermark.
+    pub fn is_watermarked(&self) -> bool {
+        self.rhombus_slots.is_some()
     }
     /// Number of sheet faces: `cells` quads or `2 * cells` triangles, where
     /// `cells = (rows-1) * cols` on a full turn and `(rows-1) * (cols-1)` on a sector.
@@ -141,6 +162,11 @@ impl Topology {
         match self.kind {
             MeshKind::Quad => self.grid.cells(),
             MeshKind::Tri | MeshKind::TriAlt => 2 * self.grid.cells(),
+            _ if self.rhombus_slots.is_some() => {
+                let bits = self.rhombus_slots.as_deref().unwrap_or(&[]);
+                let ones = bits.iter().filter(|&&b| b).count();
+                2 * self.grid.cells() - 6 * bits.len() + (bits.len() - ones) + 3 * ones
+            }
             k => {
                 let h = self.hex_centres().len();
                 let per = match k {
@@ -206,7 +232,11 @@ impl Topology {
             let c = &centres[k as usize];
             let [v0, v1, v2, v3, v4, v5] = c.ring;
             let g = c.centre;
-            match self.kind {
+            let kind = match &self.rhombus_slots {
+                Some(bits) if bits[k as usize] => MeshKind::Rhombus,
+                _ => self.kind,
+            };
+            match kind {
                 MeshKind::Hex => sink(&c.ring, Some(g)),
                 MeshKind::Trapezoid => {
                     sink(&[v0, v1, v2, v3], None);
@@ -224,7 +254,7 @@ impl Topology {
     /// The triangular lattice under the hexagon family: the `tri` listing (fixed diagonal on
     /// sequential rows, short diagonal on interlaced rows; every interior sample has six).
     fn lattice_triangles(&self) -> Vec<[u32; 3]> {
-        let lattice = Topology { grid: self.grid, kind: MeshKind::Tri };
+        let lattice = Topology { grid: self.grid, kind: MeshKind::Tri, rhombus_slots: None };
         let mut tris = Vec::with_capacity(2 * self.grid.cells());
         for c in self.grid.cell_iter() {
             lattice.cell_faces(c, |f| tris.push([f[0], f[1], f[2]]));
