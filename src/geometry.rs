@@ -120,3 +120,25 @@ impl ScanFrame {
     }
 }
 
+/// A region map for `mixed` meshing from the surface's bending: 1 (hexagons) where the second
+/// differences of the radius along the row and the column, in length units,
+/// `max(|Δ²_θ r| / (r Δθ)², |Δ²_z r| / Δz²)`, are below `threshold` (1/length), else 0 (quads).
+/// The radii only choose the listing here; the map is the record that replays it.
+pub fn curvature_regions(radii: &[f64], p: &Placement, threshold: f64) -> Vec<u8> {
+    let g = &p.grid;
+    let (rows, cols) = (g.rows(), g.cols());
+    let full = g.closure() == crate::grid::Closure::FullTurn;
+    let dth = p.theta_step_deg.to_radians();
+    let r = |i: usize, j: usize| radii[i * cols + j];
+    (0..rows * cols)
+        .map(|k| {
+            let (i, j) = (k / cols, k % cols);
+            let c = r(i, j);
+            let (jl, jr) = if full { ((j + cols - 1) % cols, (j + 1) % cols) } else { (j.saturating_sub(1), (j + 1).min(cols - 1)) };
+            let (iu, id) = (i.saturating_sub(1), (i + 1).min(rows - 1));
+            let kt = if jl != j && jr != j { (r(i, jl) - 2.0 * c + r(i, jr)).abs() / (c * dth).powi(2) } else { 0.0 };
+            let kz = if iu != i && id != i { (r(iu, j) - 2.0 * c + r(id, j)).abs() / p.z_step.powi(2) } else { 0.0 };
+            u8::from(kt.max(kz) < threshold)
+        })
+        .collect()
+}

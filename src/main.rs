@@ -82,6 +82,7 @@ enum MeshArg {
     Hex,
     Trapezoid,
     Rhombus,
+    Mixed,
 }
 #[derive(Clone, Copy, ValueEnum)]
 enum CapArg {
@@ -237,6 +238,17 @@ struct ReconstructArgs {
     /// Colour matrix NPY (rows × cols × 3, uint8).
     #[arg(long)]
     rgb: Option<PathBuf>,
+    /// With --mesh mixed: a recorded region map (NPY, one label per sample of the
+    /// reconstructed grid: 0 quad, 1 hexagon), e.g. one saved by --save-regions.
+    #[arg(long, value_name = "FILE.npy")]
+    regions: Option<PathBuf>,
+    /// With --mesh mixed: hexagons where the surface bends less than this (1/length), quads
+    /// elsewhere.
+    #[arg(long, value_name = "CURVATURE")]
+    hex_below: Option<f64>,
+    /// With --mesh mixed: save the region map used, so the listing can be rebuilt.
+    #[arg(long, value_name = "FILE.npy")]
+    save_regions: Option<PathBuf>,
     /// Embed this hex string (up to 64 digits) as a topology watermark: with --mesh hex each
     /// hexagon slot becomes a hexagon (0) or three rhombi (1); no vertex moves.
     #[arg(long, value_name = "HEX")]
@@ -355,6 +367,7 @@ struct Job<'a> {
     encoding: Encoding,
     report: Option<&'a Path>,
     elements: Option<&'a Path>,
+    save_regions: Option<&'a Path>,
     source: String,
 }
 
@@ -362,7 +375,7 @@ fn run_demo(output: &Path, report: Option<&Path>) -> CliResult<()> {
     let format = output_format(output)?;
     let cap = if format == MeshFormat::Stl { CapStyle::Fan } else { CapStyle::Polygon };
     let opts = ReconstructOptions { cap, ..Default::default() };
-    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, source: "built-in demo scan".into() })
+    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, save_regions: None, source: "built-in demo scan".into() })
 }
 
 fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
@@ -421,10 +434,20 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
             MeshArg::Hex => MeshKind::Hex,
             MeshArg::Trapezoid => MeshKind::Trapezoid,
             MeshArg::Rhombus => MeshKind::Rhombus,
+            MeshArg::Mixed => MeshKind::Mixed,
         },
         voids,
         cap,
         watermark: a.watermark.as_deref().map(orgmesh::watermark::parse_hex).transpose().map_err(|e| format!("--watermark: {e}"))?,
+        regions: match (&a.regions, a.hex_below) {
+            (Some(_), Some(_)) => return Err("give either --regions or --hex-below, not both".into()),
+            (Some(path), None) => {
+                let m = orgmesh::io::read_npy(path).map_err(|e| e.to_string())?;
+                Some(orgmesh::Regions::Map(m.data.iter().map(|&x| u8::from(x >= 0.5)).collect()))
+            }
+            (None, Some(t)) => Some(orgmesh::Regions::HexBelowCurvature(t)),
+            (None, None) => None,
+        },
         ..Default::default()
     };
     let encoding = if a.ascii { Encoding::Ascii } else { Encoding::Binary };
@@ -435,6 +458,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         encoding,
         report: a.report.as_deref(),
         elements: a.elements.as_deref(),
+        save_regions: a.save_regions.as_deref(),
         source: a.scan.display().to_string(),
     })
 }
@@ -540,6 +564,11 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
         pb.set_message("writing the elements");
         let el = rec.elements();
         write_atomic::<std::io::Error, _>(path, |w| orgmesh::io::vtu::write_vtu(w, &el)).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    if let Some(path) = job.save_regions {
+        let map = rec.regions.as_ref().ok_or("--save-regions needs --mesh mixed")?;
+        let (rows, cols) = (rec.placement.grid.rows(), rec.placement.grid.cols());
+        write_npy(path, &Matrix { rows, cols, data: map.iter().map(|&x| x as f64).collect() }).map_err(|e| e.to_string())?;
     }
     pb.inc(1);
     pb.finish_and_clear();

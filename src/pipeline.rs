@@ -30,6 +30,18 @@ pub struct ReconstructOptions {
     pub cutoff_factor: Option<f64>,
     /// Embed this payload as a topology watermark (needs `kind` = `hex`).
     pub watermark: Option<Vec<u8>>,
+    /// Region choice for `kind` = `mixed`.
+    pub regions: Option<Regions>,
+}
+
+/// How `mixed` meshing chooses hexagon and quad regions.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Regions {
+    /// A recorded map, one label per sample of the reconstructed grid (0 quad, 1 hexagon).
+    Map(Vec<u8>),
+    /// Hexagons where the surface bends less than this (1/length; see
+    /// [`crate::geometry::curvature_regions`]), quads elsewhere.
+    HexBelowCurvature(f64),
 }
 
 /// Errors of a reconstruction.
@@ -47,6 +59,9 @@ pub enum ReconstructError {
     /// The assembly failed (an internal error).
     #[error(transparent)]
     Assembly(#[from] AssemblyError),
+    /// `mixed` meshing without a region choice.
+    #[error("mesh kind 'mixed' needs a region choice: a recorded map (--regions FILE.npy) or a rule (--hex-below CURVATURE)")]
+    NoRegions,
     /// A watermark was asked for with another kind than `hex`.
     #[error("a topology watermark lives in the hexagon slots: use --mesh hex (got {kind})")]
     WatermarkKind {
@@ -92,6 +107,8 @@ pub struct Reconstruction {
     /// Measures of [`PolyMesh::triangulated`] (they differ from the polygons' only when
     /// hexagons fan around their centres).
     pub triangulated: Triangulated,
+    /// The region map `mixed` meshing used (the record that rebuilds its listing).
+    pub regions: Option<Vec<u8>>,
     inner: Vec<f64>,
     outer: Vec<f64>,
 }
@@ -236,7 +253,7 @@ fn gate(r: &MeshReport, kind: MeshKind) -> Result<(), ReconstructError> {
     if r.is_solid() {
         return Ok(());
     }
-    let skips_samples = matches!(kind, MeshKind::Hex | MeshKind::Trapezoid);
+    let skips_samples = matches!(kind, MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Mixed);
     if skips_samples && r.condition == crate::solid::validity::Condition::VertexManifold {
         return Err(ReconstructError::Folded { kind: kind.name(), volume: r.volume });
     }
@@ -280,10 +297,21 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     if span >= 180.0 {
         return Err(ScanError::WideCell { step_deg: placement.theta_step_deg, cell_span_deg: span }.into());
     }
-    let topology = match &opts.watermark {
-        Some(payload) if opts.kind == MeshKind::Hex => Topology::watermarked(placement.grid, payload)?,
-        Some(_) => return Err(ReconstructError::WatermarkKind { kind: opts.kind.name() }),
-        None => Topology::new(placement.grid, opts.kind)?,
+    let mut regions = None;
+    let topology = match (&opts.watermark, opts.kind) {
+        (Some(payload), MeshKind::Hex) => Topology::watermarked(placement.grid, payload)?,
+        (Some(_), _) => return Err(ReconstructError::WatermarkKind { kind: opts.kind.name() }),
+        (None, MeshKind::Mixed) => {
+            let map = match &opts.regions {
+                Some(Regions::Map(m)) => m.clone(),
+                Some(Regions::HexBelowCurvature(t)) => crate::geometry::curvature_regions(scan.radii(), &placement, *t),
+                None => return Err(ReconstructError::NoRegions),
+            };
+            let t = Topology::mixed(placement.grid, &map)?;
+            regions = Some(map);
+            t
+        }
+        (None, kind) => Topology::new(placement.grid, kind)?,
     };
     let frame = CylFrame::new(&placement);
     let (inner, outer) = match (opts.mode, cutoff) {
@@ -306,5 +334,5 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     } else {
         Triangulated { triangles: report.triangles, volume: report.volume, area: report.area }
     };
-    Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, beyond_cutoff, triangulated, inner, outer })
+    Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, beyond_cutoff, triangulated, regions, inner, outer })
 }

@@ -13,6 +13,14 @@ use serde::{Deserialize, Serialize};
 /// Errors of the topology stage (a kind asked of a grid it does not fit: user input).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum TopologyError {
+    /// The region map does not match the grid, or `mixed` was asked without one.
+    #[error("the region map has {len} labels for a grid of {samples} samples (mesh kind 'mixed' needs one label per sample)")]
+    RegionShape {
+        /// Labels given.
+        len: usize,
+        /// Samples of the grid.
+        samples: usize,
+    },
     /// A watermark cannot be embedded.
     #[error(transparent)]
     Watermark(#[from] crate::watermark::WatermarkError),
@@ -47,6 +55,10 @@ pub enum MeshKind {
     Trapezoid,
     /// Each hexagon as three rhombi sharing its centre sample (two `tri` triangles each).
     Rhombus,
+    /// Per-region choice from a recorded per-sample map (0 = quad, 1 = hexagon): hexagons
+    /// around centres labelled 1, quads on cells labelled 0 whose two lattice triangles are
+    /// free, and lattice triangles as the transition faces between them.
+    Mixed,
 }
 
 impl MeshKind {
@@ -59,11 +71,12 @@ impl MeshKind {
             MeshKind::Hex => "hex",
             MeshKind::Trapezoid => "trapezoid",
             MeshKind::Rhombus => "rhombus",
+            MeshKind::Mixed => "mixed",
         }
     }
     /// True for the kinds built by merging the triangular lattice around centre samples.
     pub fn is_hex_family(self) -> bool {
-        matches!(self, MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Rhombus)
+        matches!(self, MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Rhombus | MeshKind::Mixed)
     }
     /// Widest angular extent of one face, in angle steps: 1 for quads and triangles (1.5 on
     /// interlaced rows, whose cells are skewed), 2 for the hexagon family. Faces must span
@@ -114,6 +127,8 @@ pub struct Topology {
     /// For `hex`: per hexagon centre (row-major order), true = three rhombi instead of the
     /// hexagon.
     rhombus_slots: Option<std::sync::Arc<[bool]>>,
+    /// For `mixed`: per sample, 0 = quad region, 1 = hexagon region.
+    regions: Option<std::sync::Arc<[u8]>>,
 }
 
 impl Topology {
@@ -128,7 +143,20 @@ impl Topology {
         if grid.sampling() == Sampling::Interlaced && kind == MeshKind::TriAlt {
             return Err(TopologyError::KindNeedsSequential { kind: kind.name() });
         }
-        Ok(Topology { grid, kind, rhombus_slots: None })
+        if kind == MeshKind::Mixed {
+            return Err(TopologyError::RegionShape { len: 0, samples: grid.samples() });
+        }
+        Ok(Topology { grid, kind, rhombus_slots: None, regions: None })
+    }
+
+    /// The `mixed` listing for a recorded region map (one label per sample, row-major:
+    /// 0 = quad, 1 = hexagon). The map is the whole choice: the same map on the same grid
+    /// gives the same listing, whatever the radii.
+    pub fn mixed(grid: GridSpec, regions: &[u8]) -> Result<Self, TopologyError> {
+        if regions.len() != grid.samples() {
+            return Err(TopologyError::RegionShape { len: regions.len(), samples: grid.samples() });
+        }
+        Ok(Topology { grid, kind: MeshKind::Mixed, rhombus_slots: None, regions: Some(regions.into()) })
     }
 
     /// The `hex` listing carrying `payload` as a topology watermark (see [`crate::watermark`]):
@@ -162,6 +190,11 @@ impl Topology {
         match self.kind {
             MeshKind::Quad => self.grid.cells(),
             MeshKind::Tri | MeshKind::TriAlt => 2 * self.grid.cells(),
+            MeshKind::Mixed => {
+                let mut n = 0;
+                self.for_each_face(|_, _| n += 1);
+                n
+            }
             _ if self.rhombus_slots.is_some() => {
                 let bits = self.rhombus_slots.as_deref().unwrap_or(&[]);
                 let ones = bits.iter().filter(|&&b| b).count();
@@ -190,11 +223,11 @@ impl Topology {
             MeshKind::Quad if short_bd => sink(&[b, cc, d, a]),
             MeshKind::Quad => sink(&[a, b, cc, d]),
             // The hexagon family's lattice is the `tri` listing.
-            MeshKind::Tri | MeshKind::TriAlt | MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Rhombus if short_bd || alt_bd => {
+            MeshKind::Tri | MeshKind::TriAlt | MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Rhombus | MeshKind::Mixed if short_bd || alt_bd => {
                 sink(&[a, b, d]);
                 sink(&[b, cc, d]);
             }
-            MeshKind::Tri | MeshKind::TriAlt | MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Rhombus => {
+            MeshKind::Tri | MeshKind::TriAlt | MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Rhombus | MeshKind::Mixed => {
                 sink(&[a, b, cc]);
                 sink(&[a, cc, d]);
             }
@@ -220,9 +253,24 @@ impl Topology {
             }
         }
         let mut emitted = vec![false; centres.len()];
+        let mut skip_next = false;
         for (t, tri) in tris.iter().enumerate() {
+            if std::mem::take(&mut skip_next) {
+                continue;
+            }
             let k = owner[t];
             if k == u32::MAX {
+                // Mixed: a cell of the quad region whose two triangles are free is one quad,
+                // listed from the lattice diagonal's first vertex (the volume convention).
+                if let Some(reg) = &self.regions {
+                    if t % 2 == 0 && owner[t + 1] == u32::MAX && reg[tri[0] as usize] == 0 {
+                        let u = tris[t + 1];
+                        let quad = if tri[2] == u[1] { [tri[0], tri[1], tri[2], u[2]] } else { [u[0], u[1], u[2], tri[0]] };
+                        sink(&quad, None);
+                        skip_next = true;
+                        continue;
+                    }
+                }
                 sink(tri, None);
                 continue;
             }
@@ -234,6 +282,7 @@ impl Topology {
             let g = c.centre;
             let kind = match &self.rhombus_slots {
                 Some(bits) if bits[k as usize] => MeshKind::Rhombus,
+                _ if self.kind == MeshKind::Mixed => MeshKind::Hex,
                 _ => self.kind,
             };
             match kind {
@@ -254,7 +303,7 @@ impl Topology {
     /// The triangular lattice under the hexagon family: the `tri` listing (fixed diagonal on
     /// sequential rows, short diagonal on interlaced rows; every interior sample has six).
     fn lattice_triangles(&self) -> Vec<[u32; 3]> {
-        let lattice = Topology { grid: self.grid, kind: MeshKind::Tri, rhombus_slots: None };
+        let lattice = Topology { grid: self.grid, kind: MeshKind::Tri, rhombus_slots: None, regions: None };
         let mut tris = Vec::with_capacity(2 * self.grid.cells());
         for c in self.grid.cell_iter() {
             lattice.cell_faces(c, |f| tris.push([f[0], f[1], f[2]]));
@@ -290,6 +339,9 @@ impl Topology {
         let mut out = Vec::new();
         for v in 0..n as u32 {
             if count[v as usize] != 6 || self.lattice_colour(v) != 0 {
+                continue;
+            }
+            if self.regions.as_ref().is_some_and(|r| r[v as usize] != 1) {
                 continue;
             }
             let ts = inc[v as usize];

@@ -223,3 +223,58 @@ mod resampling {
         assert_eq!((t.rows(), t.cols()), (51, 51));
     }
 }
+
+mod mixed {
+    use orgmesh::solid::validity::{analyze, Condition};
+    use orgmesh::*;
+
+    fn lcg(seed: &mut u64) -> u64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *seed >> 33
+    }
+
+    #[test]
+    fn any_region_map_closes_with_transition_triangles() {
+        let mut seed = 7u64;
+        for sampling in [Sampling::Sequential, Sampling::Interlaced] {
+            for sector in [None, Some(200.0)] {
+                for round in 0..6 {
+                    let (rows, cols) = (9 + round, 14 + 3 * round);
+                    let mut s = synth::sample(rows, cols, 0.0, 20.0, sector, |t, z| synth::vase_radius(10.0, 2.0, 20.0, 0.1, 3.0, t, z));
+                    s.meta.sampling = sampling;
+                    let map: Vec<u8> = (0..rows * cols).map(|_| (lcg(&mut seed) % 2) as u8).collect();
+                    for mode in [Mode::Object, Mode::Scene] {
+                        let opts = ReconstructOptions { kind: MeshKind::Mixed, mode, regions: Some(Regions::Map(map.clone())), ..Default::default() };
+                        let r = reconstruct(&s, &opts).unwrap();
+                        assert_eq!(r.report.condition, Condition::Solid);
+                        assert_eq!(analyze(&r.mesh.triangulated()).condition, Condition::Solid);
+                        let sides = &r.report.faces_by_sides;
+                        assert!(sides.iter().any(|&(n, _)| n == 3) && sides.iter().any(|&(n, _)| n == 4), "{sides:?}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_recorded_choice_rebuilds_the_listing_without_the_radii() {
+        let a = synth::sample(30, 60, 0.0, 40.0, None, |t, z| synth::vase_radius(15.0, 5.0, 40.0, 0.2, 4.0, t, z));
+        let b = synth::sample(30, 60, 0.0, 40.0, None, |t, z| 30.0 + 10.0 * (3.0 * t).sin() * (z / 9.0).cos());
+        let rule = ReconstructOptions { kind: MeshKind::Mixed, regions: Some(Regions::HexBelowCurvature(0.05)), ..Default::default() };
+        let ra = reconstruct(&a, &rule).unwrap();
+        let map = ra.regions.clone().unwrap();
+        assert!(map.contains(&0) && map.contains(&1), "the rule should pick both regions here");
+        // The same map on another scan of the same grid gives the same listing.
+        let replay = ReconstructOptions { kind: MeshKind::Mixed, regions: Some(Regions::Map(map.clone())), ..Default::default() };
+        let rb = reconstruct(&b, &replay).unwrap();
+        assert_eq!(ra.mesh.faces, rb.mesh.faces);
+        assert_eq!(ra.topology.faces(), Topology::mixed(ra.placement.grid, &map).unwrap().faces());
+        // All-quad and all-hexagon maps are the plain kinds.
+        let grid = ra.placement.grid;
+        assert_eq!(Topology::mixed(grid, &vec![1; 1800]).unwrap().faces(), Topology::new(grid, MeshKind::Hex).unwrap().faces());
+        let quads = Topology::mixed(grid, &vec![0; 1800]).unwrap().faces();
+        assert!(quads.iter().all(|f| f.len() == 4) && quads.len() == grid.cells());
+        assert!(Topology::mixed(grid, &[0; 5]).is_err());
+        assert!(matches!(reconstruct(&a, &ReconstructOptions { kind: MeshKind::Mixed, ..Default::default() }), Err(ReconstructError::NoRegions)));
+    }
+}

@@ -42,7 +42,7 @@ fn case() -> impl Strategy<Value = Case> {
             prop_oneof![Just(None), (5.0f64..350.0).prop_map(Some)],
             any::<bool>(),
             prop_oneof![Just(Mode::Object), Just(Mode::Scene)],
-            prop_oneof![Just(MeshKind::Quad), Just(MeshKind::Tri), Just(MeshKind::TriAlt), Just(MeshKind::Hex), Just(MeshKind::Trapezoid), Just(MeshKind::Rhombus)],
+            prop_oneof![Just(MeshKind::Quad), Just(MeshKind::Tri), Just(MeshKind::TriAlt), Just(MeshKind::Hex), Just(MeshKind::Trapezoid), Just(MeshKind::Rhombus), Just(MeshKind::Mixed)],
             prop_oneof![Just(CapStyle::Polygon), Just(CapStyle::Fan)],
         )
             .prop_map(|(rows, cols, mut samples, sector, interlaced, mode, kind, cap)| {
@@ -55,7 +55,7 @@ fn case() -> impl Strategy<Value = Case> {
                     cols
                 };
                 // Hexagon-family faces span two steps.
-                let max_step = if matches!(kind, MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Rhombus) { 85.0 } else if interlaced { 110.0 } else { 170.0 };
+                let max_step = if matches!(kind, MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Rhombus | MeshKind::Mixed) { 85.0 } else if interlaced { 110.0 } else { 170.0 };
                 let cols = if kind != MeshKind::Quad && kind != MeshKind::Tri && kind != MeshKind::TriAlt && sector.is_none() && cols < 5 {
                     samples.extend(samples[..rows * (5 - cols)].to_vec());
                     5
@@ -98,7 +98,8 @@ proptest! {
         };
         let scan = Scan::new(c.rows, c.cols, c.samples.clone(), meta).unwrap();
         let kind = if c.interlaced && c.kind == MeshKind::TriAlt { MeshKind::Tri } else { c.kind };
-        let opts = ReconstructOptions { mode: c.mode, kind, cap: c.cap, ..Default::default() };
+        let regions = (kind == MeshKind::Mixed).then_some(Regions::HexBelowCurvature(0.05));
+        let opts = ReconstructOptions { mode: c.mode, kind, cap: c.cap, regions, ..Default::default() };
         let all_void = scan.count(SampleStatus::Valid) == 0;
         match reconstruct(&scan, &opts) {
             Ok(rec) => {
@@ -125,7 +126,7 @@ proptest! {
             Err(ReconstructError::Scan(ScanError::AllVoid { .. })) => prop_assert!(all_void),
             // Only kinds whose faces skip samples may fold, and only on wild radii.
             Err(ReconstructError::Folded { .. }) => {
-                prop_assert!(matches!(kind, MeshKind::Hex | MeshKind::Trapezoid));
+                prop_assert!(matches!(kind, MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Mixed));
                 let n = FOLDED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 if std::env::var_os("ORGMESH_COUNT_FOLDS").is_some() { eprintln!("folded #{}", n + 1); }
             }

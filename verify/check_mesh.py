@@ -20,7 +20,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import meshfile  # noqa: E402
 
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off")
-KINDS = ("tri-alt", "quad", "tri", "hex", "trapezoid", "rhombus")
+KINDS = ("tri-alt", "quad", "tri", "hex", "trapezoid", "rhombus", "mixed")
 MODES = ("object", "scene")
 # relative volume tolerances: polygon formats store doubles exactly, STL float32
 VOL_TOL = {"stl": 1e-5, "obj": 1e-9, "ply": 1e-9, "off": 1e-9}
