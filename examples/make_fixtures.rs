@@ -3,6 +3,7 @@
 //! Each fixture is an NPY matrix with a JSON sidecar; together they cover full turns and
 //! sectors, voids (scattered, a dropout band, void border rows), zeros, NaN, spikes and colour.
 
+use orgmesh::io::depth::write_npy_rgb;
 use orgmesh::io::{write_npy, Matrix};
 use orgmesh::synth;
 use std::path::Path;
@@ -47,13 +48,8 @@ fn main() {
         }
     }
     save(&dir, "vase-voids", rows, cols, r, serde_json::json!({"theta_step_deg": 3.75, "z_step": 1.5, "rgb": "rgb/vase-voids.npy"}));
-    let mut rgb = Vec::with_capacity(rows * cols * 3);
-    for i in 0..rows {
-        for j in 0..cols {
-            rgb.extend([(40 + 4 * i) as u8, (2 * j) as u8, 200u8]);
-        }
-    }
-    write_rgb(&dir.join("rgb/vase-voids.npy"), rows, cols, &rgb);
+    let rgb: Vec<[u8; 3]> = (0..rows * cols).map(|k| [(40 + 4 * (k / cols)) as u8, (2 * (k % cols)) as u8, 200u8]).collect();
+    write_npy_rgb(&dir.join("rgb/vase-voids.npy"), rows, cols, &rgb).expect("write rgb");
 
     // Off-axis ellipsoid (smooth r(θ, z)), 60 % of a turn missing its ends: a 216° sector.
     let (rows, cols) = (30, 55);
@@ -117,18 +113,4 @@ fn main() {
         .collect();
     save(&dir, "vase-interlaced", rows, cols, r, serde_json::json!({"theta_step_deg": step, "z_step": 1.5, "sampling": "interlaced"}));
     println!("fixtures written to {}", dir.display());
-}
-
-/// A (rows, cols, 3) uint8 NPY, written directly (the library reads these; scans are f64).
-fn write_rgb(path: &Path, rows: usize, cols: usize, px: &[u8]) {
-    let mut header = format!("{{'descr': '|u1', 'fortran_order': False, 'shape': ({rows}, {cols}, 3), }}");
-    while (10 + header.len() + 1) % 64 != 0 {
-        header.push(' ');
-    }
-    header.push('\n');
-    let mut out = b"\x93NUMPY\x01\x00".to_vec();
-    out.extend((header.len() as u16).to_le_bytes());
-    out.extend(header.as_bytes());
-    out.extend(px);
-    std::fs::write(path, out).unwrap();
 }

@@ -227,13 +227,7 @@ pub fn write_npy_rgb(path: &Path, rows: usize, cols: usize, rgb: &[[u8; 3]]) -> 
         return Err(MatrixError::InvalidMatrix { reason: format!("{} colours for {rows}×{cols}", rgb.len()) });
     }
     write_atomic(path, |w: &mut dyn Write| -> Result<(), MatrixError> {
-        let mut header = format!("{{'descr': '|u1', 'fortran_order': False, 'shape': ({rows}, {cols}, 3), }}");
-        let total = 10 + header.len() + 1;
-        header.push_str(&" ".repeat((64 - total % 64) % 64));
-        header.push('\n');
-        w.write_all(b"\x93NUMPY\x01\x00")?;
-        w.write_all(&(header.len() as u16).to_le_bytes())?;
-        w.write_all(header.as_bytes())?;
+        super::npy::write_header(w, "|u1", &format!("({rows}, {cols}, 3)"))?;
         let flat: Vec<u8> = rgb.iter().flatten().copied().collect();
         w.write_all(&flat)?;
         Ok(())

@@ -426,13 +426,7 @@ pub fn write_npy_to(w: &mut dyn Write, m: &Matrix) -> Result<(), MatrixError> {
     if m.rows == 0 || m.cols == 0 {
         return Err(MatrixError::InvalidMatrix { reason: format!("empty matrix {}×{}", m.rows, m.cols) });
     }
-    let mut header = format!("{{'descr': '<f8', 'fortran_order': False, 'shape': ({}, {}), }}", m.rows, m.cols);
-    let total = 10 + header.len() + 1;
-    header.push_str(&" ".repeat((64 - total % 64) % 64));
-    header.push('\n');
-    w.write_all(b"\x93NUMPY\x01\x00")?;
-    w.write_all(&(header.len() as u16).to_le_bytes())?;
-    w.write_all(header.as_bytes())?;
+    write_header(w, "<f8", &format!("({}, {})", m.rows, m.cols))?;
     let mut buf = Vec::with_capacity(8 * 1024);
     for chunk in m.data.chunks(1024) {
         buf.clear();
@@ -447,4 +441,16 @@ pub fn write_npy_to(w: &mut dyn Write, m: &Matrix) -> Result<(), MatrixError> {
 /// Writes `m` as NPY atomically (no file is left on error).
 pub fn write_npy(path: &Path, m: &Matrix) -> Result<(), MatrixError> {
     write_atomic(path, |w| write_npy_to(w, m)).map_err(|e| e.in_file(path, "write"))
+}
+
+/// Writes a version 1.0 NPY header for C-order data of `descr` (e.g. `<f8`, `|u1`) and
+/// `shape` (a Python tuple such as `(512, 512)`), padded to 64 bytes as numpy does.
+pub(crate) fn write_header(w: &mut dyn Write, descr: &str, shape: &str) -> std::io::Result<()> {
+    let mut header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
+    let total = 10 + header.len() + 1;
+    header.push_str(&" ".repeat((64 - total % 64) % 64));
+    header.push('\n');
+    w.write_all(b"\x93NUMPY\x01\x00")?;
+    w.write_all(&(header.len() as u16).to_le_bytes())?;
+    w.write_all(header.as_bytes())
 }
