@@ -350,3 +350,19 @@ fn triangulation_keeps_volume_and_validity() {
         }
     }
 }
+
+#[test]
+fn radii_below_resolution_are_voids_not_degenerate_faces() {
+    // Found by fuzzing: denormal radii next to a 5e4 spike left a needle whose volume sign was
+    // rounding noise. Such radii are voids below `min_range_ratio` of the largest one.
+    let mut r = vec![6.4e-314; 17 * 23];
+    r[2 * 23 + 12] = 48899.83;
+    r[5 * 23 + 3] = 1e-300;
+    r[9 * 23 + 20] = 3.0;
+    let scan = Scan::new(17, 23, r, ScanMeta::default()).unwrap();
+    assert_eq!(scan.count(SampleStatus::Valid), 1);
+    for mode in [Mode::Object, Mode::Scene] {
+        let rec = reconstruct(&scan, &ReconstructOptions { mode, ..Default::default() }).unwrap();
+        assert_eq!(rec.report.condition, Condition::Solid);
+    }
+}

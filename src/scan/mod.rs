@@ -64,6 +64,11 @@ pub struct ScanMeta {
     pub max_range: f64,
     /// Full-turn detection tolerance as a fraction of one angle step. Default 0.05.
     pub full_turn_tolerance: f64,
+    /// Radii below this fraction of the scan's largest valid radius are voids: no scanner
+    /// resolves them, and keeping them would leave faces that f64 cannot tell from the axis
+    /// (found by fuzzing: 1e-315 next to 5e4 gave a solid whose volume sign is noise).
+    /// Default 1e-9.
+    pub min_range_ratio: f64,
 }
 
 impl Default for ScanMeta {
@@ -79,6 +84,7 @@ impl Default for ScanMeta {
             cutoff: None,
             max_range: 1e9,
             full_turn_tolerance: 0.05,
+            min_range_ratio: 1e-9,
         }
     }
 }
@@ -166,15 +172,19 @@ pub struct Scan {
 }
 
 impl Scan {
-    /// Builds a scan from row-major radii. Samples that are NaN, non-finite, `<= 0` or beyond
-    /// `meta.max_range` are marked [`SampleStatus::Void`]; their stored radius is kept as given.
+    /// Builds a scan from row-major radii. Samples that are NaN, non-finite, `<= 0`, beyond
+    /// `meta.max_range` or below `meta.min_range_ratio` × the largest valid radius are marked
+    /// [`SampleStatus::Void`]; their stored radius is kept as given.
     pub fn new(rows: usize, cols: usize, radii: Vec<f64>, meta: ScanMeta) -> Result<Self, ScanError> {
         if radii.len() != rows.saturating_mul(cols) {
             return Err(ScanError::ShapeMismatch { rows, cols, len: radii.len() });
         }
+        let in_range = |r: f64| r.is_finite() && r > 0.0 && r <= meta.max_range;
+        let r_max = radii.iter().copied().filter(|&r| in_range(r)).fold(0.0f64, f64::max);
+        let floor = meta.min_range_ratio * r_max;
         let status = radii
             .iter()
-            .map(|&r| if r.is_finite() && r > 0.0 && r <= meta.max_range { SampleStatus::Valid } else { SampleStatus::Void })
+            .map(|&r| if in_range(r) && r >= floor { SampleStatus::Valid } else { SampleStatus::Void })
             .collect();
         Ok(Scan { rows, cols, radii, status, rgb: None, meta })
     }

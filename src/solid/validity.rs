@@ -112,10 +112,11 @@ impl Dsu {
 
 /// Signed volume and area of a mesh (see [`MeshReport::volume`]), summed in face order.
 pub fn volume_and_area(mesh: &PolyMesh) -> (f64, f64) {
-    // Shift to the bounding-box centre so large coordinates do not cancel.
+    // Shift to the bounding-box centre so large coordinates do not cancel, and add the terms
+    // with Neumaier's compensation so a thin solid's sign is not lost in rounding.
     let c = bbox_center(&mesh.positions);
     let p = |v: u32| sub(mesh.positions[v as usize], c);
-    let (mut vol, mut area) = (0.0f64, 0.0f64);
+    let (mut vol, mut comp, mut area) = (0.0f64, 0.0f64, 0.0f64);
     for f in mesh.faces.iter() {
         if f.len() < 3 {
             continue;
@@ -125,8 +126,10 @@ pub fn volume_and_area(mesh: &PolyMesh) -> (f64, f64) {
         let mut fan_area = 0.0;
         for k in 1..f.len() - 1 {
             let (b, d) = (p(f[k]), p(f[k + 1]));
-            let x = cross(b, d);
-            vol += dot(a, x);
+            let term = dot(a, cross(b, d));
+            let t = vol + term;
+            comp += if vol.abs() >= term.abs() { (vol - t) + term } else { (term - t) + vol };
+            vol = t;
             let t = cross(sub(b, a), sub(d, a));
             fan_area += 0.5 * norm(t);
             for m in 0..3 {
@@ -135,7 +138,7 @@ pub fn volume_and_area(mesh: &PolyMesh) -> (f64, f64) {
         }
         area += if f.len() >= 5 { norm(newell) } else { fan_area };
     }
-    (vol / 6.0, area)
+    ((vol + comp) / 6.0, area)
 }
 
 fn bbox_center(p: &[[f64; 3]]) -> [f64; 3] {
