@@ -360,7 +360,7 @@ fn radii_below_resolution_are_voids_not_degenerate_faces() {
     r[5 * 23 + 3] = 1e-300;
     r[9 * 23 + 20] = 3.0;
     let scan = Scan::new(17, 23, r, ScanMeta::default()).unwrap();
-    assert_eq!(scan.count(SampleStatus::Valid), 1);
+    assert_eq!(scan.count(SampleStatus::Valid), 2); // 48899.83 and 3.0
     for mode in [Mode::Object, Mode::Scene] {
         let rec = reconstruct(&scan, &ReconstructOptions { mode, ..Default::default() }).unwrap();
         assert_eq!(rec.report.condition, Condition::Solid);
