@@ -1,5 +1,5 @@
-//! Point Cloud Library `.pcd` files: `DATA ascii` and `DATA binary` (`binary_compressed`
-//! is refused). Fields `x y z` are required; `rgb`/`rgba` (packed into a float or an
+//! Point Cloud Library `.pcd` files: `DATA ascii`, `DATA binary` and `DATA binary_compressed`
+//! (LZF, fields stored one after another). Fields `x y z` are required; `rgb`/`rgba` (packed into a float or an
 //! unsigned 32-bit word, as PCL writes them) give colour. Points with a non-finite
 //! coordinate (PCL's "invalid" marker in organized clouds) are skipped.
 
@@ -146,7 +146,15 @@ pub fn read_pcd_bytes(bytes: &[u8]) -> Result<PointCloud, PointCloudError> {
             return Err(syntax(data_line, format!("rgb field has SIZE {size}, expected 4 (packed 0x00RRGGBB)")));
         }
     }
-    let data = &bytes[pos..];
+    let mut data = &bytes[pos..];
+    let mut kind = kind;
+    let inflated;
+    if kind == "binary_compressed" {
+        let widths: Vec<usize> = fields.iter().map(|f| f.size * f.count).collect();
+        inflated = inflate(data, npoints, &widths, per_point_bytes).map_err(|m| syntax(data_line, m))?;
+        data = &inflated;
+        kind = "binary".to_string();
+    }
     let unpack = |bits: u32| [(bits >> 16) as u8, (bits >> 8) as u8, bits as u8];
     let mut cloud = PointCloud { points: Vec::new(), colors: rgb.map(|_| Vec::new()) };
     match kind.as_str() {
@@ -214,11 +222,129 @@ pub fn read_pcd_bytes(bytes: &[u8]) -> Result<PointCloud, PointCloudError> {
                 }
             }
         }
-        "binary_compressed" => return Err(PointCloudError::Unsupported { what: "PCD DATA binary_compressed (re-save as binary or ascii)".into() }),
         other => return Err(syntax(data_line, format!("DATA {other:?} is not ascii, binary or binary_compressed"))),
     }
     if cloud.points.is_empty() {
         return Err(PointCloudError::NoPoints);
     }
     Ok(cloud)
+}
+
+/// `DATA binary_compressed`: `u32` compressed size, `u32` uncompressed size, then LZF data that
+/// inflates to the fields one after another (all x, then all y, …); returns the records
+/// interleaved as in `DATA binary`.
+fn inflate(data: &[u8], npoints: usize, widths: &[usize], per_point: usize) -> Result<Vec<u8>, String> {
+    if data.len() < 8 {
+        return Err("binary_compressed data lacks its two size words".into());
+    }
+    let csize = u32::from_le_bytes([data[0], data[1], data[2], data[3]]) as usize;
+    let usize_ = u32::from_le_bytes([data[4], data[5], data[6], data[7]]) as usize;
+    let want = npoints.checked_mul(per_point).ok_or("binary_compressed point count overflows")?;
+    if usize_ != want {
+        return Err(format!("binary_compressed holds {usize_} bytes uncompressed, but {npoints} points of {per_point} bytes need {want}"));
+    }
+    if csize > data.len() - 8 {
+        return Err(format!("binary_compressed data is truncated: {csize} compressed bytes announced, {} present", data.len() - 8));
+    }
+    // One LZF back-reference (3 bytes) yields at most 264 bytes: anything more is corrupt, and
+    // checking first keeps a forged size from allocating.
+    if usize_ > csize.saturating_mul(88).saturating_add(8) {
+        return Err(format!("binary_compressed claims {usize_} bytes from {csize}, more than LZF can expand"));
+    }
+    let soa = lzf_decompress(&data[8..8 + csize], usize_)?;
+    let mut aos = vec![0u8; want];
+    let mut block = 0;
+    let mut off = 0;
+    for &w in widths {
+        for p in 0..npoints {
+            aos[p * per_point + off..p * per_point + off + w].copy_from_slice(&soa[block + p * w..block + p * w + w]);
+        }
+        block += npoints * w;
+        off += w;
+    }
+    Ok(aos)
+}
+
+/// LZF decompression (liblzf's format, as PCL writes it): a control byte below 32 is a run of
+/// `ctrl + 1` literal bytes; otherwise `ctrl >> 5` (7 meaning "add the next byte") plus 2 bytes
+/// are copied from `((ctrl & 31) << 8 | next) + 1` bytes back.
+fn lzf_decompress(input: &[u8], out_len: usize) -> Result<Vec<u8>, String> {
+    let mut out = Vec::with_capacity(out_len);
+    let mut i = 0;
+    let corrupt = |at: usize| format!("binary_compressed data is corrupt at byte {at}");
+    while i < input.len() {
+        let ctrl = input[i] as usize;
+        i += 1;
+        if ctrl < 32 {
+            let n = ctrl + 1;
+            if i + n > input.len() || out.len() + n > out_len {
+                return Err(corrupt(i));
+            }
+            out.extend_from_slice(&input[i..i + n]);
+            i += n;
+        } else {
+            let mut n = ctrl >> 5;
+            if n == 7 {
+                n += *input.get(i).ok_or_else(|| corrupt(i))? as usize;
+                i += 1;
+            }
+            let back = ((ctrl & 31) << 8 | *input.get(i).ok_or_else(|| corrupt(i))? as usize) + 1;
+            i += 1;
+            n += 2;
+            if back > out.len() || out.len() + n > out_len {
+                return Err(corrupt(i));
+            }
+            let start = out.len() - back;
+            for k in 0..n {
+                out.push(out[start + k]);
+            }
+        }
+    }
+    if out.len() != out_len {
+        return Err(format!("binary_compressed data inflates to {} bytes, expected {out_len}", out.len()));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod compressed_tests {
+    use super::*;
+
+    #[test]
+    fn lzf_literals_and_overlapping_back_references() {
+        // "a" then 9 more copied from 1 byte back (7 + extra 0, + 2).
+        assert_eq!(lzf_decompress(&[0x00, b'a', 0xE0, 0x00, 0x00], 10).unwrap(), b"aaaaaaaaaa");
+        // "abc" then "abcabc" from 3 back (len field 4 → 6 bytes).
+        assert_eq!(lzf_decompress(&[0x02, b'a', b'b', b'c', 0x80, 0x02], 9).unwrap(), b"abcabcabc");
+        assert!(lzf_decompress(&[0x00, b'a', 0x20, 0x05], 10).is_err());
+        assert!(lzf_decompress(&[0x05, b'a'], 6).is_err());
+    }
+
+    #[test]
+    fn binary_compressed_cloud_reads_like_binary() {
+        // Two points, fields x y z (F4), stored field after field and LZF-coded as literals.
+        let pts = [[1.0f32, 2.0, 3.0], [4.0, 5.0, 6.0]];
+        let mut soa = Vec::new();
+        for k in 0..3 {
+            for p in &pts {
+                soa.extend_from_slice(&p[k].to_le_bytes());
+            }
+        }
+        let mut lzf = Vec::new();
+        for chunk in soa.chunks(32) {
+            lzf.push((chunk.len() - 1) as u8);
+            lzf.extend_from_slice(chunk);
+        }
+        let mut file = b"# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA binary_compressed\n".to_vec();
+        file.extend_from_slice(&(lzf.len() as u32).to_le_bytes());
+        file.extend_from_slice(&(soa.len() as u32).to_le_bytes());
+        file.extend_from_slice(&lzf);
+        let cloud = read_pcd_bytes(&file).unwrap();
+        assert_eq!(cloud.points, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
+        // A forged uncompressed size is refused before allocating.
+        let mut bad = file.clone();
+        let at = bad.len() - lzf.len() - 4;
+        bad[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(read_pcd_bytes(&bad).is_err());
+    }
 }
