@@ -122,10 +122,7 @@ impl Reconstruction {
     }
     /// The per-sample radial intervals of the solid.
     pub fn intervals(&self) -> Intervals<'_> {
-        match self.mode {
-            Mode::Object => Intervals { inner: Inner::Axis, outer: &self.outer },
-            Mode::Scene => Intervals { inner: Inner::Radii(&self.inner), outer: &self.outer },
-        }
+        intervals_of(self.mode, &self.inner, &self.outer)
     }
     /// Summary figures for reports.
     pub fn summary(&self) -> Summary {
@@ -245,6 +242,14 @@ pub struct Summary {
     pub trimmed_cols: usize,
 }
 
+/// The intervals of a mode: `[axis, outer]` in object mode, `[inner, outer]` in scene mode.
+fn intervals_of<'a>(mode: Mode, inner: &'a [f64], outer: &'a [f64]) -> Intervals<'a> {
+    match mode {
+        Mode::Object => Intervals { inner: Inner::Axis, outer },
+        Mode::Scene => Intervals { inner: Inner::Radii(inner), outer },
+    }
+}
+
 /// Every representation written must be a valid solid. Faces that skip a sample (hexagons
 /// as polygons, trapezoids) can fold over when radii jump by orders of magnitude inside one
 /// face: that is a property of the input for that kind, reported as such; any other defect
@@ -318,10 +323,7 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
         (Mode::Scene, Some(r_cut)) => (scan.radii().to_vec(), vec![r_cut; scan.radii().len()]),
         _ => (Vec::new(), scan.radii().to_vec()),
     };
-    let iv = match opts.mode {
-        Mode::Object => Intervals { inner: Inner::Axis, outer: &outer },
-        Mode::Scene => Intervals { inner: Inner::Radii(&inner), outer: &outer },
-    };
+    let iv = intervals_of(opts.mode, &inner, &outer);
     let mesh = assemble(&topology, &frame, &iv, scan.rgb(), &SolidOptions { cap: opts.cap })?;
     let report = analyze(&mesh);
     gate(&report, opts.kind)?;

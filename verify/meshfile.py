@@ -369,33 +369,28 @@ def signed_volume(verts, faces):
     return math.fsum(terms) / 6.0
 
 
-def polygon_area(verts, face):
-    """|vector area| of a polygon (exact for planar polygons, convex or not)."""
-    sx = sy = sz = 0.0
+def _fan_crosses(verts, face):
+    """Cross products (b - a) x (c - a) of the fan triangles (a, b, c) from vertex 0."""
     ax, ay, az = verts[face[0]]
     for i in range(1, len(face) - 1):
         bx, by, bz = verts[face[i]]
         cx, cy, cz = verts[face[i + 1]]
         ux, uy, uz = bx - ax, by - ay, bz - az
         vx, vy, vz = cx - ax, cy - ay, cz - az
-        sx += uy * vz - uz * vy
-        sy += uz * vx - ux * vz
-        sz += ux * vy - uy * vx
+        yield uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+
+
+def polygon_area(verts, face):
+    """|vector area| of a polygon (exact for planar polygons, convex or not)."""
+    sx = sy = sz = 0.0
+    for x, y, z in _fan_crosses(verts, face):
+        sx, sy, sz = sx + x, sy + y, sz + z
     return 0.5 * math.sqrt(sx * sx + sy * sy + sz * sz)
 
 
 def fan_area(verts, face):
     """Sum of the unsigned areas of the fan triangles from vertex 0."""
-    total = 0.0
-    ax, ay, az = verts[face[0]]
-    for i in range(1, len(face) - 1):
-        bx, by, bz = verts[face[i]]
-        cx, cy, cz = verts[face[i + 1]]
-        ux, uy, uz = bx - ax, by - ay, bz - az
-        vx, vy, vz = cx - ax, cy - ay, cz - az
-        total += 0.5 * math.sqrt((uy * vz - uz * vy) ** 2 + (uz * vx - ux * vz) ** 2
-                                 + (ux * vy - uy * vx) ** 2)
-    return total
+    return sum(0.5 * math.sqrt(x * x + y * y + z * z) for x, y, z in _fan_crosses(verts, face))
 
 
 def area(verts, faces):

@@ -165,14 +165,12 @@ pub fn analyze(mesh: &PolyMesh) -> MeshReport {
     let corners = faces.corner_count();
     // Half-edge h is the corner h's outgoing edge; face_of/start give its face and position.
     let mut start = Vec::with_capacity(nf + 1);
-    let mut sides_hist = std::collections::BTreeMap::new();
     let mut degenerate = 0usize;
     let mut triangles = 0usize;
     let mut acc = 0usize;
     for f in faces.iter() {
         start.push(acc);
         acc += f.len();
-        *sides_hist.entry(f.len()).or_insert(0usize) += 1;
         triangles += f.len().saturating_sub(2);
         let mut s = f.to_vec();
         s.sort_unstable();
@@ -281,7 +279,7 @@ pub fn analyze(mesh: &PolyMesh) -> MeshReport {
         unused_vertices: nv - vertices,
         edges,
         faces: nf,
-        faces_by_sides: sides_hist.into_iter().collect(),
+        faces_by_sides: mesh.faces_by_sides(),
         triangles,
         degenerate_faces: degenerate,
         boundary_edges: boundary,
