@@ -232,7 +232,8 @@ struct ReconstructArgs {
     /// Void policy: interpolate, constant:RADIUS or error.
     #[arg(long, default_value = "interpolate")]
     voids: String,
-    /// Cap faceting (default: fan for STL, polygon for OBJ/PLY/OFF).
+    /// Cap faceting: fan (default: triangles to the axis point, read correctly everywhere) or
+    /// polygon (one planar n-gon per cap or wall, for tools that keep n-gons).
     #[arg(long, value_enum)]
     cap: Option<CapArg>,
     /// Colour matrix NPY (rows × cols × 3, uint8).
@@ -372,14 +373,13 @@ struct Job<'a> {
 }
 
 fn run_demo(output: &Path, report: Option<&Path>) -> CliResult<()> {
-    let format = output_format(output)?;
-    let cap = if format == MeshFormat::Stl { CapStyle::Fan } else { CapStyle::Polygon };
-    let opts = ReconstructOptions { cap, ..Default::default() };
+    output_format(output)?;
+    let opts = ReconstructOptions::default();
     run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, save_regions: None, source: "built-in demo scan".into() })
 }
 
 fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
-    let format = output_format(&a.output)?;
+    output_format(&a.output)?;
     if let Some(e) = &a.elements {
         if e.extension().and_then(|x| x.to_str()).map(|x| x.eq_ignore_ascii_case("vtu")) != Some(true) {
             return Err(format!("{}: element meshes are written as .vtu", e.display()));
@@ -418,9 +418,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
     }
     let cap = match a.cap {
         Some(CapArg::Polygon) => CapStyle::Polygon,
-        Some(CapArg::Fan) => CapStyle::Fan,
-        None if format == MeshFormat::Stl => CapStyle::Fan,
-        None => CapStyle::Polygon,
+        Some(CapArg::Fan) | None => CapStyle::Fan,
     };
     let opts = ReconstructOptions {
         mode: match a.mode {

@@ -14,7 +14,7 @@ use crate::topology::{MeshKind, Topology, TopologyError};
 use serde::Serialize;
 
 /// Options of a reconstruction. `Default` gives object mode, quads, interpolated voids and
-/// polygon caps.
+/// fanned caps (triangles to the axis point).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ReconstructOptions {
     /// Object or scene mode.

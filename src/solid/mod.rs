@@ -48,18 +48,20 @@ impl Mode {
 pub enum CapStyle {
     /// One planar polygon per cap or wall where it is a simple polygon (a full-turn object cap
     /// is a single n-gon; a full-turn scene cap, an annulus, stays one quad per column).
-    /// Best for STEP and polygon formats.
-    #[default]
+    /// Best for STEP and for tools that read n-gons faithfully; on request only, because
+    /// common readers mishandle them (trimesh fans a concave cap from its first vertex and
+    /// cannot read a binary PLY whose faces mix sizes; FreeCAD drops OBJ faces with > 4 sides).
     Polygon,
     /// One face per boundary edge: fans of triangles to the axis point, one quad per band.
-    /// Best for STL and BEM.
+    /// The default: every common reader loads it correctly (STL, BEM, slicers included).
+    #[default]
     Fan,
 }
 
 /// Options of the assembly.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct SolidOptions {
-    /// Cap and wall faceting. Default [`CapStyle::Polygon`].
+    /// Cap and wall faceting. Default [`CapStyle::Fan`].
     pub cap: CapStyle,
 }
 
