@@ -21,8 +21,7 @@ impl CylFrame {
     /// The frame of a placement.
     pub fn new(p: &Placement) -> Self {
         let g = &p.grid;
-        let step = p.theta_step_deg.to_radians();
-        let t0 = p.theta0_deg.to_radians();
+        let (step, t0) = (p.theta_step_deg, p.theta0_deg % 360.0);
         let shift = match g.sampling() {
             Sampling::Sequential => 0.0,
             Sampling::Interlaced => 0.5,
@@ -30,7 +29,9 @@ impl CylFrame {
         let row_trig = |s: f64| -> Vec<(f64, f64)> {
             (0..g.cols())
                 .map(|j| {
-                    let t = t0 + (j as f64 + s) * step;
+                    // In degrees, reduced before the conversion, so every column's angle
+                    // keeps full precision whatever theta0 was.
+                    let t = ((t0 + (j as f64 + s) * step) % 360.0).to_radians();
                     (t.cos(), t.sin())
                 })
                 .collect()

@@ -370,12 +370,14 @@ struct Job<'a> {
     elements: Option<&'a Path>,
     save_regions: Option<&'a Path>,
     source: String,
+    /// Warnings found before the reconstruction (flags that do not apply, the input's).
+    warnings: Vec<String>,
 }
 
 fn run_demo(output: &Path, report: Option<&Path>) -> CliResult<()> {
     output_format(output)?;
     let opts = ReconstructOptions::default();
-    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, save_regions: None, source: "built-in demo scan".into() })
+    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, save_regions: None, source: "built-in demo scan".into(), warnings: Vec::new() })
 }
 
 fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
@@ -405,10 +407,16 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         rgb: a.rgb.clone(),
         ..MetaPatch::default()
     };
+    if a.save_regions.is_some() && !matches!(a.mesh, MeshArg::Mixed) {
+        return Err("--save-regions records the region map of --mesh mixed; there is none with another kind".into());
+    }
     let (mut scan, imported) = read_scan_with(&a.scan, a.meta.as_deref(), &overrides, &a.input_args.options()?).map_err(|e| e.to_string())?;
     if let Some(imp) = &imported {
         eprintln!("{}", import_note(&a.scan, imp));
     }
+    let mut warnings = flag_warnings(a, imported.as_ref().map(|i| i.format), scan.rgb().is_some());
+    warnings.extend(override_warnings(&a.scan, a.meta.as_deref(), &overrides));
+    warnings.extend(imported.as_ref().and_then(|i| empty_bins_warning(&a.scan, i, a.input_args.axis_fit)));
     if let Some(spec) = &a.resample {
         let bad = || format!("--resample: expected K,M with positive integers, got '{spec}'");
         let (k, m) = spec.split_once(',').ok_or_else(bad)?;
@@ -458,6 +466,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         elements: a.elements.as_deref(),
         save_regions: a.save_regions.as_deref(),
         source: a.scan.display().to_string(),
+        warnings,
     })
 }
 
@@ -477,6 +486,101 @@ fn import_note(path: &Path, imp: &Imported) -> String {
         ));
     }
     s
+}
+
+/// Flags that do not apply to this input or output: said, not silently ignored.
+fn flag_warnings(a: &ReconstructArgs, input: Option<InputFormat>, has_rgb: bool) -> Vec<String> {
+    let mut w = Vec::new();
+    let out = MeshFormat::from_extension(&a.output);
+    let input_name = input.map_or("a matrix (NPY or text)".to_string(), |f| format!("{f:?}"));
+    let ia = &a.input_args;
+    if ia.window && input != Some(InputFormat::Cyberware) {
+        w.push(format!("--window applies to Cyberware files only; ignored for {input_name}"));
+    }
+    let cloud = matches!(input, Some(InputFormat::Ply | InputFormat::Xyz | InputFormat::Pcd));
+    for (given, flag) in [(ia.axis.is_some(), "--axis"), (ia.axis_fit, "--axis-fit"), (ia.points_per_bin.is_some(), "--points-per-bin")] {
+        if given && !cloud {
+            w.push(format!("{flag} applies to point clouds only; ignored for {input_name}"));
+        }
+    }
+    let depth = matches!(input, Some(InputFormat::Png | InputFormat::Tiff));
+    for (given, flag) in [(ia.depth_scale.is_some(), "--depth-scale"), (ia.depth_offset.is_some(), "--depth-offset")] {
+        if given && !depth {
+            w.push(format!("{flag} applies to depth images only; ignored for {input_name}"));
+        }
+    }
+    if a.cutoff.is_some() && matches!(a.mode, ModeArg::Object) {
+        w.push("--cutoff applies to scene mode only; ignored in object mode".into());
+    }
+    if !matches!(a.mesh, MeshArg::Mixed) {
+        for (given, flag) in [(a.regions.is_some(), "--regions"), (a.hex_below.is_some(), "--hex-below")] {
+            if given {
+                w.push(format!("{flag} applies to --mesh mixed only; ignored"));
+            }
+        }
+    }
+    let name = a.output.display();
+    if out == Some(MeshFormat::Stl) {
+        if a.watermark.is_some() {
+            w.push(format!("{name}: STL keeps triangles only, so the watermark's hexagons are fanned and cannot be read back from it (write .obj, .ply or .off)"));
+        }
+        if has_rgb {
+            w.push(format!("{name}: STL has no colour; the scan's RGB is not written (write .ply, .obj or .off)"));
+        }
+    }
+    if a.ascii && matches!(out, Some(MeshFormat::Obj | MeshFormat::Off)) {
+        w.push(format!("--ascii applies to STL and PLY; {name} is text anyway"));
+    }
+    w
+}
+
+/// A flag that overrides a different value of the metadata file wins, and says so with both
+/// values (a silent override is how a scan ends up reconstructed on the wrong grid).
+fn override_warnings(scan: &Path, meta: Option<&Path>, flags: &MetaPatch) -> Vec<String> {
+    use orgmesh::io::scan_file::{read_meta, sidecar_of};
+    let Some(path) = meta.map(Path::to_path_buf).or_else(|| sidecar_of(scan)) else { return Vec::new() };
+    // An unreadable sidecar is reported by the reader itself.
+    let Ok(side) = read_meta(&path) else { return Vec::new() };
+    let mut w = Vec::new();
+    let mut num = |flag: &str, key: &str, f: Option<f64>, v: Option<f64>| {
+        if let (Some(f), Some(v)) = (f, v) {
+            if f != v {
+                w.push(format!("{flag} {f} overrides {key} {v} of {}", path.display()));
+            }
+        }
+    };
+    num("--theta-step", "theta_step_deg", flags.theta_step_deg, side.theta_step_deg);
+    num("--theta0", "theta0_deg", flags.theta0_deg, side.theta0_deg);
+    num("--z-step", "z_step", flags.z_step, side.z_step);
+    num("--z0", "z0", flags.z0, side.z0);
+    num("--cutoff", "cutoff", flags.cutoff, side.cutoff);
+    num("--max-range", "max_range", flags.max_range, side.max_range);
+    let name = |v: serde_json::Value| v.as_str().unwrap_or_default().to_string();
+    if let (Some(f), Some(v)) = (flags.closure, side.closure) {
+        if f != v {
+            w.push(format!("--closure {} overrides closure {} of {}", name(serde_json::json!(f)), name(serde_json::json!(v)), path.display()));
+        }
+    }
+    if let (Some(f), Some(v)) = (flags.sampling, side.sampling) {
+        if f != v {
+            w.push(format!("--sampling {} overrides sampling {} of {}", name(serde_json::json!(f)), name(serde_json::json!(v)), path.display()));
+        }
+    }
+    w
+}
+
+/// Share of empty bins above which a point cloud was probably binned about the wrong axis.
+const EMPTY_BIN_WARNING: f64 = 0.5;
+
+/// A point cloud whose bins are mostly empty was probably binned about the wrong axis.
+fn empty_bins_warning(path: &Path, imp: &Imported, fitted: bool) -> Option<String> {
+    let counts = imp.counts.as_ref()?;
+    let empty = counts.iter().filter(|&&c| c == 0).count();
+    let share = empty as f64 / counts.len().max(1) as f64;
+    (share > EMPTY_BIN_WARNING).then(|| {
+        let hint = if fitted { "check the cloud and the bin steps" } else { "the cloud may not be centred on the turntable axis: try --axis-fit, or give --axis" };
+        format!("{}: {empty} of {} bins ({:.0} %) are empty; {hint}", path.display(), counts.len(), 100.0 * share)
+    })
 }
 
 fn run_import(a: &ImportArgs) -> CliResult<()> {
@@ -541,19 +645,15 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     pb.set_message("assembling the solid");
     let rec = reconstruct(&job.scan, &job.opts).map_err(|e| format!("{}: {e}", job.source))?;
     pb.inc(1);
-    if rec.beyond_cutoff > 0 {
-        pb.suspend(|| {
-            eprintln!(
-                "warning: {} samples lie at or beyond the cut-off radius {} and were treated as voids",
-                rec.beyond_cutoff,
-                rec.cutoff.unwrap_or_default()
-            )
-        });
-    }
+    let mut warnings = job.warnings.clone();
+    warnings.extend(rec.warnings.iter().map(|w| format!("{}: {w}", job.source)));
     pb.set_message("writing the mesh");
     let wopts = WriteOptions { encoding: job.encoding };
+    let mut stl_offset = None;
     if format == MeshFormat::Stl {
-        write_mesh(job.output, &rec.mesh.triangulated(), format, &wopts).map_err(|e| e.to_string())?;
+        let mut tri = rec.mesh.triangulated();
+        stl_offset = float32_placement(&mut tri, job.output, &rec.scan.meta.units, &mut warnings)?;
+        write_mesh(job.output, &tri, format, &wopts).map_err(|e| e.to_string())?;
     } else {
         write_mesh(job.output, &rec.mesh.compacted(), format, &wopts).map_err(|e| e.to_string())?;
     }
@@ -570,7 +670,14 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     }
     pb.inc(1);
     pb.finish_and_clear();
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
     let mut summary = serde_json::to_value(rec.summary()).map_err(|e| e.to_string())?;
+    summary["warnings"] = serde_json::json!(warnings);
+    if let Some(off) = stl_offset {
+        summary["stl_offset"] = serde_json::json!(off);
+    }
     summary["seconds"] = serde_json::json!(t0.elapsed().as_secs_f64());
     summary["input"] = serde_json::json!(job.source);
     summary["output"] = serde_json::json!(job.output.display().to_string());
@@ -597,6 +704,39 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
         t0.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// STL stores float32: checks that the rounded mesh still is the solid (nothing merged or
+/// infinite, volume kept), re-centres it along the axis when that restores it (the offset is
+/// returned, announced and recorded in the report), and refuses otherwise.
+fn float32_placement(tri: &mut orgmesh::PolyMesh, out: &Path, units: &str, warnings: &mut Vec<String>) -> CliResult<Option<[f64; 3]>> {
+    use orgmesh::io::float32::{centring_offset, check_float32, shift, Float32Options};
+    let opts = Float32Options::default();
+    let r = check_float32(tri, [0.0; 3]);
+    if r.faithful(&opts) {
+        return Ok(None);
+    }
+    let off = centring_offset(tri);
+    let r2 = check_float32(tri, off);
+    if off != [0.0; 3] && r2.faithful(&opts) {
+        shift(tri, off);
+        warnings.push(format!(
+            "{}: STL stores float32, which cannot hold these heights ({} vertices would merge, volume change {:.1e}); heights are stored shifted by {} {units} (stored z = z − {}), recorded as stl_offset in the report",
+            out.display(),
+            r.merged,
+            r.volume_change(),
+            orgmesh::scan::Num(-off[2]),
+            orgmesh::scan::Num(off[2])
+        ));
+        return Ok(Some(off));
+    }
+    Err(format!(
+        "{}: STL stores float32 coordinates, which cannot hold this solid even re-centred ({} vertices merge, {} coordinates overflow, volume changes by {:.1e}): write .ply, .obj or .off (doubles) instead",
+        out.display(),
+        r2.merged,
+        r2.non_finite,
+        r2.volume_change()
+    ))
 }
 
 fn numbers(flag: &str, text: &str, counts: &[usize]) -> CliResult<Vec<f64>> {

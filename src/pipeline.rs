@@ -6,7 +6,7 @@ use crate::geometry::CylFrame;
 use crate::grid::Closure;
 use crate::mesh::PolyMesh;
 use crate::scan::voids::{fill_voids, VoidError, VoidPolicy, VoidStats};
-use crate::scan::{Placement, SampleStatus, Scan, ScanError};
+use crate::scan::{Limits, Placement, SampleStatus, Scan, ScanError};
 use crate::solid::elements::{elements, ElementMesh};
 use crate::solid::validity::{analyze, MeshReport};
 use crate::solid::{assemble, AssemblyError, CapStyle, Inner, Intervals, Mode, SolidOptions};
@@ -32,6 +32,48 @@ pub struct ReconstructOptions {
     pub watermark: Option<Vec<u8>>,
     /// Region choice for `kind` = `mixed`.
     pub regions: Option<Regions>,
+    /// Warn when more than this share of the reconstructed grid was void-filled. Default
+    /// `None` = 0.25: beyond a quarter the solid is largely invented (a virtual scan of the
+    /// horse is 60 % filled and its solid 2.1× the mesh's volume).
+    pub void_fill_warning: Option<f64>,
+}
+
+/// Something a user needs to know about a reconstruction that succeeded.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Warning {
+    /// More than `threshold` of the samples were void-filled.
+    VoidsFilled {
+        /// Samples filled.
+        filled: usize,
+        /// Samples of the reconstructed grid.
+        samples: usize,
+        /// The threshold.
+        threshold: f64,
+    },
+    /// Scene mode: valid samples at or beyond the cut-off cylinder became voids.
+    BeyondCutoff {
+        /// Samples affected.
+        samples: usize,
+        /// The cut-off radius.
+        cutoff: f64,
+    },
+}
+
+impl std::fmt::Display for Warning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Warning::VoidsFilled { filled, samples, threshold } => write!(
+                f,
+                "{filled} of {samples} samples ({:.1} %) were void-filled, more than {:.0} %: much of this solid is invented by the fill, not measured",
+                100.0 * filled as f64 / samples.max(1) as f64,
+                100.0 * threshold
+            ),
+            Warning::BeyondCutoff { samples, cutoff } => {
+                write!(f, "{samples} samples lie at or beyond the cut-off radius {} and were treated as voids", crate::scan::Num(cutoff))
+            }
+        }
+    }
 }
 
 /// How `mixed` meshing chooses hexagon and quad regions.
@@ -109,6 +151,8 @@ pub struct Reconstruction {
     pub triangulated: Triangulated,
     /// The region map `mixed` meshing used (the record that rebuilds its listing).
     pub regions: Option<Vec<u8>>,
+    /// What the user should know (also in [`Summary::warnings`]).
+    pub warnings: Vec<Warning>,
     inner: Vec<f64>,
     outer: Vec<f64>,
 }
@@ -163,6 +207,7 @@ impl Reconstruction {
             voids_filled: self.voids.filled,
             trimmed_rows: self.voids.trimmed_bottom + self.voids.trimmed_top,
             trimmed_cols: self.voids.trimmed_left + self.voids.trimmed_right,
+            warnings: self.warnings.iter().map(|w| w.to_string()).collect(),
         }
     }
 }
@@ -238,6 +283,8 @@ pub struct Summary {
     pub voids_filled: usize,
     /// All-void rows trimmed.
     pub trimmed_rows: usize,
+    /// Warnings, as sentences.
+    pub warnings: Vec<String>,
     /// All-void sector columns trimmed.
     pub trimmed_cols: usize,
 }
@@ -268,6 +315,10 @@ fn gate(r: &MeshReport, kind: MeshKind) -> Result<(), ReconstructError> {
 /// Reconstructs the solid of a scan.
 pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruction, ReconstructError> {
     let mut scan = scan.clone();
+    if let VoidPolicy::Constant(r) = opts.voids {
+        let (m, lim) = (&scan.meta, &scan.meta.limits);
+        Limits::check("constant void radius", r, lim.min_length, lim.max_length.min(m.max_range), &m.units)?;
+    }
     let mut cutoff = None;
     let mut beyond_cutoff = 0;
     if opts.mode == Mode::Scene {
@@ -336,5 +387,14 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     } else {
         Triangulated { triangles: report.triangles, volume: report.volume, area: report.area }
     };
-    Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, beyond_cutoff, triangulated, regions, inner, outer })
+    let mut warnings = Vec::new();
+    if let (Some(c), true) = (cutoff, beyond_cutoff > 0) {
+        warnings.push(Warning::BeyondCutoff { samples: beyond_cutoff, cutoff: c });
+    }
+    let threshold = opts.void_fill_warning.unwrap_or(0.25);
+    let samples = scan.rows() * scan.cols();
+    if voids.filled as f64 > threshold * samples as f64 {
+        warnings.push(Warning::VoidsFilled { filled: voids.filled, samples, threshold });
+    }
+    Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, beyond_cutoff, triangulated, regions, warnings, inner, outer })
 }

@@ -11,6 +11,7 @@
 pub mod atomic;
 pub mod cyberware;
 pub mod depth;
+pub mod float32;
 pub mod import;
 pub mod npy;
 pub mod obj;

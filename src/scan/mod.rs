@@ -69,6 +69,56 @@ pub struct ScanMeta {
     /// (found by fuzzing: 1e-315 next to 5e4 gave a solid whose volume sign is noise).
     /// Default 1e-9.
     pub min_range_ratio: f64,
+    /// The usable range of lengths and angles (not a sidecar key: a property of the
+    /// arithmetic, not of the scanner).
+    #[serde(skip)]
+    pub limits: Limits,
+}
+
+/// The lengths and angles a scan may use, in the scan's units and degrees.
+///
+/// Outside them the f64 sums that measure and check a solid lose their meaning: volumes are
+/// products of three coordinates, so lengths near 1e±100 overflow or vanish, rows closer than
+/// a few thousand ulps of their height merge, and columns closer than 1e-6° are one ray to
+/// every scanner (the paper's 33,333 columns per turn are 0.011° apart). A scan that needs
+/// more is refused with the value and this range named, never turned into a flat or inside-out
+/// "solid". The defaults cover every unit a user picks (1e-9 mm is a millionth of a micron;
+/// 1e12 mm is a million kilometres).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Smallest usable length (radius, step, cut-off). Default 1e-9.
+    pub min_length: f64,
+    /// Largest usable length or height magnitude. Default 1e12.
+    pub max_length: f64,
+    /// Smallest angle step in degrees. Default 1e-6.
+    pub min_theta_step_deg: f64,
+    /// Smallest height step as a fraction of the largest row height magnitude, so consecutive
+    /// rows stay distinct in f64 with room to spare (2⁻⁴⁰ ≈ 9.1e-13, about 4096 ulps).
+    pub min_relative_z_step: f64,
+    /// Largest full-turn tolerance (fraction of a step): beyond half a step "a full turn" would
+    /// accept a missing or an extra column. Default 0.5.
+    pub max_full_turn_tolerance: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits { min_length: 1e-9, max_length: 1e12, min_theta_step_deg: 1e-6, min_relative_z_step: 2f64.powi(-40), max_full_turn_tolerance: 0.5 }
+    }
+}
+
+impl Limits {
+    /// Checks that `value` lies in `[min, max]`, naming both on failure.
+    pub fn check(name: &'static str, value: f64, min: f64, max: f64, units: &str) -> Result<(), ScanError> {
+        if value.is_finite() && value >= min && value <= max {
+            Ok(())
+        } else {
+            Err(ScanError::OutOfRange { name, value, min, max, units: units.to_string() })
+        }
+    }
+    /// Checks a length against `[min_length, max_length]`.
+    pub fn length(&self, name: &'static str, value: f64, units: &str) -> Result<(), ScanError> {
+        Self::check(name, value, self.min_length, self.max_length, units)
+    }
 }
 
 impl Default for ScanMeta {
@@ -85,6 +135,7 @@ impl Default for ScanMeta {
             max_range: 1e9,
             full_turn_tolerance: 0.05,
             min_range_ratio: 1e-9,
+            limits: Limits::default(),
         }
     }
 }
@@ -115,7 +166,7 @@ pub enum ScanError {
         scan_cols: usize,
     },
     /// A step or tolerance is not a positive finite number.
-    #[error("{name} must be a positive finite number, got {value}")]
+    #[error("{name} must be a positive finite number, got {}", Num(*value))]
     NonPositive {
         /// Field name.
         name: &'static str,
@@ -123,7 +174,7 @@ pub enum ScanError {
         value: f64,
     },
     /// A placement value is not finite.
-    #[error("{name} must be finite, got {value}")]
+    #[error("{name} must be finite, got {}", Num(*value))]
     NonFinite {
         /// Field name.
         name: &'static str,
@@ -148,6 +199,32 @@ pub enum ScanError {
         /// Angular span of one cell (1.5 steps when interlaced).
         cell_span_deg: f64,
     },
+    /// A length, height or angle is outside the usable range (see [`Limits`]).
+    #[error("{name} {} is outside the usable range {} ..= {} {units}", Num(*value), Num(*min), Num(*max))]
+    OutOfRange {
+        /// What the value is.
+        name: &'static str,
+        /// Value given or derived.
+        value: f64,
+        /// Smallest usable value.
+        min: f64,
+        /// Largest usable value.
+        max: f64,
+        /// Unit of the range ("°" for angles).
+        units: String,
+    },
+    /// `closure: full` was asked for with an angle step that does not make a full turn.
+    #[error("a full turn was asked for, but {cols} columns at the given {step_deg}° span {span_deg}° (a full turn of {cols} columns needs {full_step_deg}°): drop the angle step or the full-turn closure")]
+    ClosureConflict {
+        /// Columns.
+        cols: usize,
+        /// Angle step given.
+        step_deg: f64,
+        /// `cols × step`.
+        span_deg: f64,
+        /// `360 / cols`.
+        full_step_deg: f64,
+    },
     /// Every sample is void.
     #[error("every one of the {samples} samples is void (NaN, non-finite, r <= 0 or beyond the sensor range)")]
     AllVoid {
@@ -157,6 +234,22 @@ pub enum ScanError {
     /// The grid is unusable.
     #[error(transparent)]
     Grid(#[from] GridError),
+}
+
+/// A number as a user reads it: plain for everyday magnitudes, scientific beyond them (so
+/// 1e300 is not printed as 301 digits).
+#[derive(Clone, Copy, Debug)]
+pub struct Num(pub f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if self.0 == 0.0 || !self.0.is_finite() || (1e-4..1e9).contains(&a) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
 }
 
 /// A range scan: radii with their status mask, optional colour and metadata.
@@ -264,6 +357,8 @@ impl Scan {
     /// Resolves the placement: checks the metadata and decides the closure.
     pub fn placement(&self) -> Result<Placement, ScanError> {
         let m = &self.meta;
+        let lim = &m.limits;
+        let u = m.units.as_str();
         let cols = self.cols;
         let step_given = m.theta_step_deg.unwrap_or(360.0 / cols.max(1) as f64);
         positive("theta step", step_given)?;
@@ -271,14 +366,34 @@ impl Scan {
         positive("full-turn tolerance", m.full_turn_tolerance)?;
         finite("theta0", m.theta0_deg)?;
         finite("z0", m.z0)?;
+        Limits::check("theta step", step_given, lim.min_theta_step_deg, 360.0, "°")?;
+        Limits::check("full-turn tolerance", m.full_turn_tolerance, f64::MIN_POSITIVE, lim.max_full_turn_tolerance, "steps")?;
+        lim.length("z step", m.z_step, u)?;
+        Limits::check("z0", m.z0, -lim.max_length, lim.max_length, u)?;
+        let z_top = m.z0 + self.rows.saturating_sub(1) as f64 * m.z_step;
+        Limits::check("height of the last row", z_top, -lim.max_length, lim.max_length, u)?;
+        let z_mag = m.z0.abs().max(z_top.abs());
+        if m.z_step < z_mag * lim.min_relative_z_step {
+            return Err(ScanError::OutOfRange { name: "z step", value: m.z_step, min: z_mag * lim.min_relative_z_step, max: lim.max_length, units: format!("{u} (rows at heights up to {z_mag:e} need a larger step to stay distinct)") });
+        }
+        lim.length("sensor range", m.max_range, u)?;
         if let Some(c) = m.cutoff {
             positive("cut-off radius", c)?;
+            lim.length("cut-off radius", c, u)?;
+        }
+        let r_max = self.radii.iter().zip(&self.status).filter(|(_, &s)| s != SampleStatus::Void).map(|(&r, _)| r).fold(0.0f64, f64::max);
+        if r_max > 0.0 {
+            lim.length("largest radius", r_max, u)?;
         }
         let turn_error = (cols as f64 * step_given - 360.0).abs();
+        let full_turn = turn_error <= m.full_turn_tolerance * step_given;
         let closure = match m.closure {
+            ClosureSpec::Full if m.theta_step_deg.is_some() && !full_turn => {
+                return Err(ScanError::ClosureConflict { cols, step_deg: step_given, span_deg: cols as f64 * step_given, full_step_deg: 360.0 / cols.max(1) as f64 });
+            }
             ClosureSpec::Full => Closure::FullTurn,
             ClosureSpec::Sector => Closure::Sector,
-            ClosureSpec::Auto if turn_error <= m.full_turn_tolerance * step_given => Closure::FullTurn,
+            ClosureSpec::Auto if full_turn => Closure::FullTurn,
             ClosureSpec::Auto => Closure::Sector,
         };
         let theta_step_deg = match closure {
@@ -296,7 +411,10 @@ impl Scan {
             }
         };
         let grid = GridSpec::new(self.rows, cols, closure, m.sampling)?;
-        Ok(Placement { grid, theta_step_deg, theta0_deg: m.theta0_deg, z_step: m.z_step, z0: m.z0 })
+        // Angles are periodic: reduce exactly (fmod is exact in IEEE arithmetic), so a huge
+        // theta0 places columns where its residue does instead of losing every digit.
+        let theta0_deg = m.theta0_deg % 360.0;
+        Ok(Placement { grid, theta_step_deg, theta0_deg, z_step: m.z_step, z0: m.z0 })
     }
 }
 
