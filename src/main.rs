@@ -633,6 +633,9 @@ fn run_import(a: &ImportArgs) -> CliResult<()> {
     write_atomic::<std::io::Error, _>(&sidecar, |w| w.write_all(text.as_bytes())).map_err(|e| format!("{}: {e}", sidecar.display()))?;
     if let Some(imp) = &imported {
         eprintln!("{}", import_note(&a.input, imp));
+        if let Some(w) = empty_bins_warning(&a.input, imp, a.input_args.axis_fit) {
+            eprintln!("warning: {w}");
+        }
     }
     println!("{} → {} ({}×{}, {} void) + {}", a.input.display(), out.display(), m.rows, m.cols, m.data.iter().filter(|v| v.is_nan()).count(), sidecar.display());
     Ok(())
