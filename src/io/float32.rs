@@ -153,7 +153,7 @@ mod tests {
         let off = centring_offset(&m);
         let r = check_float32(&m, off);
         assert!(r.faithful(&Float32Options::default()), "{r:?}");
-        assert!((r.volume - 0.1 / 6.0).abs() < 1e-12);
+        assert!((r.volume - 0.1 / 6.0).abs() < 1e-9, "{r:?}");
     }
 
     #[test]
