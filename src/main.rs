@@ -428,6 +428,12 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         Some(CapArg::Polygon) => CapStyle::Polygon,
         Some(CapArg::Fan) | None => CapStyle::Fan,
     };
+    let regions = match (&a.regions, a.hex_below) {
+        (Some(_), Some(_)) => return Err("give either --regions or --hex-below, not both".into()),
+        (Some(path), None) => Some(orgmesh::Regions::Map(region_labels(path, &mut warnings)?)),
+        (None, Some(t)) => Some(orgmesh::Regions::HexBelowCurvature(t)),
+        (None, None) => None,
+    };
     let opts = ReconstructOptions {
         mode: match a.mode {
             ModeArg::Object => Mode::Object,
@@ -445,15 +451,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         voids,
         cap,
         watermark: a.watermark.as_deref().map(orgmesh::watermark::parse_hex).transpose().map_err(|e| format!("--watermark: {e}"))?,
-        regions: match (&a.regions, a.hex_below) {
-            (Some(_), Some(_)) => return Err("give either --regions or --hex-below, not both".into()),
-            (Some(path), None) => {
-                let m = orgmesh::io::read_npy(path).map_err(|e| e.to_string())?;
-                Some(orgmesh::Regions::Map(m.data.iter().map(|&x| u8::from(x >= 0.5)).collect()))
-            }
-            (None, Some(t)) => Some(orgmesh::Regions::HexBelowCurvature(t)),
-            (None, None) => None,
-        },
+        regions,
         ..Default::default()
     };
     let encoding = if a.ascii { Encoding::Ascii } else { Encoding::Binary };
@@ -532,6 +530,27 @@ fn flag_warnings(a: &ReconstructArgs, input: Option<InputFormat>, has_rgb: bool)
         w.push(format!("--ascii applies to STL and PLY; {name} is text anyway"));
     }
     w
+}
+
+/// A region map: 0 = quad, any other integer = hexagon (maps saved by numpy are often int64
+/// or bool); labels other than 0 and 1 are accepted and announced, non-finite ones refused.
+fn region_labels(path: &Path, warnings: &mut Vec<String>) -> CliResult<Vec<u8>> {
+    let m = orgmesh::io::npy::read_npy_labels(path).map_err(|e| e.to_string())?;
+    if let Some(k) = m.data.iter().position(|x| !x.is_finite()) {
+        return Err(format!("{}: region label at (row {}, column {}) is {}; labels are 0 (quad) or 1 (hexagon)", path.display(), k / m.cols, k % m.cols, m.data[k]));
+    }
+    let others: std::collections::BTreeSet<String> = m.data.iter().filter(|&&x| x != 0.0 && x != 1.0).map(|x| x.to_string()).collect();
+    if !others.is_empty() {
+        let n = m.data.iter().filter(|&&x| x != 0.0 && x != 1.0).count();
+        let shown: Vec<String> = others.iter().take(8).cloned().collect();
+        warnings.push(format!(
+            "{}: {n} samples have labels other than 0 (quad) and 1 (hexagon): {}{}; every non-zero label is taken as a hexagon",
+            path.display(),
+            shown.join(", "),
+            if others.len() > 8 { ", …" } else { "" }
+        ));
+    }
+    Ok(m.data.iter().map(|&x| u8::from(x != 0.0)).collect())
 }
 
 /// A flag that overrides a different value of the metadata file wins, and says so with both

@@ -210,3 +210,32 @@ fn an_off_axis_point_cloud_suggests_the_axis_fit() {
     Case::new("off-axis-cloud", &d, &["import", "c.xyz", "-o", "c.npy"], 0).says(&["bins", "are empty", "--axis-fit"]).leaves(&["c.npy"]).check();
     Case::new("off-axis-cloud-reconstruct", &d, &["reconstruct", "c.xyz", "-o", "c.ply"], 0).says(&["are empty", "--axis-fit"]).check();
 }
+
+#[test]
+fn integer_region_maps_are_accepted_and_odd_labels_announced() {
+    let d = tmpdir("hostile-regions");
+    let row = vec!["10"; 60].join(" ");
+    std::fs::write(d.join("s.txt"), format!("{row}\n").repeat(30)).unwrap();
+    let labels: Vec<i64> = (0..30 * 60).map(|k| if k % 60 < 30 { 0 } else if k % 7 == 0 { 2 } else { 1 }).collect();
+    let bytes: Vec<u8> = labels.iter().flat_map(|v| v.to_le_bytes()).collect();
+    std::fs::write(d.join("i8.npy"), npy("<i8", "(30, 60)", &bytes)).unwrap();
+    Case::new("regions-int64-odd-labels", &d, &["reconstruct", "s.txt", "--mesh", "mixed", "--regions", "i8.npy", "-o", "a.ply", "--save-regions", "saved.npy"], 0)
+        .says(&["warning: i8.npy:", "labels other than 0 (quad) and 1 (hexagon): 2", "taken as a hexagon"])
+        .leaves(&["a.ply", "saved.npy"])
+        .check();
+    let bools: Vec<u8> = labels.iter().map(|&v| u8::from(v != 0)).collect();
+    std::fs::write(d.join("b1.npy"), npy("|b1", "(30, 60)", &bools)).unwrap();
+    let o = Case::new("regions-bool", &d, &["reconstruct", "s.txt", "--mesh", "mixed", "--regions", "b1.npy", "-o", "b.ply"], 0).check();
+    assert!(!o.stderr.contains("warning"), "{}", o.stderr);
+    // The same listing from the int64, bool and saved (float) maps.
+    Case::new("regions-saved-float", &d, &["reconstruct", "s.txt", "--mesh", "mixed", "--regions", "saved.npy", "-o", "c.ply"], 0).check();
+    assert_eq!(std::fs::read(d.join("a.ply")).unwrap(), std::fs::read(d.join("b.ply")).unwrap());
+    assert_eq!(std::fs::read(d.join("a.ply")).unwrap(), std::fs::read(d.join("c.ply")).unwrap());
+    let mut nan = f8(&vec![1.0; 30 * 60]);
+    nan[8 * 61..8 * 62].copy_from_slice(&f64::NAN.to_le_bytes());
+    std::fs::write(d.join("nan.npy"), npy("<f8", "(30, 60)", &nan)).unwrap();
+    Case::new("regions-nan-label", &d, &["reconstruct", "s.txt", "--mesh", "mixed", "--regions", "nan.npy", "-o", "n.ply"], 1)
+        .says(&["nan.npy: region label at (row 1, column 1) is NaN"])
+        .leaves_none(&["n.ply"])
+        .check();
+}

@@ -454,3 +454,68 @@ pub(crate) fn write_header(w: &mut dyn Write, descr: &str, shape: &str) -> std::
     w.write_all(&(header.len() as u16).to_le_bytes())?;
     w.write_all(header.as_bytes())
 }
+
+/// A 2-D label map (`mixed` meshing regions): any integer or boolean dtype, or float; values
+/// are returned as f64 for the caller to interpret.
+pub fn read_npy_labels_bytes(bytes: &[u8]) -> Result<Matrix, MatrixError> {
+    let npy = parse_npy(bytes)?;
+    let d = npy.descr.as_str();
+    let (marker, code) = match d.chars().next() {
+        Some(c @ ('<' | '>' | '=' | '|')) => (Some(c), &d[1..]),
+        _ => (None, d),
+    };
+    if matches!(code, "f4" | "f8") {
+        return read_npy_bytes(bytes);
+    }
+    let (itemsize, signed) = match code {
+        "b1" | "u1" => (1, false),
+        "i1" => (1, true),
+        "u2" => (2, false),
+        "i2" => (2, true),
+        "u4" => (4, false),
+        "i4" => (4, true),
+        "u8" => (8, false),
+        "i8" => (8, true),
+        _ => return Err(MatrixError::WrongDtype { dtype: format!("'{d}'"), expected: "an integer, boolean or float dtype" }),
+    };
+    if npy.shape.len() != 2 {
+        return Err(MatrixError::BadShape { shape: shape_text(&npy.shape), expected: "2-D (rows, cols)" });
+    }
+    let (rows, cols) = (npy.shape[0] as usize, npy.shape[1] as usize);
+    if rows == 0 || cols == 0 {
+        return Err(MatrixError::EmptyMatrix { rows, cols });
+    }
+    let n = check_size(&npy, itemsize as u64)?;
+    let le = little_endian(marker);
+    let raw = &npy.data[..n * itemsize];
+    let mut data: Vec<f64> = raw
+        .chunks_exact(itemsize)
+        .map(|c| {
+            let mut b = [0u8; 8];
+            if le {
+                b[..itemsize].copy_from_slice(c);
+            } else {
+                for (k, &x) in c.iter().rev().enumerate() {
+                    b[k] = x;
+                }
+            }
+            let u = u64::from_le_bytes(b);
+            if signed {
+                let shift = 64 - 8 * itemsize as u32;
+                (((u << shift) as i64) >> shift) as f64
+            } else {
+                u as f64
+            }
+        })
+        .collect();
+    if npy.fortran {
+        data = transpose_from_fortran(&data, rows, cols);
+    }
+    Ok(Matrix { rows, cols, data })
+}
+
+/// Reads a 2-D label map (see [`read_npy_labels_bytes`]).
+pub fn read_npy_labels(path: &Path) -> Result<Matrix, MatrixError> {
+    let bytes = std::fs::read(path).map_err(|error| MatrixError::Io { path: path.to_path_buf(), op: "read", error })?;
+    read_npy_labels_bytes(&bytes).map_err(|e| e.in_file(path, "read"))
+}
