@@ -1,5 +1,5 @@
 //! Shared harness for command-line cases: runs `orgmesh` with a time limit, measures the
-//! child's peak resident memory (`wait4`'s `ru_maxrss`), and checks the exit code, the
+//! child's peak resident memory, and checks the exit code, the
 //! message and the files left behind. With `ORGMESH_CATALOGUE=DIR` every case also writes
 //! `DIR/NAME.json` (command, exit code, first message line, peak memory, seconds), which
 //! `verify/catalogue.py` turns into the table of docs/RELIABILITY.md.
@@ -84,18 +84,24 @@ pub fn run_in(cwd: &Path, args: &[OsString], limit: Duration) -> Outcome {
     });
     let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let killed = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let hwm_kb = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
     let watchdog = {
-        let (done, killed) = (done.clone(), killed.clone());
+        let (done, killed, hwm_kb) = (done.clone(), killed.clone(), hwm_kb.clone());
         std::thread::spawn(move || {
             let t = Instant::now();
             while !done.load(std::sync::atomic::Ordering::SeqCst) {
+                // The high-water mark of the orgmesh process itself: `ru_maxrss` also counts
+                // the spawning test process's pages (Linux keeps the pre-exec peak).
+                if let Some(kb) = vm_hwm_kb(pid) {
+                    hwm_kb.fetch_max(kb, std::sync::atomic::Ordering::SeqCst);
+                }
                 if t.elapsed() > limit {
                     killed.store(true, std::sync::atomic::Ordering::SeqCst);
                     // SAFETY: plain kill(2) of our own, not yet reaped, child.
                     unsafe { libc::kill(pid, libc::SIGKILL) };
                     return;
                 }
-                std::thread::sleep(Duration::from_millis(5));
+                std::thread::sleep(Duration::from_millis(2));
             }
         })
     };
@@ -111,10 +117,26 @@ pub fn run_in(cwd: &Path, args: &[OsString], limit: Duration) -> Outcome {
         code,
         stdout: String::from_utf8_lossy(&t_out.join().unwrap()).into_owned(),
         stderr: String::from_utf8_lossy(&t_err.join().unwrap()).into_owned(),
-        peak_mb: usage.ru_maxrss as f64 / 1024.0,
+        // Sampled every 2 ms; a run too short to be sampled once it was loaded (the binary
+        // alone is ~4.5 MB) falls back to the bound wait4 gives, which includes the test
+        // process's own pages.
+        peak_mb: match hwm_kb.load(std::sync::atomic::Ordering::SeqCst) {
+            kb if kb >= 2048 => kb as f64 / 1024.0,
+            _ => usage.ru_maxrss as f64 / 1024.0,
+        },
         seconds: t0.elapsed().as_secs_f64(),
         timed_out: killed.load(std::sync::atomic::Ordering::SeqCst),
     }
+}
+
+/// `VmHWM` of `pid` once it runs the orgmesh binary (before the exec it is the parent's).
+fn vm_hwm_kb(pid: libc::pid_t) -> Option<u64> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let name = s.lines().find_map(|l| l.strip_prefix("Name:"))?.trim();
+    if name != "orgmesh" {
+        return None;
+    }
+    s.lines().find_map(|l| l.strip_prefix("VmHWM:"))?.trim().trim_end_matches("kB").trim().parse().ok()
 }
 
 /// One command-line case and what it must do.
