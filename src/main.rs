@@ -806,6 +806,16 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
         units: a.units.clone(),
     };
     let v = scan_mesh(&mesh, &opts).map_err(|e| format!("{}: {e}", a.mesh.display()))?;
+    if v.stats.hits == 0 {
+        return Err(format!(
+            "{}: no ray hit the mesh ({} rays): check --axis, --z-range and --scale (the mesh spans {})",
+            a.mesh.display(),
+            v.stats.misses,
+            extent(&mesh)
+        ));
+    }
+    // The scan must be one `reconstruct` can place (heights and steps in the usable range).
+    v.scan.placement().map_err(|e| format!("{}: {e}", a.mesh.display()))?;
     let m = &v.scan.meta;
     let sidecar = serde_json::json!({
         "theta_step_deg": m.theta_step_deg, "theta0_deg": m.theta0_deg, "z_step": m.z_step, "z0": m.z0,
@@ -837,6 +847,19 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
         t0.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// The bounding box of a mesh's positions, for messages.
+fn extent(mesh: &orgmesh::PolyMesh) -> String {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in &mesh.positions {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let n = |x: f64| orgmesh::scan::Num(x).to_string();
+    format!("x {}..{}, y {}..{}, z {}..{}", n(lo[0]), n(hi[0]), n(lo[1]), n(hi[1]), n(lo[2]), n(hi[2]))
 }
 
 fn run_watermark_read(file: &Path) -> CliResult<()> {

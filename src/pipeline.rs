@@ -119,7 +119,7 @@ pub enum ReconstructError {
         volume: f64,
     },
     /// The assembled mesh is not a valid solid (an internal error: it should never happen).
-    #[error("internal error: the assembled mesh is not a valid solid ({0:?})")]
+    #[error("internal error: the assembled mesh is not a valid solid ({:?}: {} boundary, {} non-manifold, {} misoriented edges, {} pinched vertices, {} degenerate faces, volume {}); please report it with the input", .0.condition, .0.boundary_edges, .0.non_manifold_edges, .0.misoriented_edges, .0.pinched_vertices, .0.degenerate_faces, .0.volume)]
     Invalid(Box<MeshReport>),
 }
 

@@ -239,3 +239,23 @@ fn integer_region_maps_are_accepted_and_odd_labels_announced() {
         .leaves_none(&["n.ply"])
         .check();
 }
+
+#[test]
+fn virtual_scans_that_cannot_be_reconstructed_are_refused() {
+    let d = tmpdir("hostile-scan");
+    small(&d);
+    Case::new("scan-make-mesh", &d, &["reconstruct", "s.txt", "-o", "m.stl"], 0).check();
+    Case::new("scan-scale-1e300", &d, &["scan", "m.stl", "--rows", "3", "--cols", "8", "--scale", "1e300", "-o", "a.npy"], 1)
+        .says(&["no ray hit the mesh", "--scale"])
+        .leaves_none(&["a.npy", "a.json", "a.frame.json"])
+        .check();
+    Case::new("scan-z-range-missing-the-mesh", &d, &["scan", "m.stl", "--rows", "3", "--cols", "8", "--z-range", "100,200", "-o", "a.npy"], 1)
+        .says(&["no ray hit the mesh", "--z-range"])
+        .leaves_none(&["a.npy"])
+        .check();
+    Case::new("scan-z-range-1e300", &d, &["scan", "m.stl", "--rows", "3", "--cols", "8", "--z-range", "0,1e300", "-o", "a.npy"], 1).leaves_none(&["a.npy"]).check();
+    Case::new("scan-noise-nan", &d, &["scan", "m.stl", "--rows", "3", "--cols", "8", "--noise", "nan", "-o", "a.npy"], 1).says(&["noise sigma"]).leaves_none(&["a.npy"]).check();
+    Case::new("scan-one-row", &d, &["scan", "m.stl", "--rows", "1", "--cols", "8", "-o", "a.npy"], 1).says(&["at least 2 rows"]).leaves_none(&["a.npy"]).check();
+    Case::new("scan-theta0-1e300", &d, &["scan", "m.stl", "--rows", "3", "--cols", "8", "--theta0", "1e300", "-o", "a.npy"], 0).leaves(&["a.npy"]).check();
+    Case::new("scan-theta0-1e300-reconstruct", &d, &["reconstruct", "a.npy", "-o", "a.ply"], 0).leaves(&["a.ply"]).check();
+}
