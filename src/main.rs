@@ -2,13 +2,15 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use orgmesh::io::depth::{auto_scale, write_npy_rgb, write_png16, write_text, DepthOptions};
+use orgmesh::io::depth::{auto_scale, write_npy_rgb_to, write_png16_to, write_text_to, DepthOptions};
 use orgmesh::io::import::{ImportOptions, Imported, InputFormat};
 use orgmesh::io::pointcloud::BinOptions;
 use orgmesh::io::cyberware::CyberwareOptions;
-use orgmesh::io::scan_file::{read_scan_with, MetaPatch};
-use orgmesh::io::atomic::write_atomic;
-use orgmesh::io::{read_mesh, write_mesh, write_npy, Encoding, Matrix, MeshFormat, WriteOptions};
+use orgmesh::io::scan_file::{read_meta, read_scan_with, sidecar_of, sidecar_path, MetaPatch, FRAME_KEY, REPORT_KEY};
+use orgmesh::io::atomic::Batch;
+use orgmesh::io::outputs::OutputSet;
+use orgmesh::io::npy::write_npy_to;
+use orgmesh::io::{read_mesh, write_mesh_to, Encoding, Matrix, MatrixError, MeshFormat, MeshIoError, WriteOptions};
 use orgmesh::scan::resample::{resample, Resample, ResampleMode};
 use orgmesh::scan::ClosureSpec;
 use orgmesh::{analyze, reconstruct, scan_mesh, synth, Axis, CapStyle, NoiseOptions, ScanOptions, MeshKind, Mode, ReconstructOptions, Sampling, Scan, VoidPolicy};
@@ -217,9 +219,10 @@ struct ReconstructArgs {
     /// Sequential, or interlaced (odd rows shifted by half a step).
     #[arg(long, value_enum)]
     sampling: Option<SamplingArg>,
-    /// Object on the turntable, or sensor on the axis (scene).
-    #[arg(long, value_enum, default_value = "object")]
-    mode: ModeArg,
+    /// Object on the turntable, or sensor on the axis (scene). Default: the mode recorded in
+    /// the sidecar (`orgmesh scan` records it), else object.
+    #[arg(long, value_enum)]
+    mode: Option<ModeArg>,
     /// Scene-mode cut-off cylinder radius (default 1.25 × the largest radius).
     #[arg(long, allow_negative_numbers = true)]
     cutoff: Option<f64>,
@@ -374,6 +377,12 @@ struct Job<'a> {
 
 fn run_demo(output: &Path, report: Option<&Path>) -> CliResult<()> {
     output_format(output)?;
+    let mut files = OutputSet::new();
+    files.output("-o", output);
+    if let Some(r) = report {
+        files.output("--report", r);
+    }
+    files.check().map_err(|e| e.to_string())?;
     let opts = ReconstructOptions::default();
     run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, save_regions: None, source: "built-in demo scan".into() })
 }
@@ -386,6 +395,10 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         }
     }
     let voids: VoidPolicy = a.voids.parse().map_err(|e| format!("--voids: {e}"))?;
+    if a.save_regions.is_some() && !matches!(a.mesh, MeshArg::Mixed) {
+        return Err("--save-regions needs --mesh mixed".into());
+    }
+    check_reconstruct_files(a)?;
     let overrides = MetaPatch {
         theta_step_deg: a.theta_step,
         theta0_deg: a.theta0,
@@ -421,10 +434,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         Some(CapArg::Fan) | None => CapStyle::Fan,
     };
     let opts = ReconstructOptions {
-        mode: match a.mode {
-            ModeArg::Object => Mode::Object,
-            ModeArg::Scene => Mode::Scene,
-        },
+        mode: choose_mode(a.mode, scan.meta.mode, &a.meta.clone().or_else(|| sidecar_of(&a.scan))),
         kind: match a.mesh {
             MeshArg::Quad => MeshKind::Quad,
             MeshArg::Tri => MeshKind::Tri,
@@ -461,6 +471,75 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
     })
 }
 
+/// `--mode`, else the mode the scan's metadata records, else object. A flag that contradicts
+/// the record wins, with a warning naming both (`meta`: where the record came from).
+fn choose_mode(flag: Option<ModeArg>, recorded: Option<Mode>, meta: &Option<PathBuf>) -> Mode {
+    let Some(flag) = flag.map(|m| match m {
+        ModeArg::Object => Mode::Object,
+        ModeArg::Scene => Mode::Scene,
+    }) else {
+        return recorded.unwrap_or_default();
+    };
+    if let Some(rec) = recorded.filter(|&r| r != flag) {
+        let whence = meta.as_ref().map_or("the scan's metadata".to_string(), |p| p.display().to_string());
+        eprintln!("warning: --mode {} overrides mode {} recorded in {whence}", flag.name(), rec.name());
+    }
+    flag
+}
+
+/// Registers the files a scan reading reads: the scan, its metadata (`--meta`, else the
+/// sidecar beside it), the colour file the metadata names, and `--rgb`.
+fn scan_inputs(files: &mut OutputSet, scan: &Path, meta: Option<&Path>, rgb: Option<&Path>) {
+    files.input("the input scan", scan);
+    let side = meta.map(Path::to_path_buf).or_else(|| sidecar_of(scan));
+    if let Some(m) = &side {
+        files.input(if meta.is_some() { "--meta" } else { "the scan's sidecar" }, m);
+        // A broken sidecar is reported when the scan is read.
+        if let Some(named) = read_meta(m).ok().and_then(|p| p.rgb) {
+            files.input(format!("the colour file named in {}", m.display()), &named);
+        }
+    }
+    if let Some(p) = rgb {
+        files.input("--rgb", p);
+    }
+}
+
+/// Checks every file `reconstruct` writes before any work (see `orgmesh::io::outputs`): no
+/// output is an input, another output or the scan's sidecar name (a report there would be
+/// read as the scan's metadata next time), and each can be written.
+fn check_reconstruct_files(a: &ReconstructArgs) -> CliResult<()> {
+    let mut files = OutputSet::new();
+    scan_inputs(&mut files, &a.scan, a.meta.as_deref(), a.rgb.as_deref());
+    if let Some(p) = &a.regions {
+        files.input("--regions", p);
+    }
+    files.output("-o", &a.output);
+    for (flag, path) in [("--report", &a.report), ("--elements", &a.elements), ("--save-regions", &a.save_regions)] {
+        if let Some(p) = path {
+            files.output(flag, p);
+        }
+    }
+    if let Some(side) = sidecar_path(&a.scan) {
+        files.reserve(&side, format!("that is the sidecar name of {}, so the next run would read it as the scan's metadata", a.scan.display()));
+    }
+    files.check().map_err(|e| e.to_string())
+}
+
+/// Files beside a main output that this run replaces (a sidecar, colour, counts or frame
+/// file): each one that exists is announced. An existing JSON sidecar (`json_sidecar`) that
+/// is not scan metadata is refused instead: it is someone else's file under our name.
+fn announce_companions(main: &Path, json_sidecar: &Path, others: &[&Path]) -> CliResult<()> {
+    if json_sidecar.exists() {
+        read_meta(json_sidecar).map_err(|e| {
+            format!("{} exists and is not a scan sidecar, so it is not replaced ({e}); move it away or give another -o", json_sidecar.display())
+        })?;
+    }
+    for p in std::iter::once(json_sidecar).chain(others.iter().copied()).filter(|p| p.exists()) {
+        eprintln!("warning: replacing {}, which belongs to an earlier {}", p.display(), main.display());
+    }
+    Ok(())
+}
+
 /// One line saying what an importer did.
 fn import_note(path: &Path, imp: &Imported) -> String {
     let m = &imp.matrix;
@@ -485,48 +564,58 @@ fn run_import(a: &ImportArgs) -> CliResult<()> {
     if !matches!(ext.as_str(), "npy" | "txt" | "png") {
         return Err(format!("{}: unknown scan output format (use .npy, .txt or .png)", out.display()));
     }
+    let sidecar = out.with_extension("json");
+    let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("scan").to_string();
+    let (rgb_path, counts_path) = (out.with_file_name(format!("{stem}.rgb.npy")), out.with_file_name(format!("{stem}.counts.npy")));
+    let mut files = OutputSet::new();
+    scan_inputs(&mut files, &a.input, a.meta.as_deref(), None);
+    files.output("-o", out).output("the sidecar", &sidecar);
+    files.check().map_err(|e| e.to_string())?;
     let overrides = MetaPatch { theta_step_deg: a.theta_step, z_step: a.z_step, ..MetaPatch::default() };
     let (scan, imported) = read_scan_with(&a.input, a.meta.as_deref(), &overrides, &a.input_args.options()?).map_err(|e| e.to_string())?;
     let placement = scan.placement().map_err(|e| format!("{}: {e}", a.input.display()))?;
     // Voids are written as NaN whatever the reader stored.
     let data = scan.radii().iter().zip(scan.status()).map(|(&r, s)| if *s == orgmesh::SampleStatus::Void { f64::NAN } else { r }).collect();
     let m = Matrix { rows: scan.rows(), cols: scan.cols(), data };
-    let meta = &scan.meta;
-    let mut side = MetaPatch {
-        theta_step_deg: Some(placement.theta_step_deg),
-        theta0_deg: Some(meta.theta0_deg),
-        z_step: Some(meta.z_step),
-        z0: Some(meta.z0),
-        units: Some(meta.units.clone()),
-        ..MetaPatch::default()
-    };
-    let sidecar = out.with_extension("json");
-    let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("scan").to_string();
+    let counts = imported.as_ref().and_then(|i| i.counts.as_ref());
+    // What is written is known now; check the full set again before writing anything.
+    if scan.rgb().is_some() {
+        files.output("the colour file", &rgb_path);
+    }
+    if counts.is_some() {
+        files.output("the counts file", &counts_path);
+    }
+    files.check().map_err(|e| e.to_string())?;
+    let companions: Vec<&Path> = files.outputs().filter(|p| *p != out.as_path() && *p != sidecar.as_path()).collect();
+    announce_companions(out, &sidecar, &companions)?;
+    for (stale, has) in [(&rgb_path, scan.rgb().is_some()), (&counts_path, counts.is_some())] {
+        if !has && stale.exists() {
+            eprintln!("warning: {} is left from an earlier run; it does not belong to the new {}", stale.display(), out.display());
+        }
+    }
+    let mut side = MetaPatch::describing(&scan.meta, &placement);
+    let mut batch = Batch::new();
     match ext.as_str() {
-        "npy" => write_npy(out, &m).map_err(|e| e.to_string())?,
-        "txt" => write_text(out, &m).map_err(|e| e.to_string())?,
+        "npy" => batch.write(out, |w| write_npy_to(w, &m)).map_err(|e: MatrixError| e.in_file(out, "write").to_string())?,
+        "txt" => batch.write(out, |w| write_text_to(w, &m)).map_err(|e: MatrixError| e.in_file(out, "write").to_string())?,
         _ => {
             let d = auto_scale(&m).map_err(|e| format!("{}: {e}", out.display()))?;
-            write_png16(out, &m, &d).map_err(|e| e.to_string())?;
+            batch.write(out, |w| write_png16_to(w, &m, &d)).map_err(|e| format!("{}: {e}", out.display()))?;
             side.depth_scale = Some(d.scale);
             side.depth_offset = Some(d.offset);
         }
     }
     if let Some(rgb) = scan.rgb() {
-        let name = format!("{stem}.rgb.npy");
-        write_npy_rgb(&out.with_file_name(&name), m.rows, m.cols, rgb).map_err(|e| e.to_string())?;
-        side.rgb = Some(PathBuf::from(name));
+        batch.write(&rgb_path, |w| write_npy_rgb_to(w, m.rows, m.cols, rgb)).map_err(|e: MatrixError| e.in_file(&rgb_path, "write").to_string())?;
+        side.rgb = rgb_path.file_name().map(PathBuf::from);
     }
-    if let Some(counts) = imported.as_ref().and_then(|i| i.counts.as_ref()) {
+    if let Some(counts) = counts {
         let c = Matrix { rows: m.rows, cols: m.cols, data: counts.iter().map(|&c| c as f64).collect() };
-        write_npy(&out.with_file_name(format!("{stem}.counts.npy")), &c).map_err(|e| e.to_string())?;
+        batch.write(&counts_path, |w| write_npy_to(w, &c)).map_err(|e: MatrixError| e.in_file(&counts_path, "write").to_string())?;
     }
-    let mut v = serde_json::to_value(&side).map_err(|e| e.to_string())?;
-    if let Some(o) = v.as_object_mut() {
-        o.retain(|_, x| !x.is_null());
-    }
-    let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n";
-    write_atomic::<std::io::Error, _>(&sidecar, |w| w.write_all(text.as_bytes())).map_err(|e| format!("{}: {e}", sidecar.display()))?;
+    let text = side.to_json();
+    batch.write(&sidecar, |w| w.write_all(text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", sidecar.display()))?;
+    batch.commit().map_err(|e| e.to_string())?;
     if let Some(imp) = &imported {
         eprintln!("{}", import_note(&a.input, imp));
     }
@@ -552,21 +641,21 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     }
     pb.set_message("writing the mesh");
     let wopts = WriteOptions { encoding: job.encoding };
-    if format == MeshFormat::Stl {
-        write_mesh(job.output, &rec.mesh.triangulated(), format, &wopts).map_err(|e| e.to_string())?;
-    } else {
-        write_mesh(job.output, &rec.mesh.compacted(), format, &wopts).map_err(|e| e.to_string())?;
-    }
+    // Every output is staged and renamed into place only when all are written.
+    let mut batch = Batch::new();
+    let mesh = if format == MeshFormat::Stl { rec.mesh.triangulated() } else { rec.mesh.compacted() };
+    batch.write(job.output, |mut w| write_mesh_to(&mut w, &mesh, format, &wopts)).map_err(|e: MeshIoError| e.in_file(job.output, "write").to_string())?;
     pb.inc(1);
     if let Some(path) = job.elements {
         pb.set_message("writing the elements");
         let el = rec.elements();
-        write_atomic::<std::io::Error, _>(path, |w| orgmesh::io::vtu::write_vtu(w, &el)).map_err(|e| format!("{}: {e}", path.display()))?;
+        batch.write(path, |w| orgmesh::io::vtu::write_vtu(w, &el)).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
     }
     if let Some(path) = job.save_regions {
         let map = rec.regions.as_ref().ok_or("--save-regions needs --mesh mixed")?;
         let (rows, cols) = (rec.placement.grid.rows(), rec.placement.grid.cols());
-        write_npy(path, &Matrix { rows, cols, data: map.iter().map(|&x| x as f64).collect() }).map_err(|e| e.to_string())?;
+        let m = Matrix { rows, cols, data: map.iter().map(|&x| x as f64).collect() };
+        batch.write(path, |w| write_npy_to(w, &m)).map_err(|e: MatrixError| e.in_file(path, "write").to_string())?;
     }
     pb.inc(1);
     pb.finish_and_clear();
@@ -575,10 +664,12 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     summary["input"] = serde_json::json!(job.source);
     summary["output"] = serde_json::json!(job.output.display().to_string());
     summary["units"] = serde_json::json!(rec.scan.meta.units);
+    summary[REPORT_KEY] = serde_json::json!(1);
     if let Some(path) = job.report {
         let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
-        write_atomic::<std::io::Error, _>(path, |w| w.write_all(text.as_bytes())).map_err(|e| format!("{}: {e}", path.display()))?;
+        batch.write(path, |w| w.write_all(text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
     }
+    batch.commit().map_err(|e| e.to_string())?;
     let s = rec.summary();
     println!(
         "{}: {}×{} {} {} scan → {} ({} vertices, {} faces, volume {:.6} {}³, {:?}, {} voids filled) in {:.3} s",
@@ -615,6 +706,12 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
     if a.output.extension().and_then(|x| x.to_str()).map(|x| x.eq_ignore_ascii_case("npy")) != Some(true) {
         return Err(format!("{}: scans are written as .npy", a.output.display()));
     }
+    let (sidecar_file, frame_file) = (a.output.with_extension("json"), a.output.with_extension("frame.json"));
+    let mut files = OutputSet::new();
+    files.input("the input mesh", &a.mesh);
+    files.output("-o", &a.output).output("the sidecar", &sidecar_file).output("the frame file", &frame_file);
+    files.check().map_err(|e| e.to_string())?;
+    announce_companions(&a.output, &sidecar_file, &[&frame_file])?;
     let mut mesh = read_mesh(&a.mesh).map_err(|e| e.to_string())?;
     if !(a.scale.is_finite() && a.scale > 0.0) {
         return Err(format!("--scale must be a positive finite number, got {}", a.scale));
@@ -644,23 +741,22 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
         units: a.units.clone(),
     };
     let v = scan_mesh(&mesh, &opts).map_err(|e| format!("{}: {e}", a.mesh.display()))?;
-    let m = &v.scan.meta;
-    let sidecar = serde_json::json!({
-        "theta_step_deg": m.theta_step_deg, "theta0_deg": m.theta0_deg, "z_step": m.z_step, "z0": m.z0,
-        "closure": "full", "units": m.units,
-    });
+    let placement = v.scan.placement().map_err(|e| format!("{}: {e}", a.mesh.display()))?;
+    let sidecar = MetaPatch::describing(&v.scan.meta, &placement).to_json();
     let frame = serde_json::json!({
-        "mesh": a.mesh.display().to_string(), "scale": a.scale, "axis_point": axis.point, "axis_direction": axis.direction,
+        FRAME_KEY: 1, "mesh": a.mesh.display().to_string(), "scale": a.scale, "axis_point": axis.point, "axis_direction": axis.direction,
         "origin": v.frame.origin, "e1": v.frame.basis[0], "e2": v.frame.basis[1], "e3": v.frame.basis[2],
         "mode": opts.mode.name(), "noise": { "sigma": a.noise, "spike_prob": a.spikes, "spike_scale": a.spike_scale,
         "dropout_prob": a.dropouts, "blur_rows": a.blur, "seed": a.seed }, "stats": v.stats,
     });
     let matrix = Matrix { rows: v.scan.rows(), cols: v.scan.cols(), data: v.scan.radii().to_vec() };
-    write_npy(&a.output, &matrix).map_err(|e| e.to_string())?;
-    for (path, value) in [(a.output.with_extension("json"), sidecar), (a.output.with_extension("frame.json"), frame)] {
-        let text = serde_json::to_string_pretty(&value).map_err(|e| e.to_string())?;
-        write_atomic::<std::io::Error, _>(&path, |w| w.write_all(text.as_bytes())).map_err(|e| format!("{}: {e}", path.display()))?;
+    let frame = serde_json::to_string_pretty(&frame).map_err(|e| e.to_string())? + "\n";
+    let mut batch = Batch::new();
+    batch.write(&a.output, |w| write_npy_to(w, &matrix)).map_err(|e: MatrixError| e.in_file(&a.output, "write").to_string())?;
+    for (path, text) in [(&sidecar_file, &sidecar), (&frame_file, &frame)] {
+        batch.write(path, |w| w.write_all(text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
     }
+    batch.commit().map_err(|e| e.to_string())?;
     println!(
         "{}: {}×{} {} scan → {} ({} hits, {} misses, {} spikes, {} dropouts) in {:.3} s",
         a.mesh.display(),

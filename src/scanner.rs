@@ -315,6 +315,7 @@ impl Scanner {
             z0: a + 0.5 * z_step,
             closure: ClosureSpec::Full,
             units: opts.units.clone(),
+            mode: Some(opts.mode),
             ..ScanMeta::default()
         };
         // The very placement the reconstruction will use, so rays and vertices coincide.

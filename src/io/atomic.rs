@@ -1,36 +1,152 @@
 //! Atomic file replacement: write to a temporary file in the target's directory, then
 //! rename it over the target. Readers of `path` see either the old file or the complete
 //! new one, never a half-written file, and a failed write leaves `path` untouched.
+//!
+//! [`Batch`] does the same for the several files of one command (a mesh and its report, a
+//! scan and its sidecar): every file is written completely before any is renamed into place,
+//! so a failure in any of them leaves none of them behind.
 
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-/// Streams `f`'s output into `path` atomically.
-///
-/// `f` gets a buffered writer onto a `tempfile::NamedTempFile` created next to `path`
-/// (same directory, so the final rename cannot cross file systems). Only when `f`
-/// succeeds and the data is flushed and synced is the temporary renamed onto `path`. On
-/// any error, including `f`'s own, the temporary is removed and `path` is not created or
-/// changed. Generic over the error type so that mesh and matrix writers share it; OS
-/// errors arrive through `E: From<std::io::Error>` and the caller attaches the path.
-pub fn write_atomic<E, F>(path: &Path, f: F) -> Result<(), E>
+/// A completely written and synced temporary file next to its target, not yet renamed onto
+/// it. Dropping it removes the temporary.
+#[derive(Debug)]
+pub struct Staged {
+    tmp: tempfile::NamedTempFile,
+    target: PathBuf,
+}
+
+impl Staged {
+    /// The file this will replace or create.
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Renames the temporary onto the target.
+    pub fn commit(self) -> std::io::Result<()> {
+        self.tmp.persist(&self.target).map(drop).map_err(|e| e.error)
+    }
+}
+
+/// The folder a file goes in (`.` for a bare name).
+fn folder_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// Streams `f`'s output into a temporary file next to `path` (same directory, so the final
+/// rename cannot cross file systems), flushed and synced, with the permissions of the file
+/// it will replace. On any error, including `f`'s own, the temporary is removed. Generic
+/// over the error type so that mesh and matrix writers share it; OS errors arrive through
+/// `E: From<std::io::Error>` and the caller attaches the path.
+pub fn stage<E, F>(path: &Path, f: F) -> Result<Staged, E>
 where
     E: From<std::io::Error>,
     F: FnOnce(&mut dyn Write) -> Result<(), E>,
 {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let tmp = tempfile::Builder::new().prefix(".orgmesh-tmp").tempfile_in(dir)?;
+    let tmp = tempfile::Builder::new().prefix(".orgmesh-tmp").tempfile_in(folder_of(path))?;
     let mut w = BufWriter::with_capacity(1 << 16, tmp);
     f(&mut w)?;
     // into_inner flushes; on failure the NamedTempFile inside is dropped (and removed).
     let tmp = w.into_inner().map_err(|e| e.into_error())?;
     tmp.as_file().sync_all()?;
     set_permissions(path, &tmp);
-    tmp.persist(path).map_err(|e| e.error)?;
+    Ok(Staged { tmp, target: path.to_path_buf() })
+}
+
+/// Streams `f`'s output into `path` atomically: [`stage`], then rename. On any error `path`
+/// is not created or changed and no temporary is left.
+pub fn write_atomic<E, F>(path: &Path, f: F) -> Result<(), E>
+where
+    E: From<std::io::Error>,
+    F: FnOnce(&mut dyn Write) -> Result<(), E>,
+{
+    stage(path, f)?.commit()?;
     Ok(())
+}
+
+/// Renaming a finished file into place failed (after every file of the batch was written).
+#[derive(Debug, thiserror::Error)]
+#[error("cannot move the finished {} into place: {error}", .path.display())]
+pub struct CommitError {
+    /// The target that could not be replaced.
+    pub path: PathBuf,
+    /// Cause.
+    pub error: std::io::Error,
+}
+
+/// The files of one command, written as one unit. [`Batch::write`] stages each file
+/// completely; [`Batch::commit`] renames them all into place. Dropping a batch without
+/// committing (an error in a later file, in the computation, anywhere) removes every
+/// temporary, so nothing of the run is left behind and every old file is untouched.
+///
+/// The renames themselves cannot be one atomic step. Should one fail (the checks before any
+/// work make that rare: the temporaries already sit in the right folders), the files renamed
+/// before it are rolled back: new ones removed, replaced ones restored from a hard link taken
+/// just before the rename (on file systems without hard links a replaced file cannot be
+/// restored, and the error says which file failed).
+#[derive(Debug, Default)]
+pub struct Batch {
+    staged: Vec<Staged>,
+}
+
+impl Batch {
+    /// An empty batch.
+    pub fn new() -> Self {
+        Batch::default()
+    }
+
+    /// Stages one file (see [`stage`]); nothing appears at `path` before [`Batch::commit`].
+    pub fn write<E, F>(&mut self, path: &Path, f: F) -> Result<(), E>
+    where
+        E: From<std::io::Error>,
+        F: FnOnce(&mut dyn Write) -> Result<(), E>,
+    {
+        self.staged.push(stage(path, f)?);
+        Ok(())
+    }
+
+    /// The targets staged so far, in order.
+    pub fn targets(&self) -> impl Iterator<Item = &Path> {
+        self.staged.iter().map(Staged::target)
+    }
+
+    /// Renames every staged file onto its target, in the order written; on a failure rolls
+    /// the earlier ones back (see [`Batch`]) and removes the remaining temporaries.
+    pub fn commit(self) -> Result<(), CommitError> {
+        // Each committed target with the hard link to the file it replaced (None: it is new,
+        // or the link could not be made).
+        let mut done: Vec<(PathBuf, Option<tempfile::TempPath>, bool)> = Vec::with_capacity(self.staged.len());
+        for s in self.staged {
+            let existed = s.target.symlink_metadata().is_ok();
+            let backup = if existed { backup_of(&s.target) } else { None };
+            let target = s.target.clone();
+            if let Err(error) = s.commit() {
+                for (t, backup, existed) in done.into_iter().rev() {
+                    match backup {
+                        Some(b) => drop(b.persist(&t)),
+                        None if !existed => drop(std::fs::remove_file(&t)),
+                        None => {}
+                    }
+                }
+                return Err(CommitError { path: target, error });
+            }
+            done.push((target, backup, existed));
+        }
+        Ok(())
+    }
+}
+
+/// A hard link to `target` under a fresh temporary name in its folder, removed when dropped.
+fn backup_of(target: &Path) -> Option<tempfile::TempPath> {
+    tempfile::Builder::new()
+        .prefix(".orgmesh-old")
+        .make_in(folder_of(target), |p| std::fs::hard_link(target, p))
+        .ok()
+        .map(tempfile::NamedTempFile::into_temp_path)
 }
 
 /// `NamedTempFile` is created 0600; give the result the permissions of the file it
@@ -76,6 +192,50 @@ mod tests {
         assert!(r.is_err());
         assert!(!p.exists());
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn batch_writes_nothing_until_commit_and_nothing_on_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.txt"), dir.path().join("b.txt"));
+        std::fs::write(&a, b"old").unwrap();
+        let mut batch = Batch::new();
+        batch.write::<std::io::Error, _>(&a, |w| w.write_all(b"new")).unwrap();
+        assert_eq!(std::fs::read(&a).unwrap(), b"old");
+        let r = batch.write::<std::io::Error, _>(&b, |_| Err(std::io::Error::other("no")));
+        assert!(r.is_err());
+        drop(batch);
+        assert_eq!(std::fs::read(&a).unwrap(), b"old");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "temporaries left");
+        let mut batch = Batch::new();
+        batch.write::<std::io::Error, _>(&a, |w| w.write_all(b"new")).unwrap();
+        batch.write::<std::io::Error, _>(&b, |w| w.write_all(b"bee")).unwrap();
+        assert_eq!(batch.targets().count(), 2);
+        batch.commit().unwrap();
+        assert_eq!(std::fs::read(&a).unwrap(), b"new");
+        assert_eq!(std::fs::read(&b).unwrap(), b"bee");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "temporaries or backups left");
+    }
+
+    #[test]
+    fn a_failed_rename_rolls_the_earlier_ones_back() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, n, c) = (dir.path().join("a.txt"), dir.path().join("new.txt"), dir.path().join("c"));
+        std::fs::write(&a, b"old").unwrap();
+        let mut batch = Batch::new();
+        batch.write::<std::io::Error, _>(&a, |w| w.write_all(b"new")).unwrap();
+        batch.write::<std::io::Error, _>(&n, |w| w.write_all(b"n")).unwrap();
+        batch.write::<std::io::Error, _>(&c, |w| w.write_all(b"c")).unwrap();
+        // A folder appears at the last target after staging: its rename must fail.
+        std::fs::create_dir(&c).unwrap();
+        std::fs::write(c.join("keep"), b"k").unwrap();
+        let e = batch.commit().unwrap_err();
+        assert_eq!(e.path, c);
+        assert_eq!(std::fs::read(&a).unwrap(), b"old", "replaced file restored");
+        assert!(!n.exists(), "new file removed");
+        let mut left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        left.sort();
+        assert_eq!(left, ["a.txt", "c"], "temporaries or backups left");
     }
 
     #[test]

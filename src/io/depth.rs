@@ -59,6 +59,9 @@ pub enum DepthError {
     /// Writing an image failed.
     #[error("cannot write {}: {message}", .path.display())]
     Write { path: PathBuf, message: String },
+    /// The image encoder failed (a stream without a path).
+    #[error("PNG encoding failed: {message}")]
+    Encode { message: String },
     /// The operating system failed while writing.
     #[error("writing failed: {0}")]
     Os(#[from] std::io::Error),
@@ -170,8 +173,17 @@ pub fn auto_scale(m: &Matrix) -> Result<DepthOptions, DepthError> {
 /// Writes `m` as a 16-bit grayscale PNG with `v = round((r − offset) / scale)` clamped to
 /// `1..=65535` for valid radii and 0 for voids (NaN, non-finite or `r ≤ 0`).
 pub fn write_png16(path: &Path, m: &Matrix, opts: &DepthOptions) -> Result<(), DepthError> {
+    write_atomic(path, |w| write_png16_to(w, m, opts)).map_err(|e| match e {
+        DepthError::Encode { message } => DepthError::Write { path: path.into(), message },
+        DepthError::Os(error) => DepthError::Write { path: path.into(), message: error.to_string() },
+        e => e,
+    })
+}
+
+/// [`write_png16`] to a stream.
+pub fn write_png16_to(out: &mut dyn Write, m: &Matrix, opts: &DepthOptions) -> Result<(), DepthError> {
     check(opts)?;
-    let werr = |message: String| DepthError::Write { path: path.into(), message };
+    let enc_err = |message: String| DepthError::Encode { message };
     let mut px = Vec::with_capacity(2 * m.rows * m.cols);
     for i in (0..m.rows).rev() {
         for j in 0..m.cols {
@@ -180,59 +192,57 @@ pub fn write_png16(path: &Path, m: &Matrix, opts: &DepthOptions) -> Result<(), D
             px.extend(v.to_be_bytes());
         }
     }
-    let (w, h) = (u32::try_from(m.cols).map_err(|_| werr("too many columns for PNG".into()))?, u32::try_from(m.rows).map_err(|_| werr("too many rows for PNG".into()))?);
-    write_atomic(path, |out: &mut dyn Write| -> Result<(), DepthError> {
-        let mut enc = png::Encoder::new(out, w, h);
-        enc.set_color(png::ColorType::Grayscale);
-        enc.set_depth(png::BitDepth::Sixteen);
-        let mut wr = enc.write_header().map_err(|e| werr(e.to_string()))?;
-        wr.write_image_data(&px).map_err(|e| werr(e.to_string()))?;
-        wr.finish().map_err(|e| werr(e.to_string()))
-    })
-    .map_err(|e| match e {
-        DepthError::Write { .. } => e,
-        other => werr(other.to_string()),
-    })
+    let (w, h) = (u32::try_from(m.cols).map_err(|_| enc_err("too many columns for PNG".into()))?, u32::try_from(m.rows).map_err(|_| enc_err("too many rows for PNG".into()))?);
+    let mut enc = png::Encoder::new(out, w, h);
+    enc.set_color(png::ColorType::Grayscale);
+    enc.set_depth(png::BitDepth::Sixteen);
+    let mut wr = enc.write_header().map_err(|e| enc_err(e.to_string()))?;
+    wr.write_image_data(&px).map_err(|e| enc_err(e.to_string()))?;
+    wr.finish().map_err(|e| enc_err(e.to_string()))
 }
 
 /// Writes a text matrix: one row per line, values separated by one space, `nan` for NaN and
 /// Rust's shortest round-trip form (`{}`) otherwise, so reading it back gives the same bits.
 pub fn write_text(path: &Path, m: &Matrix) -> Result<(), MatrixError> {
-    write_atomic(path, |w: &mut dyn Write| -> Result<(), MatrixError> {
-        let mut line = String::new();
-        for i in 0..m.rows {
-            line.clear();
-            for j in 0..m.cols {
-                if j > 0 {
-                    line.push(' ');
-                }
-                let r = m.get(i, j);
-                if r.is_nan() {
-                    line.push_str("nan");
-                } else {
-                    line.push_str(&format!("{r}"));
-                }
+    write_atomic(path, |w| write_text_to(w, m)).map_err(|e| e.in_file(path, "write"))
+}
+
+/// [`write_text`] to a stream.
+pub fn write_text_to(w: &mut dyn Write, m: &Matrix) -> Result<(), MatrixError> {
+    let mut line = String::new();
+    for i in 0..m.rows {
+        line.clear();
+        for j in 0..m.cols {
+            if j > 0 {
+                line.push(' ');
             }
-            line.push('\n');
-            w.write_all(line.as_bytes())?;
+            let r = m.get(i, j);
+            if r.is_nan() {
+                line.push_str("nan");
+            } else {
+                line.push_str(&format!("{r}"));
+            }
         }
-        Ok(())
-    })
-    .map_err(|e| e.in_file(path, "write"))
+        line.push('\n');
+        w.write_all(line.as_bytes())?;
+    }
+    Ok(())
 }
 
 /// Writes a `(rows, cols, 3)` uint8 NPY colour image (the layout `read_npy_rgb` reads).
 pub fn write_npy_rgb(path: &Path, rows: usize, cols: usize, rgb: &[[u8; 3]]) -> Result<(), MatrixError> {
+    write_atomic(path, |w| write_npy_rgb_to(w, rows, cols, rgb)).map_err(|e| e.in_file(path, "write"))
+}
+
+/// [`write_npy_rgb`] to a stream.
+pub fn write_npy_rgb_to(w: &mut dyn Write, rows: usize, cols: usize, rgb: &[[u8; 3]]) -> Result<(), MatrixError> {
     if rgb.len() != rows * cols {
         return Err(MatrixError::InvalidMatrix { reason: format!("{} colours for {rows}×{cols}", rgb.len()) });
     }
-    write_atomic(path, |w: &mut dyn Write| -> Result<(), MatrixError> {
-        super::npy::write_header(w, "|u1", &format!("({rows}, {cols}, 3)"))?;
-        let flat: Vec<u8> = rgb.iter().flatten().copied().collect();
-        w.write_all(&flat)?;
-        Ok(())
-    })
-    .map_err(|e| e.in_file(path, "write"))
+    super::npy::write_header(w, "|u1", &format!("({rows}, {cols}, 3)"))?;
+    let flat: Vec<u8> = rgb.iter().flatten().copied().collect();
+    w.write_all(&flat)?;
+    Ok(())
 }
 
 /// Writes `m` as NPY (re-exported here so the scan writers sit together).

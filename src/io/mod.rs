@@ -15,6 +15,7 @@ pub mod import;
 pub mod npy;
 pub mod obj;
 pub mod off;
+pub mod outputs;
 pub mod pcd;
 pub mod ply;
 pub mod pointcloud;

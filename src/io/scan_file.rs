@@ -6,17 +6,19 @@
 use super::depth::DepthOptions;
 use super::import::{import, ImportError, ImportOptions, Imported, InputFormat};
 use super::{read_npy, read_npy_rgb, read_text_matrix, MatrixError};
-use crate::grid::Sampling;
-use crate::scan::{ClosureSpec, Scan, ScanError, ScanMeta};
+use crate::grid::{Closure, Sampling};
+use crate::scan::{ClosureSpec, Mode, Placement, Scan, ScanError, ScanMeta};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// A partial [`ScanMeta`]: what a sidecar file or the command line says. Fields left `None`
-/// keep the value underneath. In a sidecar, unknown keys are errors (a typo must not be
-/// silently ignored).
+/// keep the value underneath (and are left out by [`MetaPatch::to_json`]). In a sidecar, unknown keys are
+/// errors (a typo must not be silently ignored).
 #[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MetaPatch {
+    /// "object" or "scene": how the scan was taken.
+    pub mode: Option<Mode>,
     /// Angle step in degrees.
     pub theta_step_deg: Option<f64>,
     /// Angle of column 0 in degrees.
@@ -58,6 +60,63 @@ impl MetaPatch {
         if self.cutoff.is_some() {
             meta.cutoff = self.cutoff;
         }
+        if self.mode.is_some() {
+            meta.mode = self.mode;
+        }
+    }
+
+    /// Everything `meta` and `placement` say about a scan, as a sidecar: the resolved angle
+    /// step and closure (so reading it back cannot detect another one), the mode when
+    /// recorded, and every other field of [`ScanMeta`] that a sidecar holds. `rgb` and the
+    /// depth fields are the writer's to add.
+    pub fn describing(meta: &ScanMeta, placement: &Placement) -> MetaPatch {
+        MetaPatch {
+            mode: meta.mode,
+            theta_step_deg: Some(placement.theta_step_deg),
+            theta0_deg: Some(placement.theta0_deg),
+            z_step: Some(placement.z_step),
+            z0: Some(placement.z0),
+            closure: Some(match placement.grid.closure() {
+                Closure::FullTurn => ClosureSpec::Full,
+                Closure::Sector => ClosureSpec::Sector,
+            }),
+            sampling: Some(placement.grid.sampling()),
+            units: Some(meta.units.clone()),
+            cutoff: meta.cutoff,
+            max_range: Some(meta.max_range),
+            full_turn_tolerance: Some(meta.full_turn_tolerance),
+            rgb: None,
+            depth_scale: None,
+            depth_offset: None,
+        }
+    }
+
+    /// The sidecar JSON text (pretty, unset fields left out, newline at the end).
+    pub fn to_json(&self) -> String {
+        let mut v = serde_json::to_value(self).unwrap_or_default();
+        if let Some(o) = v.as_object_mut() {
+            o.retain(|_, x| !x.is_null());
+        }
+        serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"
+    }
+}
+
+/// The key that marks a JSON file as an orgmesh report (`--report`), so that a report given
+/// as scan metadata is recognised instead of failing on its first unknown key.
+pub const REPORT_KEY: &str = "orgmesh_report";
+/// The key that marks an axis-frame file (`SCAN.frame.json` of `orgmesh scan`).
+pub const FRAME_KEY: &str = "orgmesh_frame";
+
+/// What an orgmesh JSON file that is not metadata is, by its marker key.
+fn not_metadata_kind(text: &str) -> Option<&'static str> {
+    let v: serde_json::Value = serde_json::from_str(text).ok()?;
+    let o = v.as_object()?;
+    if o.contains_key(REPORT_KEY) {
+        Some("an orgmesh report")
+    } else if o.contains_key(FRAME_KEY) {
+        Some("an orgmesh axis-frame file")
+    } else {
+        None
     }
 }
 
@@ -87,6 +146,14 @@ pub enum ScanFileError {
         /// What is wrong.
         message: String,
     },
+    /// The metadata file is one of orgmesh's other JSON files (a report, an axis frame).
+    #[error("{path}: this is {kind}, not scan metadata (a sidecar holds keys such as theta_step_deg and z_step)")]
+    NotMetadata {
+        /// The file given as metadata.
+        path: PathBuf,
+        /// What it is instead.
+        kind: &'static str,
+    },
     /// A Cyberware file, point cloud or depth image is malformed.
     #[error(transparent)]
     Import(#[from] ImportError),
@@ -100,20 +167,29 @@ pub enum ScanFileError {
     },
 }
 
+/// Where the sidecar of a scan file goes: `NAME.json` beside it (present or not). `None`
+/// when that is the scan itself (a scan named `NAME.json`).
+pub fn sidecar_path(scan_path: &Path) -> Option<PathBuf> {
+    let p = scan_path.with_extension("json");
+    (p != scan_path).then_some(p)
+}
+
 /// The sidecar that belongs to a scan file: `NAME.json` beside it, if present.
 pub fn sidecar_of(scan_path: &Path) -> Option<PathBuf> {
-    let p = scan_path.with_extension("json");
-    (p != scan_path && p.is_file()).then_some(p)
+    sidecar_path(scan_path).filter(|p| p.is_file())
 }
 
 /// Reads a metadata patch from a JSON file.
 pub fn read_meta(path: &Path) -> Result<MetaPatch, ScanFileError> {
     let text = std::fs::read_to_string(path).map_err(|source| ScanFileError::SidecarIo { path: path.into(), source })?;
-    let mut patch: MetaPatch = serde_json::from_str(&text).map_err(|e| ScanFileError::Sidecar {
-        path: path.into(),
-        line: e.line(),
-        column: e.column(),
-        message: e.to_string().split(" at line ").next().unwrap_or_default().to_string(),
+    let mut patch: MetaPatch = serde_json::from_str(&text).map_err(|e| match not_metadata_kind(&text) {
+        Some(kind) => ScanFileError::NotMetadata { path: path.into(), kind },
+        None => ScanFileError::Sidecar {
+            path: path.into(),
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string().split(" at line ").next().unwrap_or_default().to_string(),
+        },
     })?;
     if let Some(rgb) = &patch.rgb {
         if rgb.is_relative() {

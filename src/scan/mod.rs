@@ -26,6 +26,28 @@ pub enum SampleStatus {
     Replaced = 3,
 }
 
+/// Where the scanner sat. Recorded in [`ScanMeta::mode`] by scanners and sidecars; the
+/// reconstruction itself takes it from its options.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// Object on the turntable, sensor outside: each cell is the wedge from the axis to the surface.
+    #[default]
+    Object,
+    /// Sensor on the axis looking out: each cell lies between the surface and the cut-off cylinder.
+    Scene,
+}
+
+impl Mode {
+    /// Name used by the CLI and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Object => "object",
+            Mode::Scene => "scene",
+        }
+    }
+}
+
 /// How the closure of the columns is decided.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -69,6 +91,10 @@ pub struct ScanMeta {
     /// (found by fuzzing: 1e-315 next to 5e4 gave a solid whose volume sign is noise).
     /// Default 1e-9.
     pub min_range_ratio: f64,
+    /// How the scan was taken, when the file or sidecar says (a virtual scan records it).
+    /// `reconstruct` uses `ReconstructOptions::mode`; the CLI takes this one when `--mode`
+    /// is not given. Default `None` (not recorded).
+    pub mode: Option<Mode>,
 }
 
 impl Default for ScanMeta {
@@ -85,6 +111,7 @@ impl Default for ScanMeta {
             max_range: 1e9,
             full_turn_tolerance: 0.05,
             min_range_ratio: 1e-9,
+            mode: None,
         }
     }
 }

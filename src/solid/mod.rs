@@ -21,26 +21,8 @@ use crate::mesh::{FaceTag, PolyList, PolyMesh};
 use crate::topology::{BoundaryEdge, BoundaryLine, Topology};
 use serde::{Deserialize, Serialize};
 
-/// Where the scanner sat.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Mode {
-    /// Object on the turntable, sensor outside: each cell is the wedge from the axis to the surface.
-    #[default]
-    Object,
-    /// Sensor on the axis looking out: each cell lies between the surface and the cut-off cylinder.
-    Scene,
-}
-
-impl Mode {
-    /// Name used by the CLI and reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            Mode::Object => "object",
-            Mode::Scene => "scene",
-        }
-    }
-}
+/// Where the scanner sat (a fact of the acquisition, so it lives with the scan data).
+pub use crate::scan::Mode;
 
 /// How row-plane caps and column-plane walls are faceted.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
