@@ -531,7 +531,7 @@ fn check_reconstruct_files(a: &ReconstructArgs) -> CliResult<()> {
 fn announce_companions(main: &Path, json_sidecar: &Path, others: &[&Path]) -> CliResult<()> {
     if json_sidecar.exists() {
         read_meta(json_sidecar).map_err(|e| {
-            format!("{} exists and is not a scan sidecar, so it is not replaced ({e}); move it away or give another -o", json_sidecar.display())
+            format!("{} exists and is not a scan sidecar, so the sidecar of {} is not written over it (move it away or give another -o): {e}", json_sidecar.display(), main.display())
         })?;
     }
     for p in std::iter::once(json_sidecar).chain(others.iter().copied()).filter(|p| p.exists()) {

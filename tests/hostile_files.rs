@@ -276,7 +276,7 @@ fn scan_outputs_are_one_unit() {
         .check();
     std::fs::write(d.join("p.json"), "{\"name\": \"my project\"}\n").unwrap();
     Case::new("scan-foreign-json-at-the-sidecar-name", &d, &["scan", "d.ply", "--rows", "8", "--cols", "16", "-o", "p.npy"], 1)
-        .says(&["p.json exists and is not a scan sidecar, so it is not replaced"])
+        .says(&["p.json exists and is not a scan sidecar, so the sidecar of p.npy is not written over it", "unknown field"])
         .leaves_none(&["p.npy", "p.frame.json"])
         .check();
     assert_eq!(std::fs::read_to_string(d.join("p.json")).unwrap(), "{\"name\": \"my project\"}\n");
@@ -321,7 +321,7 @@ fn import_output_set() {
         .check();
     std::fs::write(d.join("h.json"), "{\"name\": \"my project\"}\n").unwrap();
     Case::new("import-foreign-json-at-the-sidecar-name", &d, &["import", "c.xyz", "-o", "h.png"], 1)
-        .says(&["h.json exists and is not a scan sidecar, so it is not replaced"])
+        .says(&["h.json exists and is not a scan sidecar, so the sidecar of h.png is not written over it", "unknown field"])
         .leaves_none(&["h.png", "h.rgb.npy", "h.counts.npy"])
         .check();
     Case::new("import-writes-the-output-set", &d, &["import", "c.xyz", "-o", "k.png"], 0).leaves(&["k.png", "k.json", "k.rgb.npy", "k.counts.npy"]).check();

@@ -104,7 +104,7 @@ fn fran_cut_decodes_to_the_probe_dump_and_reconstructs() {
 fn duck_point_cloud_bins_into_a_solid() {
     let d = tmpdir("duck");
     let duck = shared("fabscanpi-duck/duck_pointcloud.ply");
-    let r = solid(&duck, &[], &d, "duck");
+    let r = solid(&duck, &[], &d, "duck-cloud");
     assert_eq!(r["closure"], "full");
     let (rows, cols) = (r["rows"].as_u64().unwrap(), r["cols"].as_u64().unwrap());
     // About 4 points per bin by default.
