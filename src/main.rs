@@ -434,7 +434,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         Some(CapArg::Fan) | None => CapStyle::Fan,
     };
     let opts = ReconstructOptions {
-        mode: choose_mode(a.mode, scan.meta.mode, &a.meta.clone().or_else(|| sidecar_of(&a.scan))),
+        mode: choose_mode(a.mode, scan.meta.mode, a.meta.clone().or_else(|| sidecar_of(&a.scan)).as_deref()),
         kind: match a.mesh {
             MeshArg::Quad => MeshKind::Quad,
             MeshArg::Tri => MeshKind::Tri,
@@ -473,7 +473,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
 
 /// `--mode`, else the mode the scan's metadata records, else object. A flag that contradicts
 /// the record wins, with a warning naming both (`meta`: where the record came from).
-fn choose_mode(flag: Option<ModeArg>, recorded: Option<Mode>, meta: &Option<PathBuf>) -> Mode {
+fn choose_mode(flag: Option<ModeArg>, recorded: Option<Mode>, meta: Option<&Path>) -> Mode {
     let Some(flag) = flag.map(|m| match m {
         ModeArg::Object => Mode::Object,
         ModeArg::Scene => Mode::Scene,
@@ -481,21 +481,26 @@ fn choose_mode(flag: Option<ModeArg>, recorded: Option<Mode>, meta: &Option<Path
         return recorded.unwrap_or_default();
     };
     if let Some(rec) = recorded.filter(|&r| r != flag) {
-        let whence = meta.as_ref().map_or("the scan's metadata".to_string(), |p| p.display().to_string());
+        let whence = meta.map_or("the scan's metadata".to_string(), |p| p.display().to_string());
         eprintln!("warning: --mode {} overrides mode {} recorded in {whence}", flag.name(), rec.name());
     }
     flag
 }
 
 /// Registers the files a scan reading reads: the scan, its metadata (`--meta`, else the
-/// sidecar beside it), the colour file the metadata names, and `--rgb`.
+/// sidecar beside it), the colour file the metadata names, and `--rgb`. The sidecar beside
+/// the scan counts as an input even under `--meta`: later runs without `--meta` read it.
 fn scan_inputs(files: &mut OutputSet, scan: &Path, meta: Option<&Path>, rgb: Option<&Path>) {
     files.input("the input scan", scan);
-    let side = meta.map(Path::to_path_buf).or_else(|| sidecar_of(scan));
-    if let Some(m) = &side {
-        files.input(if meta.is_some() { "--meta" } else { "the scan's sidecar" }, m);
-        // A broken sidecar is reported when the scan is read.
-        if let Some(named) = read_meta(m).ok().and_then(|p| p.rgb) {
+    if let Some(side) = sidecar_of(scan) {
+        files.input("the scan's sidecar", &side);
+    }
+    if let Some(m) = meta.map(Path::to_path_buf).or_else(|| sidecar_of(scan)) {
+        if meta.is_some() {
+            files.input("--meta", &m);
+        }
+        // A broken metadata file is reported when the scan is read.
+        if let Some(named) = read_meta(&m).ok().and_then(|p| p.rgb) {
             files.input(format!("the colour file named in {}", m.display()), &named);
         }
     }

@@ -307,7 +307,21 @@ fn import_output_set() {
         .says(&["the sidecar s.json is the same file as --meta s.json"])
         .leaves_none(&["s.png"])
         .check();
+    std::fs::write(d.join("m.json"), "{\"z_step\": 3}\n").unwrap();
+    Case::new("import-sidecar-is-the-input-sidecar-under-meta", &d, &["import", "s.npy", "--meta", "m.json", "-o", "s.txt"], 1)
+        .says(&["the sidecar s.json is the same file as the scan's sidecar s.json"])
+        .leaves_none(&["s.txt"])
+        .check();
     assert_eq!(std::fs::read_to_string(d.join("s.json")).unwrap(), "{\"z_step\": 2}\n");
+    // The colour output would replace the colour file the input's metadata names.
+    std::fs::write(d.join("col.json"), "{\"rgb\": \"w.rgb.npy\"}\n").unwrap();
+    let rgb: Vec<u8> = (0..64).flat_map(|k| [k as u8, 0, 0]).collect();
+    std::fs::write(d.join("w.rgb.npy"), npy("|u1", "(4, 16, 3)", &rgb)).unwrap();
+    Case::new("import-colour-output-is-the-input-colour", &d, &["import", "s.npy", "--meta", "col.json", "-o", "w.npy"], 1)
+        .says(&["the colour file w.rgb.npy is the same file as the colour file named in col.json"])
+        .leaves_none(&["w.npy", "w.json"])
+        .check();
+    assert_eq!(bytes(&d, "w.rgb.npy"), npy("|u1", "(4, 16, 3)", &rgb));
     Case::new("import-into-a-missing-folder", &d, &["import", "c.xyz", "-o", "nodir/k.npy"], 1).says(&["the folder nodir does not exist"]).check();
     std::fs::create_dir(d.join("f.json")).unwrap();
     Case::new("import-sidecar-is-a-folder", &d, &["import", "c.xyz", "-o", "f.npy"], 1)
