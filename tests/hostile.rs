@@ -135,9 +135,9 @@ fn float32_stl_is_checked_against_the_solid_it_reports() {
     // A hexahedron 1 thick at radius 1e9: float32 cannot hold it anywhere; refused, nothing left.
     let row = vec!["1e9"; 8].join(" ");
     std::fs::write(d.join("thin.txt"), format!("{row}\n{row}\n{row}\n")).unwrap();
-    Case::new("scene-thin-shell-at-1e9-stl", &d, &["reconstruct", "thin.txt", "--mode", "scene", "--cutoff", "1000000001", "-o", "thin.stl", "--report", "thin.json"], 1)
+    Case::new("scene-thin-shell-at-1e9-stl", &d, &["reconstruct", "thin.txt", "--mode", "scene", "--cutoff", "1000000001", "-o", "thin.stl", "--report", "thin-report.json"], 1)
         .says(&["thin.stl: STL stores float32 coordinates, which cannot hold this solid", "write .ply"])
-        .leaves_none(&["thin.stl", "thin.json"])
+        .leaves_none(&["thin.stl", "thin-report.json"])
         .check();
     Case::new("scene-thin-shell-at-1e9-ply", &d, &["reconstruct", "thin.txt", "--mode", "scene", "--cutoff", "1000000001", "-o", "thin.ply"], 0).leaves(&["thin.ply"]).check();
 }
@@ -171,7 +171,7 @@ fn flags_that_do_not_apply_are_warned_and_reported() {
     std::fs::write(d.join("c.rgb.npy"), rgb).unwrap();
     Case::new("rgb-into-stl", &d, &["reconstruct", "s.txt", "--rgb", "c.rgb.npy", "-o", "c.stl"], 0).says(&["warning: c.stl: STL has no colour"]).check();
     // --save-regions without mixed meshing is refused before anything is written.
-    Case::new("save-regions-without-mixed", &d, &["reconstruct", "s.txt", "--save-regions", "m.npy", "-o", "b.stl"], 1).says(&["--save-regions records the region map of --mesh mixed"]).leaves_none(&["b.stl", "m.npy"]).check();
+    Case::new("save-regions-without-mixed", &d, &["reconstruct", "s.txt", "--save-regions", "m.npy", "-o", "b.stl"], 1).says(&["--save-regions needs --mesh mixed"]).leaves_none(&["b.stl", "m.npy"]).check();
 }
 
 #[test]
@@ -189,8 +189,8 @@ fn a_mostly_void_filled_scan_is_warned() {
     let d = tmpdir("hostile-void-share");
     // 4 rows × 8 columns, 12 of 32 void in the middle rows (37.5 %).
     std::fs::write(d.join("v.txt"), "10 10 10 10 10 10 10 10\n10 nan nan nan nan nan nan 10\n10 nan nan nan nan nan nan 10\n10 10 10 10 10 10 10 10\n").unwrap();
-    Case::new("void-filled-share", &d, &["reconstruct", "v.txt", "-o", "v.ply", "--report", "v.json"], 0).says(&["warning: v.txt: 12 of 32 samples (37.5 %) were void-filled, more than 25 %"]).check();
-    assert_eq!(report(&d, "v.json")["warnings"].as_array().unwrap().len(), 1);
+    Case::new("void-filled-share", &d, &["reconstruct", "v.txt", "-o", "v.ply", "--report", "v-report.json"], 0).says(&["warning: v.txt: 12 of 32 samples (37.5 %) were void-filled, more than 25 %"]).check();
+    assert_eq!(report(&d, "v-report.json")["warnings"].as_array().unwrap().len(), 1);
     small(&d);
     let o = Case::new("no-voids-no-warning", &d, &["reconstruct", "s.txt", "-o", "s.ply"], 0).check();
     assert!(!o.stderr.contains("warning"), "{}", o.stderr);
