@@ -248,7 +248,7 @@ struct ReconstructArgs {
     regions: Option<PathBuf>,
     /// With --mesh mixed: hexagons where the surface bends less than this (1/length), quads
     /// elsewhere.
-    #[arg(long, value_name = "CURVATURE")]
+    #[arg(long, value_name = "CURVATURE", allow_negative_numbers = true)]
     hex_below: Option<f64>,
     /// With --mesh mixed: save the region map used, so the listing can be rebuilt.
     #[arg(long, value_name = "FILE.npy")]
@@ -258,7 +258,7 @@ struct ReconstructArgs {
     #[arg(long, value_name = "HEX")]
     watermark: Option<String>,
     /// Resample first, keeping every K-th angle step and M-th row ("K,M", e.g. "10,10").
-    #[arg(long, value_name = "K,M")]
+    #[arg(long, value_name = "K,M", allow_hyphen_values = true)]
     resample: Option<String>,
     /// How resampling gets values: average (k×m block means, default) or pick.
     #[arg(long, default_value = "average")]
@@ -443,7 +443,8 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
     let regions = match (&a.regions, a.hex_below) {
         (Some(_), Some(_)) => return Err("give either --regions or --hex-below, not both".into()),
         (Some(path), None) => Some(orgmesh::Regions::Map(region_labels(path, &mut warnings)?)),
-        (None, Some(t)) => Some(orgmesh::Regions::HexBelowCurvature(t)),
+        (None, Some(t)) if t.is_finite() && t >= 0.0 => Some(orgmesh::Regions::HexBelowCurvature(t)),
+        (None, Some(t)) => return Err(format!("--hex-below: the curvature threshold must be a finite number ≥ 0 (1/length), got {t}")),
         (None, None) => None,
     };
     let opts = ReconstructOptions {

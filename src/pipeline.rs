@@ -101,6 +101,12 @@ pub enum ReconstructError {
     /// The assembly failed (an internal error).
     #[error(transparent)]
     Assembly(#[from] AssemblyError),
+    /// The `mixed` curvature threshold is not a finite number ≥ 0.
+    #[error("the mixed-meshing curvature threshold must be a finite number ≥ 0 (1/length), got {value}")]
+    BadThreshold {
+        /// Value given.
+        value: f64,
+    },
     /// `mixed` meshing without a region choice.
     #[error("mesh kind 'mixed' needs a region choice: a recorded map (--regions FILE.npy) or a rule (--hex-below CURVATURE)")]
     NoRegions,
@@ -360,7 +366,8 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
         (None, MeshKind::Mixed) => {
             let map = match &opts.regions {
                 Some(Regions::Map(m)) => m.clone(),
-                Some(Regions::HexBelowCurvature(t)) => crate::geometry::curvature_regions(scan.radii(), &placement, *t),
+                Some(Regions::HexBelowCurvature(t)) if t.is_finite() && *t >= 0.0 => crate::geometry::curvature_regions(scan.radii(), &placement, *t),
+                Some(Regions::HexBelowCurvature(t)) => return Err(ReconstructError::BadThreshold { value: *t }),
                 None => return Err(ReconstructError::NoRegions),
             };
             let t = Topology::mixed(placement.grid, &map)?;

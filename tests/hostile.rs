@@ -259,3 +259,27 @@ fn virtual_scans_that_cannot_be_reconstructed_are_refused() {
     Case::new("scan-theta0-1e300", &d, &["scan", "m.stl", "--rows", "3", "--cols", "8", "--theta0", "1e300", "-o", "a.npy"], 0).leaves(&["a.npy"]).check();
     Case::new("scan-theta0-1e300-reconstruct", &d, &["reconstruct", "a.npy", "-o", "a.ply"], 0).leaves(&["a.ply"]).check();
 }
+
+#[test]
+fn meshing_flags_with_unusable_values_are_refused() {
+    let d = tmpdir("hostile-mesh-flags");
+    small(&d);
+    for (name, flags, says) in [
+        ("hex-below-nan", &["--mesh", "mixed", "--hex-below", "nan"][..], "--hex-below: the curvature threshold must be a finite number ≥ 0"),
+        ("hex-below-negative", &["--mesh", "mixed", "--hex-below", "-1"][..], "got -1"),
+        ("resample-negative", &["--resample", "-1,2"][..], "--resample: expected K,M with positive integers, got '-1,2'"),
+        ("resample-zero", &["--resample", "0,1"][..], "resampling factors must be at least 1"),
+        ("watermark-not-hex", &["--mesh", "hex", "--watermark", "zz"][..], "not an even number of hexadecimal digits"),
+        ("watermark-on-quads", &["--watermark", "ab"][..], "use --mesh hex"),
+        ("voids-constant-nan", &["--voids", "constant:nan"][..], "constant void radius must be a positive number"),
+        ("voids-unknown-policy", &["--voids", "guess"][..], "unknown void policy 'guess'"),
+        ("resample-mode-unknown", &["--resample", "2,1", "--resample-mode", "foo"][..], "unknown resample mode 'foo'"),
+        ("tri-alt-interlaced", &["--sampling", "interlaced", "--mesh", "tri-alt"][..], "needs sequential sampling"),
+        ("sector-wider-than-a-turn", &["--closure", "sector", "--theta-step", "179"][..], "more than a full turn"),
+        ("mixed-without-regions", &["--mesh", "mixed"][..], "needs a region choice"),
+    ] {
+        let mut args = vec!["reconstruct", "s.txt", "-o", "x.ply"];
+        args.extend_from_slice(flags);
+        Case::new(name, &d, &args, 1).says(&[says]).leaves_none(&["x.ply"]).check();
+    }
+}
