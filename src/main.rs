@@ -8,7 +8,7 @@ use orgmesh::io::pointcloud::BinOptions;
 use orgmesh::io::cyberware::CyberwareOptions;
 use orgmesh::io::scan_file::{read_scan_with, MetaPatch};
 use orgmesh::io::atomic::write_atomic;
-use orgmesh::io::{read_mesh, write_mesh, write_npy, Encoding, Matrix, MeshFormat, WriteOptions};
+use orgmesh::io::{parse_count, read_mesh_with, write_mesh, write_npy, Encoding, Matrix, MeshFormat, ReadLimits, WriteOptions};
 use orgmesh::scan::resample::{resample, Resample, ResampleMode};
 use orgmesh::scan::ClosureSpec;
 use orgmesh::{analyze, reconstruct, scan_mesh, synth, Axis, CapStyle, NoiseOptions, ScanOptions, MeshKind, Mode, ReconstructOptions, Sampling, Scan, VoidPolicy};
@@ -56,6 +56,8 @@ enum Command {
         /// Print the full report as JSON.
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        limits: LimitArgs,
     },
 }
 
@@ -66,7 +68,50 @@ enum WatermarkCommand {
     Read {
         /// Mesh file.
         file: PathBuf,
+        #[command(flatten)]
+        limits: LimitArgs,
     },
+}
+
+/// How much of an input the readers may take: a file above a limit is refused before it can
+/// cost memory. Counts take a binary suffix K, M or G (600M = 600 × 2^20).
+#[derive(clap::Args)]
+struct LimitArgs {
+    /// Most bytes read from one input file (default 512M).
+    #[arg(long, value_name = "N", value_parser = parse_count)]
+    max_bytes: Option<u64>,
+    /// Most samples (rows × cols) of a scan (default 4M = 2048×2048; reconstruction needs
+    /// about 230 bytes per sample).
+    #[arg(long, value_name = "N", value_parser = parse_count)]
+    max_samples: Option<u64>,
+    /// Most vertices of a mesh, or points of a point cloud (default 16M).
+    #[arg(long, value_name = "N", value_parser = parse_count)]
+    max_vertices: Option<u64>,
+    /// Most faces of a mesh (default 16M).
+    #[arg(long, value_name = "N", value_parser = parse_count)]
+    max_faces: Option<u64>,
+}
+
+impl LimitArgs {
+    fn limits(&self) -> ReadLimits {
+        let d = ReadLimits::default();
+        ReadLimits {
+            max_bytes: self.max_bytes.unwrap_or(d.max_bytes),
+            max_samples: self.max_samples.unwrap_or(d.max_samples),
+            max_vertices: self.max_vertices.unwrap_or(d.max_vertices),
+            max_faces: self.max_faces.unwrap_or(d.max_faces),
+        }
+    }
+}
+
+/// An axis given as `PX,PY,PZ,DX,DY,DZ` (point and direction) or `DX,DY,DZ` (direction
+/// only: the caller's default point).
+fn parse_axis(text: &str) -> CliResult<(Option<[f64; 3]>, [f64; 3])> {
+    let v = numbers("--axis", text, &[3, 6])?;
+    Ok(match v.len() {
+        3 => (None, [v[0], v[1], v[2]]),
+        _ => (Some([v[0], v[1], v[2]]), [v[3], v[4], v[5]]),
+    })
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -122,9 +167,10 @@ struct InputArgs {
     /// Cyberware: crop to the header's LTMIN..LTMAX × LGMIN..LGMAX window (a sector).
     #[arg(long)]
     window: bool,
-    /// Point clouds: turntable axis as PX,PY,PZ,DX,DY,DZ (default 0,0,0,0,0,1: z through the origin).
-    #[arg(long, value_delimiter = ',', num_args = 6, allow_negative_numbers = true)]
-    axis: Option<Vec<f64>>,
+    /// Point clouds: turntable axis as PX,PY,PZ,DX,DY,DZ, or DX,DY,DZ through the origin
+    /// (default 0,0,0,0,0,1: z through the origin).
+    #[arg(long, allow_hyphen_values = true)]
+    axis: Option<String>,
     /// Point clouds: fit the axis by least squares (starting from --axis) and report the residual.
     #[arg(long)]
     axis_fit: bool,
@@ -140,10 +186,11 @@ struct InputArgs {
 }
 
 impl InputArgs {
-    fn options(&self) -> CliResult<ImportOptions> {
+    fn options(&self, limits: &LimitArgs) -> CliResult<ImportOptions> {
         let mut bin = BinOptions::default();
-        if let Some(a) = &self.axis {
-            bin.axis = Axis { point: [a[0], a[1], a[2]], direction: [a[3], a[4], a[5]] };
+        if let Some(text) = &self.axis {
+            let (point, direction) = parse_axis(text)?;
+            bin.axis = Axis { point: point.unwrap_or(bin.axis.point), direction };
         }
         if let Some(p) = self.points_per_bin {
             bin.points_per_bin = p;
@@ -165,6 +212,7 @@ impl InputArgs {
             bin,
             axis_fit: self.axis_fit,
             depth,
+            limits: limits.limits(),
         })
     }
 }
@@ -175,6 +223,8 @@ struct ImportArgs {
     input: PathBuf,
     #[command(flatten)]
     input_args: InputArgs,
+    #[command(flatten)]
+    limits: LimitArgs,
     /// Metadata JSON applied on top of what the file says (default: NAME.json beside it).
     #[arg(long)]
     meta: Option<PathBuf>,
@@ -196,6 +246,8 @@ struct ReconstructArgs {
     scan: PathBuf,
     #[command(flatten)]
     input_args: InputArgs,
+    #[command(flatten)]
+    limits: LimitArgs,
     /// Metadata JSON (default: NAME.json beside the scan, if present).
     #[arg(long)]
     meta: Option<PathBuf>,
@@ -325,6 +377,8 @@ struct ScanArgs {
     /// Output scan (.npy); the sidecars go beside it.
     #[arg(short, long)]
     output: PathBuf,
+    #[command(flatten)]
+    limits: LimitArgs,
 }
 
 type CliResult<T> = Result<T, String>;
@@ -336,8 +390,8 @@ fn main() -> ExitCode {
         Command::Reconstruct(args) => run_reconstruct(&args),
         Command::Scan(args) => run_scan(&args),
         Command::Import(args) => run_import(&args),
-        Command::Check { file, json } => return run_check(&file, json),
-        Command::Watermark(WatermarkCommand::Read { file }) => run_watermark_read(&file),
+        Command::Check { file, json, limits } => return run_check(&file, json, &limits.limits()),
+        Command::Watermark(WatermarkCommand::Read { file, limits }) => run_watermark_read(&file, &limits.limits()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -405,7 +459,8 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         rgb: a.rgb.clone(),
         ..MetaPatch::default()
     };
-    let (mut scan, imported) = read_scan_with(&a.scan, a.meta.as_deref(), &overrides, &a.input_args.options()?).map_err(|e| e.to_string())?;
+    let limits = a.limits.limits();
+    let (mut scan, imported) = read_scan_with(&a.scan, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(|e| e.to_string())?;
     if let Some(imp) = &imported {
         eprintln!("{}", import_note(&a.scan, imp));
     }
@@ -440,7 +495,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         regions: match (&a.regions, a.hex_below) {
             (Some(_), Some(_)) => return Err("give either --regions or --hex-below, not both".into()),
             (Some(path), None) => {
-                let m = orgmesh::io::read_npy(path).map_err(|e| e.to_string())?;
+                let m = orgmesh::io::read_npy_with(path, &limits).map_err(|e| e.to_string())?;
                 Some(orgmesh::Regions::Map(m.data.iter().map(|&x| u8::from(x >= 0.5)).collect()))
             }
             (None, Some(t)) => Some(orgmesh::Regions::HexBelowCurvature(t)),
@@ -486,7 +541,7 @@ fn run_import(a: &ImportArgs) -> CliResult<()> {
         return Err(format!("{}: unknown scan output format (use .npy, .txt or .png)", out.display()));
     }
     let overrides = MetaPatch { theta_step_deg: a.theta_step, z_step: a.z_step, ..MetaPatch::default() };
-    let (scan, imported) = read_scan_with(&a.input, a.meta.as_deref(), &overrides, &a.input_args.options()?).map_err(|e| e.to_string())?;
+    let (scan, imported) = read_scan_with(&a.input, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(|e| e.to_string())?;
     let placement = scan.placement().map_err(|e| format!("{}: {e}", a.input.display()))?;
     // Voids are written as NaN whatever the reader stored.
     let data = scan.radii().iter().zip(scan.status()).map(|(&r, s)| if *s == orgmesh::SampleStatus::Void { f64::NAN } else { r }).collect();
@@ -615,7 +670,9 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
     if a.output.extension().and_then(|x| x.to_str()).map(|x| x.eq_ignore_ascii_case("npy")) != Some(true) {
         return Err(format!("{}: scans are written as .npy", a.output.display()));
     }
-    let mut mesh = read_mesh(&a.mesh).map_err(|e| e.to_string())?;
+    let limits = a.limits.limits();
+    limits.check_grid("--rows × --cols", a.rows as u64, a.cols as u64).map_err(|e| e.to_string())?;
+    let mut mesh = read_mesh_with(&a.mesh, &limits).map_err(|e| e.to_string())?;
     if !(a.scale.is_finite() && a.scale > 0.0) {
         return Err(format!("--scale must be a positive finite number, got {}", a.scale));
     }
@@ -624,10 +681,10 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
             *p = p.map(|x| x * a.scale);
         }
     }
-    let axis = match a.axis.as_deref().map(|t| numbers("--axis", t, &[3, 6])).transpose()? {
+    let axis = match a.axis.as_deref().map(parse_axis).transpose()? {
         None => Axis::through_centroid(&mesh, [0.0, 0.0, 1.0]),
-        Some(v) if v.len() == 3 => Axis::through_centroid(&mesh, [v[0], v[1], v[2]]),
-        Some(v) => Axis { point: [v[0], v[1], v[2]], direction: [v[3], v[4], v[5]] },
+        Some((None, d)) => Axis::through_centroid(&mesh, d),
+        Some((Some(point), direction)) => Axis { point, direction },
     };
     let z_range = a.z_range.as_deref().map(|t| numbers("--z-range", t, &[2]).map(|v| (v[0], v[1]))).transpose()?;
     let opts = ScanOptions {
@@ -677,8 +734,8 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
     Ok(())
 }
 
-fn run_watermark_read(file: &Path) -> CliResult<()> {
-    let mesh = read_mesh(file).map_err(|e| e.to_string())?;
+fn run_watermark_read(file: &Path, limits: &ReadLimits) -> CliResult<()> {
+    let mesh = read_mesh_with(file, limits).map_err(|e| e.to_string())?;
     let found = orgmesh::watermark::read(&mesh).map_err(|e| format!("{}: {e}", file.display()))?;
     println!("{}", orgmesh::watermark::to_hex(&found.payload));
     eprintln!(
@@ -691,8 +748,8 @@ fn run_watermark_read(file: &Path) -> CliResult<()> {
     Ok(())
 }
 
-fn run_check(file: &Path, json: bool) -> ExitCode {
-    let mesh = match read_mesh(file) {
+fn run_check(file: &Path, json: bool, limits: &ReadLimits) -> ExitCode {
+    let mesh = match read_mesh_with(file, limits) {
         Ok(m) => m,
         Err(e) => {
             eprintln!("error: {e}");

@@ -25,6 +25,7 @@
 //! in bytes 4..8) whose field packing depended on the writing machine; no published byte
 //! layout exists, so it is refused with [`CyberwareError::BinaryHeader`].
 
+use super::limits::{Input, InputError, LimitError, ReadLimits};
 use super::npy::Matrix;
 use super::scan_file::MetaPatch;
 use std::path::{Path, PathBuf};
@@ -100,7 +101,7 @@ pub enum CyberwareError {
     #[error("cannot read {}: {error}", .path.display())]
     Io { path: PathBuf, error: std::io::Error },
     /// A content error, with the file it was found in.
-    #[error("{} {error}", .path.display())]
+    #[error("{}{}{error}", .path.display(), if matches!(**.error, CyberwareError::Limit(_)) { ": " } else { " " })]
     InFile { path: PathBuf, error: Box<CyberwareError> },
     /// The first line is not the magic.
     #[error("line 1: does not start with \"Cyberware Digitizer Data\" (not a Cyberware file)")]
@@ -132,6 +133,9 @@ pub enum CyberwareError {
     /// Less data than `NLG × NLT × 2` bytes.
     #[error("data: truncated, NLG×NLT = {samples} samples need {expected} bytes after the header but only {present} are present")]
     Truncated { samples: usize, expected: usize, present: usize },
+    /// More samples than [`ReadLimits::max_samples`] (or a file larger than `max_bytes`).
+    #[error(transparent)]
+    Limit(#[from] LimitError),
 }
 
 impl CyberwareError {
@@ -158,14 +162,50 @@ fn binary_offset(bytes: &[u8]) -> Option<u32> {
     ([114, 122, 128].contains(&off) && bytes.len() >= off as usize).then_some(off)
 }
 
-/// Reads a Cyberware file.
+/// Reads a Cyberware file with the default limits.
 pub fn read_cyberware(path: &Path, opts: &CyberwareOptions) -> Result<CyberwareScan, CyberwareError> {
-    let bytes = std::fs::read(path).map_err(|error| CyberwareError::Io { path: path.into(), error })?;
-    read_cyberware_bytes(&bytes, opts).map_err(|e| e.in_file(path))
+    read_cyberware_with(path, opts, &ReadLimits::default())
+}
+
+/// Reads a Cyberware file: the header first (its sample count is checked against the limit
+/// before the data is read), then no more data than `NLG × NLT × 2` bytes.
+pub fn read_cyberware_with(path: &Path, opts: &CyberwareOptions, limits: &ReadLimits) -> Result<CyberwareScan, CyberwareError> {
+    let fail = |e: InputError| match e {
+        InputError::Io(error) => CyberwareError::Io { path: path.into(), error },
+        InputError::Limit(l) => CyberwareError::from(l).in_file(path),
+    };
+    let input = Input::open(path, limits).map_err(fail)?;
+    read_cyberware_input(input, path, opts, limits)
+}
+
+/// [`read_cyberware_with`] on an opened input.
+pub(crate) fn read_cyberware_input(input: Input, path: &Path, opts: &CyberwareOptions, limits: &ReadLimits) -> Result<CyberwareScan, CyberwareError> {
+    let fail = |e: InputError| match e {
+        InputError::Io(error) => CyberwareError::Io { path: path.into(), error },
+        InputError::Limit(l) => CyberwareError::from(l).in_file(path),
+    };
+    let bytes = match input.head().starts_with(MAGIC).then(|| parse_header(input.head())) {
+        Some(Ok(h)) => {
+            let end = h.data_offset as u64 + 2 * (h.nlt * h.nlg) as u64;
+            if input.size().is_none_or(|size| size >= end) {
+                let (rows, cols) = window(&h, opts);
+                limits.check_grid(grid_name(opts), rows as u64, cols as u64).map_err(|e| CyberwareError::from(e).in_file(path))?;
+            }
+            input.read_at_most(end).map_err(fail)?
+        }
+        // Not Cyberware or a bad header: the first bytes are enough to say so.
+        _ => input.head().to_vec(),
+    };
+    read_cyberware_bytes_with(&bytes, opts, limits).map_err(|e| e.in_file(path))
+}
+
+/// Parses an in-memory Cyberware file with the default limits.
+pub fn read_cyberware_bytes(bytes: &[u8], opts: &CyberwareOptions) -> Result<CyberwareScan, CyberwareError> {
+    read_cyberware_bytes_with(bytes, opts, &ReadLimits::default())
 }
 
 /// Parses an in-memory Cyberware file.
-pub fn read_cyberware_bytes(bytes: &[u8], opts: &CyberwareOptions) -> Result<CyberwareScan, CyberwareError> {
+pub fn read_cyberware_bytes_with(bytes: &[u8], opts: &CyberwareOptions, limits: &ReadLimits) -> Result<CyberwareScan, CyberwareError> {
     if !bytes.starts_with(MAGIC) {
         return Err(match binary_offset(bytes) {
             Some(offset) => CyberwareError::BinaryHeader { offset },
@@ -173,7 +213,21 @@ pub fn read_cyberware_bytes(bytes: &[u8], opts: &CyberwareOptions) -> Result<Cyb
         });
     }
     let header = parse_header(bytes)?;
-    decode(bytes, header, opts)
+    decode(bytes, header, opts, limits)
+}
+
+/// How limit errors name the grid read.
+fn grid_name(opts: &CyberwareOptions) -> &'static str {
+    if opts.window { "header: LTMIN..LTMAX × LGMIN..LGMAX window" } else { "header: NLT×NLG" }
+}
+
+/// The `(rows, cols)` read: the window, or the whole image.
+fn window(h: &CyberwareHeader, opts: &CyberwareOptions) -> (usize, usize) {
+    if opts.window {
+        (h.ltmax - h.ltmin + 1, h.lgmax - h.lgmin + 1)
+    } else {
+        (h.nlt, h.nlg)
+    }
 }
 
 fn parse_header(bytes: &[u8]) -> Result<CyberwareHeader, CyberwareError> {
@@ -264,15 +318,16 @@ fn parse_header(bytes: &[u8]) -> Result<CyberwareHeader, CyberwareError> {
     Ok(h)
 }
 
-fn decode(bytes: &[u8], h: CyberwareHeader, opts: &CyberwareOptions) -> Result<CyberwareScan, CyberwareError> {
+fn decode(bytes: &[u8], h: CyberwareHeader, opts: &CyberwareOptions, limits: &ReadLimits) -> Result<CyberwareScan, CyberwareError> {
     let samples = h.nlt * h.nlg; // both <= 32767: no overflow
     let present = bytes.len() - h.data_offset;
     if present < 2 * samples {
         return Err(CyberwareError::Truncated { samples, expected: 2 * samples, present });
     }
+    let (rows, cols) = window(&h, opts);
+    limits.check_grid(grid_name(opts), rows as u64, cols as u64)?;
     let data = &bytes[h.data_offset..];
     let (lt0, lt1, lg0, lg1) = if opts.window { (h.ltmin, h.ltmax, h.lgmin, h.lgmax) } else { (0, h.nlt - 1, 0, h.nlg - 1) };
-    let (rows, cols) = (lt1 - lt0 + 1, lg1 - lg0 + 1);
     let mut out = Vec::with_capacity(rows * cols);
     let mut voids = 0;
     for lt in lt0..=lt1 {

@@ -4,8 +4,13 @@
 //! Pixel value 0 is a void (the usual "no return" value of range cameras). Image row 0 is
 //! the top of the picture while scan row 0 is the bottom (z grows with the row), so image
 //! rows are read bottom-up and written top-down: the picture shows the object upright.
+//!
+//! The image dimensions are checked against [`ReadLimits::max_samples`] as soon as the
+//! header is decoded, before any pixel buffer exists: a few hundred kilobytes of PNG can
+//! declare gigabytes of pixels.
 
 use super::atomic::write_atomic;
+use super::limits::{Input, InputError, LimitError, ReadLimits};
 use super::npy::{write_npy, Matrix, MatrixError};
 use std::io::{Cursor, Write};
 use std::path::{Path, PathBuf};
@@ -65,6 +70,9 @@ pub enum DepthError {
     /// Nothing to write.
     #[error("every sample is void, a range image needs at least one radius")]
     AllVoid,
+    /// The image is larger than a [`ReadLimits`] limit.
+    #[error(transparent)]
+    Limit(#[from] LimitError),
 }
 
 fn check(opts: &DepthOptions) -> Result<(), DepthError> {
@@ -87,12 +95,17 @@ pub fn is_tiff(bytes: &[u8]) -> bool {
     matches!(bytes.get(..4), Some(b"II*\0" | b"MM\0*" | b"II+\0" | b"MM\0+"))
 }
 
-/// Decodes a range image into radii (rows bottom-up, NaN for value 0).
+/// Decodes a range image into radii (rows bottom-up, NaN for value 0), default limits.
 pub fn read_depth_bytes(bytes: &[u8], format: ImageFormat, opts: &DepthOptions) -> Result<Matrix, DepthError> {
+    read_depth_bytes_with(bytes, format, opts, &ReadLimits::default())
+}
+
+/// [`read_depth_bytes`] with explicit limits.
+pub fn read_depth_bytes_with(bytes: &[u8], format: ImageFormat, opts: &DepthOptions, limits: &ReadLimits) -> Result<Matrix, DepthError> {
     check(opts)?;
     let (w, h, values) = match format {
-        ImageFormat::Png => decode_png(bytes)?,
-        ImageFormat::Tiff => decode_tiff(bytes)?,
+        ImageFormat::Png => decode_png(bytes, limits)?,
+        ImageFormat::Tiff => decode_tiff(bytes, limits)?,
     };
     if w == 0 || h == 0 {
         return Err(DepthError::Empty { width: w as u32, height: h as u32 });
@@ -105,13 +118,40 @@ pub fn read_depth_bytes(bytes: &[u8], format: ImageFormat, opts: &DepthOptions) 
     Ok(Matrix { rows: h, cols: w, data })
 }
 
-/// Reads a range image file.
+/// Reads a range image file with the default limits.
 pub fn read_depth(path: &Path, format: ImageFormat, opts: &DepthOptions) -> Result<Matrix, DepthError> {
-    let bytes = std::fs::read(path).map_err(|error| DepthError::Io { path: path.into(), error })?;
-    read_depth_bytes(&bytes, format, opts).map_err(|e| DepthError::InFile { path: path.into(), error: Box::new(e) })
+    read_depth_with(path, format, opts, &ReadLimits::default())
 }
 
-fn decode_png(bytes: &[u8]) -> Result<(usize, usize, Vec<u16>), DepthError> {
+/// Reads a range image file. A file without the format's signature is refused from its
+/// first bytes.
+pub fn read_depth_with(path: &Path, format: ImageFormat, opts: &DepthOptions, limits: &ReadLimits) -> Result<Matrix, DepthError> {
+    let in_file = |e: DepthError| DepthError::InFile { path: path.into(), error: Box::new(e) };
+    let fail = |e: InputError| match e {
+        InputError::Io(error) => DepthError::Io { path: path.into(), error },
+        InputError::Limit(l) => in_file(l.into()),
+    };
+    let input = Input::open(path, limits).map_err(fail)?;
+    read_depth_input(input, path, format, opts, limits)
+}
+
+/// [`read_depth_with`] on an opened input.
+pub(crate) fn read_depth_input(input: Input, path: &Path, format: ImageFormat, opts: &DepthOptions, limits: &ReadLimits) -> Result<Matrix, DepthError> {
+    let in_file = |e: DepthError| DepthError::InFile { path: path.into(), error: Box::new(e) };
+    let fail = |e: InputError| match e {
+        InputError::Io(error) => DepthError::Io { path: path.into(), error },
+        InputError::Limit(l) => in_file(l.into()),
+    };
+    let signed = match format {
+        ImageFormat::Png => is_png(input.head()),
+        ImageFormat::Tiff => is_tiff(input.head()),
+    };
+    // Without the signature the decoder fails on the first bytes alone.
+    let bytes = if signed { input.read_all().map_err(fail)? } else { input.head().to_vec() };
+    read_depth_bytes_with(&bytes, format, opts, limits).map_err(in_file)
+}
+
+fn decode_png(bytes: &[u8], limits: &ReadLimits) -> Result<(usize, usize, Vec<u16>), DepthError> {
     let err = |e: png::DecodingError| DepthError::Decode { format: "PNG", message: e.to_string() };
     let mut dec = png::Decoder::new(Cursor::new(bytes));
     dec.set_transformations(png::Transformations::IDENTITY);
@@ -121,6 +161,7 @@ fn decode_png(bytes: &[u8]) -> Result<(usize, usize, Vec<u16>), DepthError> {
     if ct != png::ColorType::Grayscale || !matches!(depth, png::BitDepth::Eight | png::BitDepth::Sixteen) {
         return Err(DepthError::NotGray { format: "PNG", kind: format!("{ct:?} at {} bits", depth as u8) });
     }
+    limits.check_grid("PNG image", w as u64, h as u64)?;
     let size = reader.output_buffer_size().ok_or(DepthError::Decode { format: "PNG", message: "image too large".into() })?;
     let mut buf = vec![0u8; size];
     reader.next_frame(&mut buf).map_err(err)?;
@@ -132,11 +173,16 @@ fn decode_png(bytes: &[u8]) -> Result<(usize, usize, Vec<u16>), DepthError> {
     Ok((w, h, values))
 }
 
-fn decode_tiff(bytes: &[u8]) -> Result<(usize, usize, Vec<u16>), DepthError> {
-    use tiff::decoder::{Decoder, DecodingResult};
+fn decode_tiff(bytes: &[u8], limits: &ReadLimits) -> Result<(usize, usize, Vec<u16>), DepthError> {
+    use tiff::decoder::{Decoder, DecodingResult, Limits};
     let err = |e: tiff::TiffError| DepthError::Decode { format: "TIFF", message: e.to_string() };
-    let mut dec = Decoder::new(Cursor::new(bytes)).map_err(err)?;
+    // The decoder's own buffer cap must not be below what our sample limit allows (2 bytes
+    // a sample at 16 bits).
+    let mut tl = Limits::default();
+    tl.decoding_buffer_size = tl.decoding_buffer_size.max(limits.max_samples.saturating_mul(2).min(usize::MAX as u64) as usize);
+    let mut dec = Decoder::new(Cursor::new(bytes)).map_err(err)?.with_limits(tl);
     let (w, h) = dec.dimensions().map_err(err)?;
+    limits.check_grid("TIFF image", w as u64, h as u64)?;
     let ct = dec.colortype().map_err(err)?;
     if !matches!(ct, tiff::ColorType::Gray(8 | 16)) {
         return Err(DepthError::NotGray { format: "TIFF", kind: format!("{ct:?}") });
@@ -264,7 +310,7 @@ mod tests {
             assert!(a.is_nan() && b.is_nan() || (a - b).abs() <= o.scale / 2.0 + 1e-12, "{a} {b}");
         }
         // Top image row is the last scan row.
-        let raw = decode_png(&bytes).unwrap().2;
+        let raw = decode_png(&bytes, &ReadLimits::default()).unwrap().2;
         assert_eq!(raw[0], ((30.0 - o.offset) / o.scale).round() as u16);
     }
 

@@ -8,6 +8,7 @@
 
 use super::cyberware::{self, CyberwareError, CyberwareOptions};
 use super::depth::{self, DepthError, DepthOptions, ImageFormat};
+use super::limits::{Input, InputError, ReadLimits};
 use super::npy::Matrix;
 use super::pcd;
 use super::pointcloud::{self, AxisFit, BinOptions, CloudFormat, PointCloudError};
@@ -85,6 +86,8 @@ pub struct ImportOptions {
     /// Depth-image scale and offset; `None` takes the sidecar's `depth_scale`/`depth_offset`,
     /// else [`DepthOptions::default`].
     pub depth: Option<DepthOptions>,
+    /// Resource limits of every reader (and of the binned grid: `max_samples`).
+    pub limits: ReadLimits,
 }
 
 /// A file turned into a matrix with what the file says about its placement.
@@ -123,51 +126,86 @@ pub enum ImportError {
 /// Reads a Cyberware, point-cloud or depth-image file (matrices are `read_scan`'s).
 /// `sidecar_depth` is the sidecar's depth scale/offset, used when `opts.depth` is `None`.
 pub fn import(path: &Path, format: InputFormat, opts: &ImportOptions, sidecar_depth: Option<DepthOptions>) -> Result<Imported, ImportError> {
-    let bytes = std::fs::read(path).map_err(|error| ImportError::Io { path: path.into(), error })?;
-    import_bytes(&bytes, format, opts, sidecar_depth).map_err(|e| match e {
-        ImportError::Cyberware(e) => e.in_file(path).into(),
-        ImportError::PointCloud(e) => e.in_file(path).into(),
-        ImportError::Depth(e) => DepthError::InFile { path: path.into(), error: Box::new(e) }.into(),
-        e => e,
-    })
+    let input = Input::open(path, &opts.limits).map_err(|e| match e {
+        InputError::Io(error) => ImportError::Io { path: path.into(), error },
+        InputError::Limit(l) => DepthError::InFile { path: path.into(), error: Box::new(l.into()) }.into(),
+    })?;
+    import_input(input, path, format, opts, sidecar_depth)
+}
+
+/// [`import`] on an opened input: each format reads no more of it than it needs.
+pub(crate) fn import_input(input: Input, path: &Path, format: InputFormat, opts: &ImportOptions, sidecar_depth: Option<DepthOptions>) -> Result<Imported, ImportError> {
+    let limits = &opts.limits;
+    let base = |matrix, meta| Imported { format, matrix, meta, rgb: None, counts: None, axis_fit: None, points: None };
+    match format {
+        InputFormat::Cyberware => {
+            let c = cyberware::read_cyberware_input(input, path, &opts.cyberware, limits)?;
+            Ok(base(c.matrix, c.meta))
+        }
+        InputFormat::Ply | InputFormat::Xyz | InputFormat::Pcd => {
+            let cloud = pointcloud::read_cloud_input(Ok(input), path, cloud_format(format), limits)?;
+            bin_cloud(cloud, format, opts).map_err(|e| e.in_file(path).into())
+        }
+        InputFormat::Png | InputFormat::Tiff => {
+            let d = opts.depth.or(sidecar_depth).unwrap_or_default();
+            Ok(base(depth::read_depth_input(input, path, image_format(format), &d, limits)?, MetaPatch::default()))
+        }
+        InputFormat::Npy | InputFormat::Text => {
+            let m = if format == InputFormat::Npy { super::npy::read_npy_input(input, path, limits) } else { super::text::read_text_input(input, path, limits) };
+            let m = m.map_err(|e| DepthError::Decode { format: "matrix", message: e.to_string() })?;
+            Ok(base(m, MetaPatch::default()))
+        }
+    }
+}
+
+fn cloud_format(format: InputFormat) -> CloudFormat {
+    match format {
+        InputFormat::Ply => CloudFormat::Ply,
+        InputFormat::Pcd => CloudFormat::Pcd,
+        _ => CloudFormat::Xyz,
+    }
+}
+
+fn image_format(format: InputFormat) -> ImageFormat {
+    if format == InputFormat::Png { ImageFormat::Png } else { ImageFormat::Tiff }
+}
+
+/// Fits the axis when asked, then bins (the grid is held to `opts.limits.max_samples`).
+fn bin_cloud(cloud: pointcloud::PointCloud, format: InputFormat, opts: &ImportOptions) -> Result<Imported, PointCloudError> {
+    let mut bin = opts.bin;
+    bin.max_samples = opts.limits.max_samples.min(usize::MAX as u64) as usize;
+    let fit = if opts.axis_fit {
+        // One slice per ~4 mean spacings is plenty; 16 keeps each fit well fed.
+        let f = pointcloud::fit_axis(&cloud, &bin.axis, 16)?;
+        bin.axis = f.axis;
+        Some(f)
+    } else {
+        None
+    };
+    let b = pointcloud::bin_points(&cloud, &bin)?;
+    Ok(Imported { format, matrix: b.matrix, meta: b.meta, rgb: b.rgb, counts: Some(b.counts), axis_fit: fit, points: Some(cloud.points.len()) })
 }
 
 /// [`import`] on bytes (no file name in the errors).
 pub fn import_bytes(bytes: &[u8], format: InputFormat, opts: &ImportOptions, sidecar_depth: Option<DepthOptions>) -> Result<Imported, ImportError> {
+    let limits = &opts.limits;
     let base = |matrix, meta| Imported { format, matrix, meta, rgb: None, counts: None, axis_fit: None, points: None };
     match format {
         InputFormat::Cyberware => {
-            let c = cyberware::read_cyberware_bytes(bytes, &opts.cyberware)?;
+            let c = cyberware::read_cyberware_bytes_with(bytes, &opts.cyberware, limits)?;
             Ok(base(c.matrix, c.meta))
         }
         InputFormat::Ply | InputFormat::Xyz | InputFormat::Pcd => {
-            let cf = match format {
-                InputFormat::Ply => CloudFormat::Ply,
-                InputFormat::Pcd => CloudFormat::Pcd,
-                _ => CloudFormat::Xyz,
-            };
-            let cloud = pointcloud::read_cloud_bytes(bytes, cf)?;
-            let mut bin = opts.bin;
-            let fit = if opts.axis_fit {
-                // One slice per ~4 mean spacings is plenty; 16 keeps each fit well fed.
-                let f = pointcloud::fit_axis(&cloud, &bin.axis, 16)?;
-                bin.axis = f.axis;
-                Some(f)
-            } else {
-                None
-            };
-            let b = pointcloud::bin_points(&cloud, &bin)?;
-            Ok(Imported { rgb: b.rgb, counts: Some(b.counts), axis_fit: fit, points: Some(cloud.points.len()), ..base(b.matrix, b.meta) })
+            let cloud = pointcloud::read_cloud_bytes_with(bytes, cloud_format(format), limits)?;
+            Ok(bin_cloud(cloud, format, opts)?)
         }
         InputFormat::Png | InputFormat::Tiff => {
-            let f = if format == InputFormat::Png { ImageFormat::Png } else { ImageFormat::Tiff };
             let d = opts.depth.or(sidecar_depth).unwrap_or_default();
-            let m = depth::read_depth_bytes(bytes, f, &d)?;
-            Ok(base(m, MetaPatch::default()))
+            Ok(base(depth::read_depth_bytes_with(bytes, image_format(format), &d, limits)?, MetaPatch::default()))
         }
         InputFormat::Npy | InputFormat::Text => {
             // Not reached through read_scan; parse for completeness.
-            let m = if format == InputFormat::Npy { super::read_npy_bytes(bytes) } else { super::text::parse_text_bytes(bytes) };
+            let m = if format == InputFormat::Npy { super::npy::read_npy_bytes_with(bytes, limits) } else { super::text::parse_text_bytes_with(bytes, limits) };
             let m = m.map_err(|e| DepthError::Decode { format: "matrix", message: e.to_string() })?;
             Ok(base(m, MetaPatch::default()))
         }

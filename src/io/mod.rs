@@ -7,11 +7,16 @@
 //! one sentence such as `fran.obj line 17: face index 900 is out of range (file has 512
 //! vertices)`. All writers stream into a temporary file that is renamed into place only on
 //! success (see [`atomic`]), so a failed write never leaves a partial file behind.
+//!
+//! Every reader takes [`ReadLimits`] (the functions without `_with` use the defaults):
+//! declared sizes are checked before allocating, inputs are read through a byte cap, and a
+//! UTF-8 byte order mark at the start of a text file is skipped (see [`limits`]).
 
 pub mod atomic;
 pub mod cyberware;
 pub mod depth;
 pub mod import;
+pub mod limits;
 pub mod npy;
 pub mod obj;
 pub mod off;
@@ -23,8 +28,11 @@ pub mod stl;
 pub mod text;
 pub mod vtu;
 
-pub use npy::{read_npy, read_npy_bytes, read_npy_rgb, write_npy, Matrix, MatrixError};
-pub use text::{parse_text_matrix, read_text_matrix};
+pub use limits::{parse_count, LimitError, LimitKind, ReadLimits};
+pub use npy::{read_npy, read_npy_bytes, read_npy_rgb, read_npy_with, write_npy, Matrix, MatrixError};
+pub use text::{parse_text_matrix, read_text_matrix, read_text_matrix_with};
+
+use limits::{strip_bom, Input, InputError};
 
 use crate::mesh::PolyMesh;
 use std::fmt;
@@ -57,13 +65,21 @@ impl MeshFormat {
     /// often misnamed. The binary STL size rule (84 + 50·n bytes) is tried before the
     /// `solid` keyword since many binary STL headers start with "solid".
     pub fn sniff(bytes: &[u8]) -> Option<MeshFormat> {
+        Self::sniff_prefix(bytes, Some(bytes.len() as u64))
+    }
+
+    /// [`MeshFormat::sniff`] on the first bytes of a file of `total` bytes (`None`: a stream
+    /// of unknown length, where the binary STL size rule cannot be applied). A UTF-8 byte
+    /// order mark before a text format's first keyword is skipped.
+    pub fn sniff_prefix(head: &[u8], total: Option<u64>) -> Option<MeshFormat> {
+        if total.is_some_and(|t| stl::is_binary_size_of(head, t)) {
+            return Some(MeshFormat::Stl);
+        }
+        let bytes = strip_bom(head);
         if bytes.starts_with(b"ply\n") || bytes.starts_with(b"ply\r\n") {
             return Some(MeshFormat::Ply);
         }
-        if stl::is_binary_size(bytes) {
-            return Some(MeshFormat::Stl);
-        }
-        let head = &bytes[..bytes.len().min(64 * 1024)];
+        let head = &bytes[..bytes.len().min(limits::HEAD_BYTES)];
         // First token that is not inside a `#` comment.
         let mut first_token: Option<&[u8]> = None;
         for line in head.split(|&b| b == b'\n') {
@@ -210,6 +226,9 @@ pub enum MeshIoError {
     /// The in-memory mesh is inconsistent and would produce a broken file.
     #[error("mesh cannot be written: {reason}")]
     InvalidMesh { reason: String },
+    /// A declared or counted size above a [`ReadLimits`] limit.
+    #[error(transparent)]
+    Limit(#[from] LimitError),
 }
 
 /// `InFile` joins the path to a placed message with a space (`a.obj line 3: …`) and to a
@@ -217,7 +236,7 @@ pub enum MeshIoError {
 fn sep(e: &MeshIoError) -> &'static str {
     use MeshIoError::*;
     match e {
-        Io { .. } | Write(_) | InFile { .. } | Empty | UnknownFormat | InvalidMesh { .. } => ": ",
+        Io { .. } | Write(_) | InFile { .. } | Empty | UnknownFormat | InvalidMesh { .. } | Limit(_) => ": ",
         _ => " ",
     }
 }
@@ -298,29 +317,63 @@ pub fn write_mesh_to<W: Write>(w: &mut W, mesh: &PolyMesh, format: MeshFormat, o
     Ok(())
 }
 
-/// Reads a mesh file; the format is sniffed from the content first, the extension second.
+/// Reads a mesh file with the default [`ReadLimits`]; see [`read_mesh_with`].
 pub fn read_mesh(path: &Path) -> Result<PolyMesh, MeshIoError> {
-    let bytes = std::fs::read(path).map_err(|error| MeshIoError::Io { path: path.to_path_buf(), op: "read", error })?;
-    let wrap = |e: MeshIoError| e.in_file(path, "read");
-    if bytes.is_empty() {
-        return Err(wrap(MeshIoError::Empty));
-    }
-    let format = MeshFormat::sniff(&bytes)
-        .or_else(|| MeshFormat::from_extension(path))
-        .ok_or_else(|| wrap(MeshIoError::UnknownFormat))?;
-    read_mesh_bytes(&bytes, format).map_err(wrap)
+    read_mesh_with(path, &ReadLimits::default())
 }
 
-/// Parses an in-memory file of a known format. Faces get `FaceTag::Unknown`.
+/// Reads a mesh file; the format is sniffed from the content first, the extension second.
+/// A file no format recognises is refused from its first bytes (so `/dev/zero` costs
+/// nothing), and a binary STL stream is not read past its declared length.
+pub fn read_mesh_with(path: &Path, limits: &ReadLimits) -> Result<PolyMesh, MeshIoError> {
+    let wrap = |e: MeshIoError| e.in_file(path, "read");
+    let fail = |e: InputError| match e {
+        InputError::Io(error) => MeshIoError::Io { path: path.to_path_buf(), op: "read", error },
+        InputError::Limit(l) => wrap(MeshIoError::Limit(l)),
+    };
+    let mut input = Input::open(path, limits).map_err(fail)?;
+    let head = input.head();
+    if head.is_empty() {
+        return Err(wrap(MeshIoError::Empty));
+    }
+    let mut format = MeshFormat::sniff_prefix(head, input.size()).or_else(|| MeshFormat::from_extension(path));
+    if format.is_none() && input.size().is_none() && head.len() >= 84 && stl::binary_len(head) > head.len() as u64 {
+        // A stream that may still be a binary STL: its length decides.
+        input.fill(stl::binary_len(head).saturating_add(1)).map_err(fail)?;
+        let total = input.head().len() as u64;
+        format = MeshFormat::sniff_prefix(input.head(), Some(total));
+    }
+    let format = format.ok_or_else(|| wrap(MeshIoError::UnknownFormat))?;
+    let head = input.head();
+    let bytes = if format == MeshFormat::Stl && input.size().is_none() && head.len() >= 84 && !stl::looks_ascii(strip_bom(head)) {
+        // A binary STL stream: refuse a count above the limit, read no more than it needs.
+        let n = stl::binary_len(head);
+        limits.check(LimitKind::Faces, || "binary STL header declares".into(), (n - 84) / 50).map_err(|e| wrap(e.into()))?;
+        input.read_at_most(n.saturating_add(1))
+    } else {
+        input.read_all()
+    };
+    let bytes = bytes.map_err(fail)?;
+    read_mesh_bytes_with(&bytes, format, limits).map_err(wrap)
+}
+
+/// [`read_mesh_bytes_with`] with the default [`ReadLimits`].
 pub fn read_mesh_bytes(bytes: &[u8], format: MeshFormat) -> Result<PolyMesh, MeshIoError> {
+    read_mesh_bytes_with(bytes, format, &ReadLimits::default())
+}
+
+/// Parses an in-memory file of a known format. Faces get `FaceTag::Unknown`. A leading UTF-8
+/// byte order mark is skipped (except in a binary STL, whose 80 header bytes are free-form).
+pub fn read_mesh_bytes_with(bytes: &[u8], format: MeshFormat, limits: &ReadLimits) -> Result<PolyMesh, MeshIoError> {
     if bytes.is_empty() {
         return Err(MeshIoError::Empty);
     }
+    let text = if format == MeshFormat::Stl && stl::is_binary_size(bytes) { bytes } else { strip_bom(bytes) };
     match format {
-        MeshFormat::Stl => stl::read_stl_bytes(bytes),
-        MeshFormat::Obj => obj::read_obj_bytes(bytes),
-        MeshFormat::Ply => ply::read_ply_bytes(bytes),
-        MeshFormat::Off => off::read_off_bytes(bytes),
+        MeshFormat::Stl => stl::read_stl_bytes(text, limits),
+        MeshFormat::Obj => obj::read_obj_bytes(text, limits),
+        MeshFormat::Ply => ply::read_ply_bytes(text, limits),
+        MeshFormat::Off => off::read_off_bytes(text, limits),
     }
 }
 

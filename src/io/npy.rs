@@ -3,9 +3,11 @@
 //!
 //! Only what scans need is supported: 2-D float matrices (`f4`/`f8`, either byte order,
 //! C or Fortran order) and `(rows, cols, 3)` uint8 colour images. Sizes are checked
-//! against the file before allocating.
+//! against the file and against [`ReadLimits::max_samples`] before allocating, and a file
+//! is read no further than its header says the data reaches.
 
 use super::atomic::write_atomic;
+use super::limits::{Input, InputError, LimitError, LimitKind, ReadLimits};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -81,6 +83,12 @@ pub enum MatrixError {
     /// The in-memory matrix is inconsistent.
     #[error("matrix cannot be written: {reason}")]
     InvalidMatrix { reason: String },
+    /// Text: a control character (binary data, e.g. `/dev/zero`).
+    #[error("line {line}: byte {byte} is the control character 0x{value:02x}: binary data, not a text matrix")]
+    Binary { line: usize, byte: usize, value: u8 },
+    /// A declared or counted size above a [`ReadLimits`] limit.
+    #[error(transparent)]
+    Limit(#[from] LimitError),
 }
 
 impl From<std::io::Error> for MatrixError {
@@ -91,7 +99,7 @@ impl From<std::io::Error> for MatrixError {
 
 impl MatrixError {
     fn has_place(&self) -> bool {
-        !matches!(self, MatrixError::Io { .. } | MatrixError::Write(_) | MatrixError::InFile { .. } | MatrixError::NoData | MatrixError::InvalidMatrix { .. })
+        !matches!(self, MatrixError::Io { .. } | MatrixError::Write(_) | MatrixError::InFile { .. } | MatrixError::NoData | MatrixError::InvalidMatrix { .. } | MatrixError::Limit(_))
     }
 
     /// Attaches `path` (stream errors become [`MatrixError::Io`]).
@@ -100,6 +108,14 @@ impl MatrixError {
             MatrixError::Write(error) => MatrixError::Io { path: path.to_path_buf(), op, error },
             e @ (MatrixError::Io { .. } | MatrixError::InFile { .. }) => e,
             e => MatrixError::InFile { path: path.to_path_buf(), error: Box::new(e) },
+        }
+    }
+
+    /// An input failure of `path` as a matrix error.
+    pub(crate) fn from_input(e: InputError, path: &Path) -> MatrixError {
+        match e {
+            InputError::Io(error) => MatrixError::Io { path: path.to_path_buf(), op: "read", error },
+            InputError::Limit(l) => MatrixError::Limit(l).in_file(path, "read"),
         }
     }
 
@@ -302,8 +318,9 @@ fn little_endian(marker: Option<char>) -> bool {
     }
 }
 
-/// Checks that the shape's data fits in the file and returns the element count.
-fn check_size(npy: &Npy, itemsize: u64) -> Result<usize, MatrixError> {
+/// Checks that the shape's data fits in the file and that its samples (elements over
+/// `channels`) are within the limit; returns the element count.
+fn check_size(npy: &Npy, itemsize: u64, channels: u64, limits: &ReadLimits) -> Result<usize, MatrixError> {
     let n = npy.shape.iter().try_fold(1u64, |a, &d| a.checked_mul(d));
     let bytes = n.and_then(|n| n.checked_mul(itemsize)).filter(|&b| b <= isize::MAX as u64);
     let Some(bytes) = bytes else {
@@ -312,12 +329,53 @@ fn check_size(npy: &Npy, itemsize: u64) -> Result<usize, MatrixError> {
     if bytes > npy.data.len() as u64 {
         return Err(MatrixError::Truncated { expected: bytes, present: npy.data.len() as u64 });
     }
-    Ok(n.unwrap_or(0) as usize)
+    let n = n.unwrap_or(0);
+    limits.check(LimitKind::Samples, || format!("header: shape {} has", shape_text(&npy.shape)), n / channels)?;
+    Ok(n as usize)
+}
+
+/// The bytes of an NPY file up to the end of its data: the header is read first and a
+/// declared sample count above the limit is refused before the data is read (from a
+/// stream too). Anything the header parser would refuse is returned as read so far, for
+/// the byte-level reader to report.
+fn read_npy_file(mut input: Input, path: &Path, limits: &ReadLimits, channels: u64) -> Result<Vec<u8>, MatrixError> {
+    let fail = |e: InputError| MatrixError::from_input(e, path);
+    let span = {
+        let b = input.head();
+        match (b.get(..6), b.get(6)) {
+            (Some(b"\x93NUMPY"), Some(1)) if b.len() >= 10 => Some(10 + u16::from_le_bytes([b[8], b[9]]) as u64),
+            (Some(b"\x93NUMPY"), Some(2 | 3)) if b.len() >= 12 => Some(12 + u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as u64),
+            _ => None,
+        }
+    };
+    let Some(data_start) = span else { return Ok(input.head().to_vec()) };
+    input.fill(data_start).map_err(fail)?;
+    let Ok(npy) = parse_npy(input.head()) else { return Ok(input.head().to_vec()) };
+    let code = npy.descr.trim_start_matches(['<', '>', '=', '|']);
+    let itemsize = match code {
+        "f4" => 4,
+        "f8" => 8,
+        "u1" => 1,
+        _ => return Ok(input.head().to_vec()),
+    };
+    let Some(n) = npy.shape.iter().try_fold(1u64, |a, &d| a.checked_mul(d)) else { return Ok(input.head().to_vec()) };
+    let end = n.checked_mul(itemsize).and_then(|b| b.checked_add(data_start));
+    let Some(end) = end else { return Ok(input.head().to_vec()) };
+    // A regular file too short for its shape is reported as truncated (it is small anyway).
+    if input.size().is_none_or(|size| size >= end) {
+        limits.check(LimitKind::Samples, || format!("header: shape {} has", shape_text(&npy.shape)), n / channels).map_err(|e| MatrixError::from(e).in_file(path, "read"))?;
+    }
+    input.read_at_most(end).map_err(fail)
 }
 
 /// Parses a 2-D float NPY file (`f4` or `f8`, any byte order; Fortran order is
 /// transposed to row-major). Trailing bytes after the data are ignored, as numpy does.
 pub fn read_npy_bytes(bytes: &[u8]) -> Result<Matrix, MatrixError> {
+    read_npy_bytes_with(bytes, &ReadLimits::default())
+}
+
+/// [`read_npy_bytes`] with explicit limits.
+pub fn read_npy_bytes_with(bytes: &[u8], limits: &ReadLimits) -> Result<Matrix, MatrixError> {
     let npy = parse_npy(bytes)?;
     let d = npy.descr.as_str();
     let (marker, code) = match d.chars().next() {
@@ -336,7 +394,7 @@ pub fn read_npy_bytes(bytes: &[u8]) -> Result<Matrix, MatrixError> {
     if rows == 0 || cols == 0 {
         return Err(MatrixError::EmptyMatrix { rows: rows as usize, cols: cols as usize });
     }
-    let n = check_size(&npy, itemsize)?;
+    let n = check_size(&npy, itemsize, 1, limits)?;
     let (rows, cols) = (rows as usize, cols as usize);
     let le = little_endian(marker);
     let raw = &npy.data[..n * itemsize as usize];
@@ -372,14 +430,30 @@ fn transpose_from_fortran<T: Copy>(src: &[T], rows: usize, cols: usize) -> Vec<T
     out
 }
 
-/// Reads a 2-D float NPY file.
+/// Reads a 2-D float NPY file with the default limits.
 pub fn read_npy(path: &Path) -> Result<Matrix, MatrixError> {
-    let bytes = std::fs::read(path).map_err(|error| MatrixError::Io { path: path.to_path_buf(), op: "read", error })?;
-    read_npy_bytes(&bytes).map_err(|e| e.in_file(path, "read"))
+    read_npy_with(path, &ReadLimits::default())
+}
+
+/// Reads a 2-D float NPY file.
+pub fn read_npy_with(path: &Path, limits: &ReadLimits) -> Result<Matrix, MatrixError> {
+    let input = Input::open(path, limits).map_err(|e| MatrixError::from_input(e, path))?;
+    read_npy_input(input, path, limits)
+}
+
+/// [`read_npy_with`] on an opened input.
+pub(crate) fn read_npy_input(input: Input, path: &Path, limits: &ReadLimits) -> Result<Matrix, MatrixError> {
+    let bytes = read_npy_file(input, path, limits, 1)?;
+    read_npy_bytes_with(&bytes, limits).map_err(|e| e.in_file(path, "read"))
 }
 
 /// Parses a `(rows, cols, 3)` uint8 NPY colour image into row-major RGB triples.
 pub fn read_npy_rgb_bytes(bytes: &[u8]) -> Result<(usize, usize, Vec<[u8; 3]>), MatrixError> {
+    read_npy_rgb_bytes_with(bytes, &ReadLimits::default())
+}
+
+/// [`read_npy_rgb_bytes`] with explicit limits (`max_samples` counts pixels).
+pub fn read_npy_rgb_bytes_with(bytes: &[u8], limits: &ReadLimits) -> Result<(usize, usize, Vec<[u8; 3]>), MatrixError> {
     let npy = parse_npy(bytes)?;
     if !matches!(npy.descr.as_str(), "|u1" | "<u1" | ">u1" | "=u1" | "u1") {
         return Err(MatrixError::WrongDtype { dtype: format!("'{}'", npy.descr), expected: "'|u1' (uint8)" });
@@ -391,7 +465,7 @@ pub fn read_npy_rgb_bytes(bytes: &[u8]) -> Result<(usize, usize, Vec<[u8; 3]>), 
     if rows == 0 || cols == 0 {
         return Err(MatrixError::EmptyMatrix { rows: rows as usize, cols: cols as usize });
     }
-    let n = check_size(&npy, 1)?;
+    let n = check_size(&npy, 1, 3, limits)?;
     let (rows, cols) = (rows as usize, cols as usize);
     let raw = &npy.data[..n];
     let px = if npy.fortran {
@@ -413,8 +487,14 @@ pub fn read_npy_rgb_bytes(bytes: &[u8]) -> Result<(usize, usize, Vec<[u8; 3]>), 
 
 /// Reads a `(rows, cols, 3)` uint8 NPY colour image (e.g. a scan's texture).
 pub fn read_npy_rgb(path: &Path) -> Result<(usize, usize, Vec<[u8; 3]>), MatrixError> {
-    let bytes = std::fs::read(path).map_err(|error| MatrixError::Io { path: path.to_path_buf(), op: "read", error })?;
-    read_npy_rgb_bytes(&bytes).map_err(|e| e.in_file(path, "read"))
+    read_npy_rgb_with(path, &ReadLimits::default())
+}
+
+/// [`read_npy_rgb`] with explicit limits.
+pub fn read_npy_rgb_with(path: &Path, limits: &ReadLimits) -> Result<(usize, usize, Vec<[u8; 3]>), MatrixError> {
+    let input = Input::open(path, limits).map_err(|e| MatrixError::from_input(e, path))?;
+    let bytes = read_npy_file(input, path, limits, 3)?;
+    read_npy_rgb_bytes_with(&bytes, limits).map_err(|e| e.in_file(path, "read"))
 }
 
 /// Writes `m` as NPY v1.0 (`'<f8'`, C order) to a stream. The header is padded with

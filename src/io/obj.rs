@@ -1,6 +1,7 @@
 //! Wavefront OBJ (geometry only). Polygons stay polygons; positions are written with
 //! Rust's shortest round-trip f64 formatting, so OBJ round trips are exact.
 
+use super::limits::{LimitKind, ReadLimits};
 use super::{lines, parse_f64, parse_i64, tokens, unit_to_u8, MeshIoError, Place};
 use crate::mesh::{FaceTag, PolyList, PolyMesh};
 use std::io::Write;
@@ -35,7 +36,8 @@ pub fn write_obj(w: &mut dyn Write, mesh: &PolyMesh) -> Result<(), MeshIoError> 
 ///
 /// Positive indices may refer to vertices defined later in the file, so their range is
 /// checked once the whole file is read; the error names the first offending line.
-pub fn read_obj_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
+/// Vertex and face counts are checked against `limits` as they grow (OBJ declares none).
+pub fn read_obj_bytes(bytes: &[u8], limits: &ReadLimits) -> Result<PolyMesh, MeshIoError> {
     let mut positions: Vec<[f64; 3]> = Vec::new();
     let mut colors: Vec<[u8; 3]> = Vec::new();
     let mut any_color = false;
@@ -56,6 +58,9 @@ pub fn read_obj_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
                 let mut p = [0.0; 3];
                 for c in 0..3 {
                     p[c] = parse_f64(vals[c], || Place::Line(ln))?;
+                }
+                if positions.len() as u64 >= limits.max_vertices {
+                    return Err(limits.exceeded(LimitKind::Vertices, format!("line {ln}: OBJ has")).into());
                 }
                 positions.push(p);
                 if vals.len() >= 6 {
@@ -105,6 +110,9 @@ pub fn read_obj_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
                 }
                 if let Some(r) = max_forward {
                     forward.push((ln, r));
+                }
+                if faces.len() as u64 >= limits.max_faces {
+                    return Err(limits.exceeded(LimitKind::Faces, format!("line {ln}: OBJ has")).into());
                 }
                 faces.push(&face);
             }

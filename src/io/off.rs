@@ -1,6 +1,7 @@
 //! Geomview OFF / COFF (ascii). One vertex or face per line, as virtually all writers do;
 //! line-based parsing is what lets us tolerate optional trailing colour values.
 
+use super::limits::{LimitKind, ReadLimits};
 use super::{lines, parse_f64, parse_i64, tokens, unit_to_u8, MeshIoError, Place};
 use crate::mesh::{FaceTag, PolyList, PolyMesh};
 use std::io::Write;
@@ -63,7 +64,7 @@ pub fn write_off(w: &mut dyn Write, mesh: &PolyMesh) -> Result<(), MeshIoError> 
 /// Reads OFF/COFF/NOFF/CNOFF (also header-less files that start with the counts).
 /// `#` comments and blank lines are skipped; values after a face's indices (face
 /// colours) and after a vertex's coordinates in plain OFF are ignored.
-pub fn read_off_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
+pub fn read_off_bytes(bytes: &[u8], limits: &ReadLimits) -> Result<PolyMesh, MeshIoError> {
     if bytes.is_empty() {
         return Err(MeshIoError::Empty);
     }
@@ -112,6 +113,8 @@ pub fn read_off_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
     if nf.checked_mul(7).is_none_or(|b| b > left as u64) {
         return Err(MeshIoError::AbsurdCount { element: "face".into(), count: nf, remaining: left, max: left as u64 / 7 });
     }
+    limits.check(LimitKind::Vertices, || format!("line {counts_line}: header declares"), nv)?;
+    limits.check(LimitKind::Faces, || format!("line {counts_line}: header declares"), nf)?;
     let (nv, nf) = (nv as usize, nf as usize);
     super::check_vertex_count(nv, || Place::Line(counts_line))?;
 

@@ -3,6 +3,7 @@
 //! unsigned 32-bit word, as PCL writes them) give colour. Points with a non-finite
 //! coordinate (PCL's "invalid" marker in organized clouds) are skipped.
 
+use super::limits::{LimitKind, ReadLimits};
 use super::pointcloud::{PointCloud, PointCloudError};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -36,8 +37,9 @@ pub fn sniff(bytes: &[u8]) -> bool {
     false
 }
 
-/// Parses a PCD file.
-pub fn read_pcd_bytes(bytes: &[u8]) -> Result<PointCloud, PointCloudError> {
+/// Parses a PCD file; the declared point count is checked against `limits.max_vertices`
+/// before anything is allocated.
+pub fn read_pcd_bytes(bytes: &[u8], limits: &ReadLimits) -> Result<PointCloud, PointCloudError> {
     let mut fields: Vec<Field> = Vec::new();
     let mut sizes: Option<Vec<usize>> = None;
     let mut types: Option<Vec<Ty>> = None;
@@ -123,6 +125,7 @@ pub fn read_pcd_bytes(bytes: &[u8]) -> Result<PointCloud, PointCloudError> {
         (None, Some(w), Some(h)) => w.saturating_mul(h),
         _ => return Err(syntax(data_line, "neither POINTS nor WIDTH and HEIGHT are given")),
     };
+    let check_limit = || limits.check(LimitKind::Vertices, || "header: POINTS declares".into(), npoints as u64);
     // Offsets of the scalars we need, in scalar units (ascii) and bytes (binary).
     let mut idx = [None; 3];
     let mut rgb = None;
@@ -135,8 +138,10 @@ pub fn read_pcd_bytes(bytes: &[u8]) -> Result<PointCloud, PointCloudError> {
             "rgb" | "rgba" => rgb = Some((scalar, byte, f.size, f.ty)),
             _ => {}
         }
-        scalar += f.count;
-        byte += f.size * f.count;
+        // COUNT comes from the file: a huge one must not wrap the record size.
+        let too_big = || syntax(data_line, format!("field {:?} has COUNT {}, the point record size overflows", f.name, f.count));
+        scalar = scalar.checked_add(f.count).ok_or_else(too_big)?;
+        byte = f.size.checked_mul(f.count).and_then(|b| b.checked_add(byte)).ok_or_else(too_big)?;
     }
     let (per_point_scalars, per_point_bytes) = (scalar, byte);
     let need = |k: usize, name: &'static str| idx[k].ok_or(PointCloudError::MissingField { name });
@@ -150,6 +155,7 @@ pub fn read_pcd_bytes(bytes: &[u8]) -> Result<PointCloud, PointCloudError> {
     let mut kind = kind;
     let inflated;
     if kind == "binary_compressed" {
+        check_limit()?;
         let widths: Vec<usize> = fields.iter().map(|f| f.size * f.count).collect();
         inflated = inflate(data, npoints, &widths, per_point_bytes).map_err(|m| syntax(data_line, m))?;
         data = &inflated;
@@ -163,6 +169,7 @@ pub fn read_pcd_bytes(bytes: &[u8]) -> Result<PointCloud, PointCloudError> {
             if npoints.saturating_mul(per_point_scalars) > data.len() {
                 return Err(PointCloudError::AbsurdCount { points: npoints, remaining: data.len() });
             }
+            check_limit()?;
             cloud.points.reserve(npoints);
             let mut lines = data.split(|&b| b == b'\n').enumerate().filter(|(_, l)| !l.trim_ascii().is_empty());
             for p in 0..npoints {
@@ -195,6 +202,7 @@ pub fn read_pcd_bytes(bytes: &[u8]) -> Result<PointCloud, PointCloudError> {
             let Some(_) = need else {
                 return Err(PointCloudError::AbsurdCount { points: npoints, remaining: data.len() });
             };
+            check_limit()?;
             cloud.points.reserve(npoints);
             let read = |rec: &[u8], (_, off, size, ty): (usize, usize, usize, Ty)| -> f64 {
                 let b = &rec[off..off + size];
@@ -339,12 +347,12 @@ mod compressed_tests {
         file.extend_from_slice(&(lzf.len() as u32).to_le_bytes());
         file.extend_from_slice(&(soa.len() as u32).to_le_bytes());
         file.extend_from_slice(&lzf);
-        let cloud = read_pcd_bytes(&file).unwrap();
+        let cloud = read_pcd_bytes(&file, &ReadLimits::default()).unwrap();
         assert_eq!(cloud.points, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
         // A forged uncompressed size is refused before allocating.
         let mut bad = file.clone();
         let at = bad.len() - lzf.len() - 4;
         bad[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
-        assert!(read_pcd_bytes(&bad).is_err());
+        assert!(read_pcd_bytes(&bad, &ReadLimits::default()).is_err());
     }
 }

@@ -4,8 +4,17 @@
 //! The reader follows the header exactly: any scalar types in any order, unknown
 //! elements and properties (lists included) are skipped item by item. Counts are checked
 //! against the bytes that remain before anything is allocated, so a hostile header
-//! cannot make us reserve gigabytes.
+//! cannot make us reserve gigabytes; the vertex and face counts are checked against
+//! [`ReadLimits`] as well.
+//!
+//! Faces come from a `face` element (polygons) and from a `tristrips` element (the form of
+//! several classic test meshes, e.g. the Igea head): each item is a list of vertex indices
+//! where `-1` restarts the strip; triangle `k` of a strip is `(s[k], s[k+1], s[k+2])` for
+//! even `k` and `(s[k+1], s[k], s[k+2])` for odd `k`, so every triangle keeps the strip's
+//! orientation. Triangles with a repeated index (the zero-area joints strips use to turn)
+//! are dropped; they still count for the alternation.
 
+use super::limits::{LimitKind, ReadLimits};
 use super::{unit_to_u8, Encoding, MeshIoError, Place};
 use crate::mesh::{FaceTag, PolyList, PolyMesh};
 use std::io::Write;
@@ -331,6 +340,23 @@ impl Data<'_> {
     }
 }
 
+/// Appends the triangles of one strip (no `-1` inside): triangle `k` is `(s[k], s[k+1],
+/// s[k+2])`, its two first corners swapped for odd `k`; triangles with a repeated corner
+/// are skipped.
+fn strip_triangles(s: &[u32], faces: &mut PolyList, limits: &ReadLimits) -> Result<(), MeshIoError> {
+    for (k, w) in s.windows(3).enumerate() {
+        let t = if k % 2 == 0 { [w[0], w[1], w[2]] } else { [w[1], w[0], w[2]] };
+        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+            continue;
+        }
+        if faces.len() as u64 >= limits.max_faces {
+            return Err(limits.exceeded(LimitKind::Faces, "faces and tristrips give").into());
+        }
+        faces.push(&t);
+    }
+    Ok(())
+}
+
 fn colour_byte(v: f64, ty: Scalar) -> u8 {
     if ty.is_float() {
         unit_to_u8(v)
@@ -341,7 +367,7 @@ fn colour_byte(v: f64, ty: Scalar) -> u8 {
 
 /// Reads PLY; needs a `vertex` element with `x y z`, optionally `red green blue` and a
 /// `face` element with a `vertex_indices` (or `vertex_index`) list.
-pub fn read_ply_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
+pub fn read_ply_bytes(bytes: &[u8], limits: &ReadLimits) -> Result<PolyMesh, MeshIoError> {
     if bytes.is_empty() {
         return Err(MeshIoError::Empty);
     }
@@ -365,6 +391,10 @@ pub fn read_ply_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
         }
     }
     let vertex = elements.iter().find(|e| e.name == "vertex").ok_or_else(|| MeshIoError::Syntax { at: Place::Header, message: "no 'vertex' element".into() })?;
+    limits.check(LimitKind::Vertices, || "header declares".into(), vertex.count)?;
+    for el in elements.iter().filter(|e| e.name == "face") {
+        limits.check(LimitKind::Faces, || "header declares".into(), el.count)?;
+    }
     let nv = vertex.count as usize;
     super::check_vertex_count(nv, || Place::Header)?;
     let find = |names: &[&str]| -> Option<(usize, Scalar)> {
@@ -389,22 +419,24 @@ pub fn read_ply_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
     let mut face: Vec<u32> = Vec::new();
     let mut seen_vertex = false;
     let mut seen_face = false;
+    let mut seen_strips = false;
+    let mut strip: Vec<u32> = Vec::new();
     for el in &elements {
         let n = el.count as usize;
         if el.props.is_empty() {
             continue;
         }
         let is_vertex = el.name == "vertex" && !seen_vertex;
-        let face_prop = if el.name == "face" && !seen_face {
+        let index_list = |el: &Element| -> Result<usize, MeshIoError> {
             let k = el.props.iter().position(|p| matches!(p.name(), "vertex_indices" | "vertex_index"));
             match k.map(|k| (k, &el.props[k])) {
-                Some((k, Prop::List { .. })) => Some(k),
-                Some(_) => return Err(MeshIoError::Syntax { at: Place::Header, message: "face property 'vertex_indices' is not a list".into() }),
-                None => return Err(MeshIoError::Syntax { at: Place::Header, message: "face element has no 'vertex_indices' list".into() }),
+                Some((k, Prop::List { .. })) => Ok(k),
+                Some(_) => Err(MeshIoError::Syntax { at: Place::Header, message: format!("{} property 'vertex_indices' is not a list", el.name) }),
+                None => Err(MeshIoError::Syntax { at: Place::Header, message: format!("{} element has no 'vertex_indices' list", el.name) }),
             }
-        } else {
-            None
         };
+        let face_prop = if el.name == "face" && !seen_face { Some(index_list(el)?) } else { None };
+        let strip_prop = if el.name == "tristrips" && !seen_strips { Some(index_list(el)?) } else { None };
         if is_vertex {
             seen_vertex = true;
             positions.reserve_exact(n);
@@ -426,7 +458,9 @@ pub fn read_ply_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
             }
         } else if let Some(fk) = face_prop {
             seen_face = true;
-            faces = PolyList::with_capacity(n, 3);
+            if faces.is_empty() {
+                faces = PolyList::with_capacity(n, 3);
+            }
             for i in 0..n {
                 for (k, p) in el.props.iter().enumerate() {
                     match p {
@@ -443,9 +477,38 @@ pub fn read_ply_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
                                 }
                                 face.push(v as u32);
                             }
+                            if faces.len() as u64 >= limits.max_faces {
+                                return Err(limits.exceeded(LimitKind::Faces, "faces and tristrips give").into());
+                            }
                             faces.push(&face);
                         }
                         other => d.skip(other, "face", i)?,
+                    }
+                }
+            }
+        } else if let Some(sk) = strip_prop {
+            seen_strips = true;
+            for i in 0..n {
+                for (k, p) in el.props.iter().enumerate() {
+                    match p {
+                        Prop::List { count, item, .. } if k == sk => {
+                            let len = d.list_len(*count, *item, "tristrips", i)?;
+                            strip.clear();
+                            for _ in 0..len {
+                                let v = d.value(*item, "tristrips", i)?;
+                                if v == -1.0 {
+                                    strip_triangles(&strip, &mut faces, limits)?;
+                                    strip.clear();
+                                    continue;
+                                }
+                                if !(v >= 0.0 && v < nv as f64 && v.fract() == 0.0) {
+                                    return Err(MeshIoError::IndexOutOfRange { at: d.place("tristrips", i), index: v as i64, vertex_count: nv });
+                                }
+                                strip.push(v as u32);
+                            }
+                            strip_triangles(&strip, &mut faces, limits)?;
+                        }
+                        other => d.skip(other, "tristrips", i)?,
                     }
                 }
             }

@@ -10,9 +10,10 @@
 
 use crate::geometry::{Axis, ScanFrame};
 use crate::vec3::{dot, norm, sub};
+use super::limits::{strip_bom, Input, InputError, LimitError, LimitKind, ReadLimits};
 use super::npy::Matrix;
 use super::scan_file::MetaPatch;
-use super::{read_mesh_bytes, MeshFormat, MeshIoError};
+use super::{read_mesh_bytes_with, MeshFormat, MeshIoError};
 use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
 
@@ -71,7 +72,7 @@ pub enum PointCloudError {
     #[error("{name} must be a positive finite number, got {value}")]
     NonPositive { name: &'static str, value: f64 },
     /// The grid would be too large.
-    #[error("binning gives {rows}×{cols} samples, more than the limit of {max} (choose larger steps)")]
+    #[error("binning gives {rows}×{cols} samples, more than the limit of {max} (choose larger steps or raise --max-samples)")]
     TooManyBins { rows: usize, cols: usize, max: usize },
     /// All points lie on the axis or at one height.
     #[error("the points span no height or no radius about the axis, nothing to bin")]
@@ -79,6 +80,9 @@ pub enum PointCloudError {
     /// The axis fit has too little data.
     #[error("axis fit needs at least {needed} slices with 3 or more points off the axis, found {found}")]
     AxisFit { needed: usize, found: usize },
+    /// More points (or bytes) than a [`ReadLimits`] limit.
+    #[error(transparent)]
+    Limit(#[from] LimitError),
 }
 
 impl PointCloudError {
@@ -107,29 +111,64 @@ pub enum CloudFormat {
     Pcd,
 }
 
-/// Parses a point cloud of a known format.
+/// Parses a point cloud of a known format with the default limits.
 pub fn read_cloud_bytes(bytes: &[u8], format: CloudFormat) -> Result<PointCloud, PointCloudError> {
+    read_cloud_bytes_with(bytes, format, &ReadLimits::default())
+}
+
+/// Parses a point cloud of a known format; the point count is checked against
+/// `limits.max_vertices` (before allocating where the header declares it). A leading UTF-8
+/// byte order mark is skipped.
+pub fn read_cloud_bytes_with(bytes: &[u8], format: CloudFormat, limits: &ReadLimits) -> Result<PointCloud, PointCloudError> {
     match format {
         CloudFormat::Ply => {
-            let m = read_mesh_bytes(bytes, MeshFormat::Ply).map_err(PointCloudError::Ply)?;
+            let m = read_mesh_bytes_with(bytes, MeshFormat::Ply, limits).map_err(PointCloudError::Ply)?;
             let keep: Vec<usize> = (0..m.positions.len()).filter(|&k| m.positions[k].iter().all(|v| v.is_finite())).collect();
             if keep.is_empty() {
                 return Err(PointCloudError::NoPoints);
             }
             Ok(PointCloud { points: keep.iter().map(|&k| m.positions[k]).collect(), colors: m.colors.map(|c| keep.iter().map(|&k| c[k]).collect()) })
         }
-        CloudFormat::Xyz => parse_xyz(bytes),
-        CloudFormat::Pcd => super::pcd::read_pcd_bytes(bytes),
+        CloudFormat::Xyz => parse_xyz(strip_bom(bytes), limits),
+        CloudFormat::Pcd => super::pcd::read_pcd_bytes(strip_bom(bytes), limits),
     }
 }
 
-/// Reads a point-cloud file.
+/// Reads a point-cloud file with the default limits.
 pub fn read_cloud(path: &Path, format: CloudFormat) -> Result<PointCloud, PointCloudError> {
-    let bytes = std::fs::read(path).map_err(|error| PointCloudError::Io { path: path.into(), error })?;
-    read_cloud_bytes(&bytes, format).map_err(|e| e.in_file(path))
+    read_cloud_with(path, format, &ReadLimits::default())
 }
 
-fn parse_xyz(bytes: &[u8]) -> Result<PointCloud, PointCloudError> {
+/// Reads a point-cloud file through the byte limit.
+pub fn read_cloud_with(path: &Path, format: CloudFormat, limits: &ReadLimits) -> Result<PointCloud, PointCloudError> {
+    read_cloud_input(Input::open(path, limits), path, format, limits)
+}
+
+/// [`read_cloud_with`] on an opened input.
+pub(crate) fn read_cloud_input(input: Result<Input, InputError>, path: &Path, format: CloudFormat, limits: &ReadLimits) -> Result<PointCloud, PointCloudError> {
+    let bytes = input
+        .and_then(|i| {
+            // Content that cannot be this format is refused from its first bytes.
+            let head = strip_bom(i.head());
+            let wrong = match format {
+                CloudFormat::Ply => !head.starts_with(b"ply"),
+                CloudFormat::Pcd => !super::pcd::sniff(head),
+                CloudFormat::Xyz => head.iter().any(|b| b.is_ascii_control() && !b.is_ascii_whitespace()),
+            };
+            if wrong {
+                Ok(i.head().to_vec())
+            } else {
+                i.read_all()
+            }
+        })
+        .map_err(|e| match e {
+        InputError::Io(error) => PointCloudError::Io { path: path.into(), error },
+        InputError::Limit(l) => PointCloudError::from(l).in_file(path),
+    })?;
+    read_cloud_bytes_with(&bytes, format, limits).map_err(|e| e.in_file(path))
+}
+
+fn parse_xyz(bytes: &[u8], limits: &ReadLimits) -> Result<PointCloud, PointCloudError> {
     let mut cloud = PointCloud::default();
     let mut width = None;
     let mut first = true;
@@ -170,6 +209,9 @@ fn parse_xyz(bytes: &[u8]) -> Result<PointCloud, PointCloudError> {
             }
         }
         if q.iter().all(|x| x.is_finite()) {
+            if cloud.points.len() as u64 >= limits.max_vertices {
+                return Err(limits.exceeded(LimitKind::Vertices, format!("line {ln}: point cloud has")).into());
+            }
             cloud.points.push(q);
         }
     }
@@ -192,13 +234,14 @@ pub struct BinOptions {
     /// Points per bin the derived steps aim for on average. Default 4: enough for a mean to
     /// average noise, small enough to keep the scan's detail.
     pub points_per_bin: f64,
-    /// Largest sample count accepted. Default 16 Mi (128 MiB of radii).
+    /// Largest sample count accepted. Default [`ReadLimits::max_samples`]'s default; the
+    /// importer sets it from its limits.
     pub max_samples: usize,
 }
 
 impl Default for BinOptions {
     fn default() -> Self {
-        BinOptions { axis: Axis::default(), theta_step_deg: None, z_step: None, points_per_bin: 4.0, max_samples: 1 << 24 }
+        BinOptions { axis: Axis::default(), theta_step_deg: None, z_step: None, points_per_bin: 4.0, max_samples: ReadLimits::default().max_samples as usize }
     }
 }
 

@@ -4,8 +4,11 @@
 //! placement (Cyberware header, binning) is the bottom layer, under the sidecar.
 
 use super::depth::DepthOptions;
-use super::import::{import, ImportError, ImportOptions, Imported, InputFormat};
-use super::{read_npy, read_npy_rgb, read_text_matrix, MatrixError};
+use super::import::{import_input, ImportError, ImportOptions, Imported, InputFormat};
+use super::limits::{Input, InputError, ReadLimits, BOM};
+use super::npy::{read_npy_input, read_npy_rgb_with};
+use super::text::read_text_input;
+use super::MatrixError;
 use crate::grid::Sampling;
 use crate::scan::{ClosureSpec, Scan, ScanError, ScanMeta};
 use serde::{Deserialize, Serialize};
@@ -106,14 +109,35 @@ pub fn sidecar_of(scan_path: &Path) -> Option<PathBuf> {
     (p != scan_path && p.is_file()).then_some(p)
 }
 
-/// Reads a metadata patch from a JSON file.
+/// Reads a metadata patch from a JSON file with the default limits.
 pub fn read_meta(path: &Path) -> Result<MetaPatch, ScanFileError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ScanFileError::SidecarIo { path: path.into(), source })?;
-    let mut patch: MetaPatch = serde_json::from_str(&text).map_err(|e| ScanFileError::Sidecar {
-        path: path.into(),
-        line: e.line(),
-        column: e.column(),
-        message: e.to_string().split(" at line ").next().unwrap_or_default().to_string(),
+    read_meta_with(path, &ReadLimits::default())
+}
+
+/// Reads a metadata patch from a JSON file (a leading UTF-8 byte order mark is skipped).
+/// The JSON is parsed as it streams in, through the byte limit, so a sidecar that is a FIFO
+/// or `/dev/zero` is refused at its first bad byte.
+pub fn read_meta_with(path: &Path, limits: &ReadLimits) -> Result<MetaPatch, ScanFileError> {
+    use std::io::BufRead;
+    let io = |source: std::io::Error| ScanFileError::SidecarIo { path: path.into(), source };
+    let input = Input::open(path, limits).map_err(|e| match e {
+        InputError::Io(source) => io(source),
+        InputError::Limit(l) => io(std::io::Error::other(l)),
+    })?;
+    let mut r = input.into_reader();
+    if r.fill_buf().map_err(io)?.starts_with(BOM) {
+        r.consume(BOM.len());
+    }
+    let mut patch: MetaPatch = serde_json::from_reader(r).map_err(|e| {
+        if e.is_io() {
+            return io(std::io::Error::other(e.to_string()));
+        }
+        ScanFileError::Sidecar {
+            path: path.into(),
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string().split(" at line ").next().unwrap_or_default().to_string(),
+        }
     })?;
     if let Some(rgb) = &patch.rgb {
         if rgb.is_relative() {
@@ -121,17 +145,6 @@ pub fn read_meta(path: &Path) -> Result<MetaPatch, ScanFileError> {
         }
     }
     Ok(patch)
-}
-
-/// The first bytes of a file, for format recognition (empty when unreadable: the reader
-/// then reports the error).
-fn head(path: &Path) -> Vec<u8> {
-    use std::io::Read;
-    let mut buf = Vec::new();
-    if let Ok(f) = std::fs::File::open(path) {
-        let _ = f.take(4096).read_to_end(&mut buf);
-    }
-    buf
 }
 
 /// Reads a scan: the matrix (NPY by content, else text), then metadata from the explicit
@@ -145,18 +158,22 @@ pub fn read_scan(path: &Path, meta: Option<&Path>, overrides: &MetaPatch) -> Res
 /// `theta_step_deg`/`z_step` (the sidecar's when the flags are absent), so those are not
 /// applied a second time. Also returns what the importer found (None for matrices).
 pub fn read_scan_with(path: &Path, meta: Option<&Path>, overrides: &MetaPatch, opts: &ImportOptions) -> Result<(Scan, Option<Imported>), ScanFileError> {
-    let format = opts.format.unwrap_or_else(|| InputFormat::detect(path, &head(path)));
+    let limits = &opts.limits;
     let mut patch = match meta.map(Path::to_path_buf).or_else(|| sidecar_of(path)) {
-        Some(p) => read_meta(&p)?,
+        Some(p) => read_meta_with(&p, limits)?,
         None => MetaPatch::default(),
     };
+    // One open: the head that tells the format is also the start of the data (a FIFO can be
+    // read only once).
+    let input = Input::open(path, limits).map_err(|e| MatrixError::from_input(e, path))?;
+    let format = opts.format.unwrap_or_else(|| InputFormat::detect(path, input.head()));
     if overrides.rgb.is_some() {
         patch.rgb = overrides.rgb.clone();
     }
     let mut overrides = overrides.clone();
     let (m, imported) = match format {
-        InputFormat::Npy => (read_npy(path)?, None),
-        InputFormat::Text => (read_text_matrix(path)?, None),
+        InputFormat::Npy => (read_npy_input(input, path, limits)?, None),
+        InputFormat::Text => (read_text_input(input, path, limits)?, None),
         _ => {
             let mut o = *opts;
             if format.is_cloud() {
@@ -165,7 +182,7 @@ pub fn read_scan_with(path: &Path, meta: Option<&Path>, overrides: &MetaPatch, o
             }
             let side_depth = (patch.depth_scale.is_some() || patch.depth_offset.is_some())
                 .then(|| DepthOptions { scale: patch.depth_scale.unwrap_or(1.0), offset: patch.depth_offset.unwrap_or(0.0) });
-            let imp = import(path, format, &o, side_depth)?;
+            let imp = import_input(input, path, format, &o, side_depth)?;
             (imp.matrix.clone(), Some(imp))
         }
     };
@@ -178,7 +195,7 @@ pub fn read_scan_with(path: &Path, meta: Option<&Path>, overrides: &MetaPatch, o
     let scan_err = |source| ScanFileError::Scan { path: path.into(), source };
     let mut scan = Scan::new(m.rows, m.cols, m.data, scan_meta).map_err(scan_err)?;
     if let Some(rgb) = &patch.rgb {
-        let (r, c, px) = read_npy_rgb(rgb)?;
+        let (r, c, px) = read_npy_rgb_with(rgb, limits)?;
         scan = scan.with_rgb(r, c, px).map_err(scan_err)?;
     } else if let Some(px) = imported.as_ref().and_then(|i| i.rgb.clone()) {
         scan = scan.with_rgb(m.rows, m.cols, px).map_err(scan_err)?;

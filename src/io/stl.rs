@@ -7,6 +7,7 @@
 //! carry no line numbers. Welding matches `stl_io`'s `as_indexed_triangles` (which does
 //! dedup by f32 bit pattern), so `-0.0` and `0.0` stay distinct vertices.
 
+use super::limits::{LimitKind, ReadLimits};
 use super::{lines, tokens, Encoding, MeshIoError, Place};
 use crate::mesh::{FaceTag, PolyList, PolyMesh};
 use std::collections::HashMap;
@@ -14,7 +15,19 @@ use std::io::Write;
 
 /// True when `bytes` has exactly the size a binary STL with its declared count must have.
 pub fn is_binary_size(bytes: &[u8]) -> bool {
-    bytes.len() >= 84 && 84 + 50 * declared_count(bytes) == bytes.len() as u64
+    is_binary_size_of(bytes, bytes.len() as u64)
+}
+
+/// True when a file of `total` bytes that starts with `head` has exactly the size its
+/// declared triangle count needs.
+pub fn is_binary_size_of(head: &[u8], total: u64) -> bool {
+    head.len() >= 84 && binary_len(head) == total
+}
+
+/// The size `84 + 50·n` a binary STL whose header declares `n` triangles must have
+/// (`head` holds at least 84 bytes).
+pub(crate) fn binary_len(head: &[u8]) -> u64 {
+    84 + 50 * declared_count(head)
 }
 
 fn declared_count(bytes: &[u8]) -> u64 {
@@ -112,7 +125,10 @@ impl Welder {
     fn new(tris: usize) -> Self {
         Welder { map: HashMap::with_capacity(tris / 2 + 3), positions: Vec::with_capacity(tris / 2 + 3), faces: PolyList::with_capacity(tris, 3) }
     }
-    fn push(&mut self, tri: [[f32; 3]; 3]) {
+    fn push(&mut self, tri: [[f32; 3]; 3], limits: &ReadLimits) -> Result<(), MeshIoError> {
+        if self.faces.len() as u64 >= limits.max_faces {
+            return Err(limits.exceeded(LimitKind::Faces, "STL has").into());
+        }
         let mut idx = [0u32; 3];
         for (k, v) in tri.iter().enumerate() {
             let key = v.map(f32::to_bits);
@@ -122,7 +138,11 @@ impl Welder {
                 next
             });
         }
+        if self.positions.len() as u64 > limits.max_vertices {
+            return Err(limits.exceeded(LimitKind::Vertices, "STL has").into());
+        }
         self.faces.push(&idx);
+        Ok(())
     }
     fn finish(self) -> PolyMesh {
         let n = self.faces.len();
@@ -132,15 +152,15 @@ impl Welder {
 
 /// Reads binary or ASCII STL. Binary is chosen when the size matches 84 + 50·n (even if
 /// the header starts with "solid"), ASCII when the file starts with `solid` and is text.
-pub fn read_stl_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
+pub fn read_stl_bytes(bytes: &[u8], limits: &ReadLimits) -> Result<PolyMesh, MeshIoError> {
     if bytes.is_empty() {
         return Err(MeshIoError::Empty);
     }
     if is_binary_size(bytes) {
-        return Ok(read_binary(bytes));
+        return read_binary(bytes, limits);
     }
     if looks_ascii(bytes) {
-        return read_ascii(bytes);
+        return read_ascii(bytes, limits);
     }
     if bytes.len() < 84 {
         return Err(MeshIoError::Truncated { at: Place::Header });
@@ -150,7 +170,8 @@ pub fn read_stl_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
 }
 
 /// Binary data of a size already checked against the count.
-fn read_binary(bytes: &[u8]) -> PolyMesh {
+fn read_binary(bytes: &[u8], limits: &ReadLimits) -> Result<PolyMesh, MeshIoError> {
+    limits.check(LimitKind::Faces, || "binary STL header declares".into(), declared_count(bytes))?;
     let n = declared_count(bytes) as usize;
     let mut weld = Welder::new(n);
     let f = |o: usize| f32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
@@ -162,12 +183,12 @@ fn read_binary(bytes: &[u8]) -> PolyMesh {
                 *x = f(base + 12 * k + 4 * c);
             }
         }
-        weld.push(tri);
+        weld.push(tri, limits)?;
     }
-    weld.finish()
+    Ok(weld.finish())
 }
 
-fn read_ascii(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
+fn read_ascii(bytes: &[u8], limits: &ReadLimits) -> Result<PolyMesh, MeshIoError> {
     let last_line = bytes.iter().filter(|&&b| b == b'\n').count() + 1;
     let mut it = lines(bytes).map(|(n, l)| (n, tokens(l).collect::<Vec<_>>())).filter(|(_, t)| !t.is_empty());
     let is = |t: &[u8], w: &str| t.eq_ignore_ascii_case(w.as_bytes());
@@ -227,6 +248,6 @@ fn read_ascii(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
         }
         expect(&["endloop"])?;
         expect(&["endfacet"])?;
-        weld.push(tri);
+        weld.push(tri, limits)?;
     }
 }
