@@ -523,3 +523,103 @@ pub fn read_ply_bytes(bytes: &[u8], limits: &ReadLimits) -> Result<PolyMesh, Mes
     let nf = faces.len();
     Ok(PolyMesh { positions, colors: rgb.map(|_| colors), faces, tags: vec![FaceTag::Unknown; nf] })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solid::validity::{analyze, Condition};
+
+    /// The unit cube's corners: bottom 0..3 counter-clockwise from above, top 4..7 above them.
+    const CUBE: [[f64; 3]; 8] = [[0., 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.], [0., 0., 1.], [1., 0., 1.], [1., 1., 1.], [0., 1., 1.]];
+    /// The four walls, then (after a restart) the top and the bottom.
+    const STRIPS: [i32; 20] = [4, 0, 5, 1, 6, 2, 7, 3, 4, 0, -1, 4, 5, 7, 6, -1, 0, 3, 1, 2];
+
+    fn ascii(strips: &[&[i32]]) -> Vec<u8> {
+        let mut s = format!("ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\nproperty float z\nelement tristrips {}\nproperty list int int vertex_indices\nend_header\n", strips.len());
+        for p in CUBE {
+            s += &format!("{} {} {}\n", p[0], p[1], p[2]);
+        }
+        for st in strips {
+            s += &format!("{} {}\n", st.len(), st.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" "));
+        }
+        s.into_bytes()
+    }
+
+    fn binary(strips: &[&[i32]], big_endian: bool) -> Vec<u8> {
+        let fmt = if big_endian { "binary_big_endian" } else { "binary_little_endian" };
+        let mut b = format!("ply\nformat {fmt} 1.0\nelement vertex 8\nproperty double x\nproperty double y\nproperty double z\nelement tristrips {}\nproperty list int int vertex_indices\nend_header\n", strips.len()).into_bytes();
+        let put = |b: &mut Vec<u8>, x: &[u8]| if big_endian { b.extend(x.iter().rev()) } else { b.extend(x) };
+        for p in CUBE {
+            for x in p {
+                put(&mut b, &x.to_le_bytes());
+            }
+        }
+        for st in strips {
+            put(&mut b, &(st.len() as i32).to_le_bytes());
+            for i in st.iter() {
+                put(&mut b, &i.to_le_bytes());
+            }
+        }
+        b
+    }
+
+    fn assert_unit_cube(bytes: &[u8]) {
+        let m = read_ply_bytes(bytes, &ReadLimits::default()).unwrap();
+        assert_eq!(m.faces.len(), 12);
+        assert!(m.faces.iter().all(|f| f.len() == 3));
+        let r = analyze(&m);
+        assert_eq!(r.condition, Condition::Solid, "{r:?}");
+        assert!((r.volume - 1.0).abs() < 1e-12, "volume {} (inside-out if negative)", r.volume);
+    }
+
+    #[test]
+    fn tristrips_with_restarts_give_an_oriented_closed_cube() {
+        assert_unit_cube(&ascii(&[&STRIPS]));
+        assert_unit_cube(&binary(&[&STRIPS], false));
+        assert_unit_cube(&binary(&[&STRIPS], true));
+        // One strip per item and no restart, and the caps joined by zero-area turns (the
+        // repeated indices keep the alternation: 4 skipped triangles).
+        let walls: &[i32] = &STRIPS[..10];
+        let caps: &[i32] = &[4, 5, 7, 6, 6, 0, 0, 3, 1, 2];
+        assert_unit_cube(&ascii(&[walls, caps]));
+        assert_unit_cube(&binary(&[walls, caps], false));
+    }
+
+    #[test]
+    fn tetrahedron_as_one_strip_alternates_winding() {
+        let src = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement tristrips 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n0 0 -1\n6 0 1 2 3 0 1\n";
+        let m = read_ply_bytes(src.as_bytes(), &ReadLimits::default()).unwrap();
+        let tris: Vec<&[u32]> = m.faces.iter().collect();
+        assert_eq!(tris, vec![&[0, 1, 2][..], &[2, 1, 3], &[2, 3, 0], &[0, 3, 1]]);
+        let r = analyze(&m);
+        assert_eq!(r.condition, Condition::Solid);
+        assert!((r.volume - 1.0 / 6.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn tristrips_errors_and_limits() {
+        let bad = ascii(&[&[0, 1, 9]]);
+        let e = read_ply_bytes(&bad, &ReadLimits::default()).unwrap_err();
+        assert!(matches!(e, MeshIoError::IndexOutOfRange { index: 9, vertex_count: 8, .. }), "{e:?}");
+        let e = read_ply_bytes(&ascii(&[&[0, 1, -2]]), &ReadLimits::default()).unwrap_err();
+        assert!(matches!(e, MeshIoError::IndexOutOfRange { index: -2, .. }), "{e:?}");
+        let b = binary(&[&STRIPS[..12]], false);
+        let e = read_ply_bytes(&b[..b.len() - 4], &ReadLimits::default()).unwrap_err();
+        assert!(matches!(e, MeshIoError::Truncated { .. }), "{e:?}");
+        // Strips shorter than 3 give no triangles (not an error).
+        assert_eq!(read_ply_bytes(&ascii(&[&[0, 1], &[-1], &[]]), &ReadLimits::default()).unwrap().faces.len(), 0);
+        let few = ReadLimits { max_faces: 11, ..ReadLimits::default() };
+        let e = read_ply_bytes(&ascii(&[&STRIPS]), &few).unwrap_err();
+        assert_eq!(e.to_string(), "faces and tristrips give more than 11 faces, the limit (raise it with --max-faces)");
+        let e = read_ply_bytes(&ascii(&[&STRIPS]), &ReadLimits { max_vertices: 7, ..ReadLimits::default() }).unwrap_err();
+        assert_eq!(e.to_string(), "header declares 8 vertices, more than the limit of 7 (raise it with --max-vertices)");
+    }
+
+    #[test]
+    fn faces_and_strips_together_and_bom() {
+        let src = "\u{feff}ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nelement tristrips 1\nproperty list int int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n0 0 -1\n3 0 1 2\n4 2 1 3 0\n";
+        let m = crate::io::read_mesh_bytes(src.as_bytes(), crate::io::MeshFormat::Ply).unwrap();
+        assert_eq!(m.faces.len(), 3);
+        assert_eq!(crate::io::MeshFormat::sniff(src.as_bytes()), Some(crate::io::MeshFormat::Ply));
+    }
+}
