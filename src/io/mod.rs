@@ -345,6 +345,13 @@ pub fn read_mesh_with(path: &Path, limits: &ReadLimits) -> Result<PolyMesh, Mesh
     }
     let format = format.ok_or_else(|| wrap(MeshIoError::UnknownFormat))?;
     let head = input.head();
+    // Counts the header declares are checked before the rest of the file is read.
+    if format == MeshFormat::Ply {
+        if let Some((v, f)) = ply::declared_counts(strip_bom(head)) {
+            limits.check(LimitKind::Vertices, || "header declares".into(), v).map_err(|e| wrap(e.into()))?;
+            limits.check(LimitKind::Faces, || "header declares".into(), f).map_err(|e| wrap(e.into()))?;
+        }
+    }
     let bytes = if format == MeshFormat::Stl && input.size().is_none() && head.len() >= 84 && !stl::looks_ascii(strip_bom(head)) {
         // A binary STL stream: refuse a count above the limit, read no more than it needs.
         let n = stl::binary_len(head);

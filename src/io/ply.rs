@@ -365,6 +365,14 @@ fn colour_byte(v: f64, ty: Scalar) -> u8 {
     }
 }
 
+/// The vertex and face counts a PLY header declares, when the whole header is in `head`
+/// (so that a file can be refused before the rest of it is read).
+pub(crate) fn declared_counts(head: &[u8]) -> Option<(u64, u64)> {
+    let (_, elements, _) = parse_header(head).ok()?;
+    let count = |name: &str| elements.iter().find(|e| e.name == name).map_or(0, |e| e.count);
+    Some((count("vertex"), count("face")))
+}
+
 /// Reads PLY; needs a `vertex` element with `x y z`, optionally `red green blue` and a
 /// `face` element with a `vertex_indices` (or `vertex_index`) list.
 pub fn read_ply_bytes(bytes: &[u8], limits: &ReadLimits) -> Result<PolyMesh, MeshIoError> {
@@ -392,7 +400,7 @@ pub fn read_ply_bytes(bytes: &[u8], limits: &ReadLimits) -> Result<PolyMesh, Mes
     }
     let vertex = elements.iter().find(|e| e.name == "vertex").ok_or_else(|| MeshIoError::Syntax { at: Place::Header, message: "no 'vertex' element".into() })?;
     limits.check(LimitKind::Vertices, || "header declares".into(), vertex.count)?;
-    for el in elements.iter().filter(|e| e.name == "face") {
+    if let Some(el) = elements.iter().find(|e| e.name == "face") {
         limits.check(LimitKind::Faces, || "header declares".into(), el.count)?;
     }
     let nv = vertex.count as usize;

@@ -2,6 +2,7 @@
 
 mod errors;
 mod fuzz;
+mod limits;
 mod matrix;
 mod roundtrip;
 
