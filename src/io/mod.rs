@@ -337,8 +337,9 @@ pub fn read_mesh_with(path: &Path, limits: &ReadLimits) -> Result<PolyMesh, Mesh
         return Err(wrap(MeshIoError::Empty));
     }
     let mut format = MeshFormat::sniff_prefix(head, input.size()).or_else(|| MeshFormat::from_extension(path));
-    if format.is_none() && input.size().is_none() && head.len() >= 84 && stl::binary_len(head) > head.len() as u64 {
-        // A stream that may still be a binary STL: its length decides.
+    if format.is_none() && input.size().is_none() && head.len() >= 84 && stl::binary_len(head) > head.len() as u64 && (stl::binary_len(head) - 84) / 50 <= limits.max_faces {
+        // A stream that may still be a binary STL (of a count within the limit): its length
+        // decides.
         input.fill(stl::binary_len(head).saturating_add(1)).map_err(fail)?;
         let total = input.head().len() as u64;
         format = MeshFormat::sniff_prefix(input.head(), Some(total));
@@ -352,13 +353,25 @@ pub fn read_mesh_with(path: &Path, limits: &ReadLimits) -> Result<PolyMesh, Mesh
             limits.check(LimitKind::Faces, || "header declares".into(), f).map_err(|e| wrap(e.into()))?;
         }
     }
-    let bytes = if format == MeshFormat::Stl && input.size().is_none() && head.len() >= 84 && !stl::looks_ascii(strip_bom(head)) {
-        // A binary STL stream: refuse a count above the limit, read no more than it needs.
-        let n = stl::binary_len(head);
-        limits.check(LimitKind::Faces, || "binary STL header declares".into(), (n - 84) / 50).map_err(|e| wrap(e.into()))?;
-        input.read_at_most(n.saturating_add(1))
-    } else {
-        input.read_all()
+    let binary_stl = format == MeshFormat::Stl && head.len() >= 84 && !stl::looks_ascii(strip_bom(head));
+    let faces_ok = |n: u64| limits.check(LimitKind::Faces, || "binary STL header declares".into(), (n - 84) / 50).map_err(|e| wrap(e.into()));
+    let bytes = match input.size() {
+        Some(size) if binary_stl && stl::is_binary_size_of(head, size) => {
+            faces_ok(size)?;
+            input.read_all()
+        }
+        None if binary_stl => {
+            // A binary STL stream: read one byte past the declared size at most.
+            let n = stl::binary_len(head);
+            faces_ok(n)?;
+            let bytes = input.read_at_most(n.saturating_add(1)).map_err(fail)?;
+            if bytes.len() as u64 > n {
+                let message = format!("declares {} triangles, which needs {n} bytes, but the stream goes on past that", (n - 84) / 50);
+                return Err(wrap(MeshIoError::Syntax { at: Place::Header, message }));
+            }
+            Ok(bytes)
+        }
+        _ => input.read_all(),
     };
     let bytes = bytes.map_err(fail)?;
     read_mesh_bytes_with(&bytes, format, limits).map_err(wrap)
