@@ -308,6 +308,19 @@ fn huge_and_endless_text_is_cut_off() {
     Case::new("fifo-endless-obj", &d, &["check", "endless.obj", "--max-bytes", "64M"], 2)
         .says(&["endless.obj: input has more than 67108864 bytes, the limit (raise it with --max-bytes)"])
         .check();
+    // An NPY stream whose header declares more than the limit is refused before its data.
+    fifo(&d, "wide.npy", npy("<f8", "(2048, 4096)", &[]), vec![0; 1 << 16]);
+    Case::new("fifo-npy-over-max-samples", &d, &["reconstruct", "wide.npy", "-o", "out.stl"], 1)
+        .says(&["wide.npy: header: shape (2048, 4096) has 8388608 samples, more than the limit of 4194304 (raise it with --max-samples)"])
+        .leaves_none(&["out.stl"])
+        .check();
+    let mut v2 = b"\x93NUMPY\x02\x00".to_vec();
+    v2.extend(u32::MAX.to_le_bytes());
+    fifo(&d, "long-header.npy", v2, vec![b' '; 1 << 16]);
+    Case::new("fifo-npy-4gb-header", &d, &["reconstruct", "long-header.npy", "-o", "out.stl"], 1)
+        .says(&["long-header.npy header: header length 4294967295 is more than 65535 bytes"])
+        .leaves_none(&["out.stl"])
+        .check();
     // A binary STL stream is read no further than its declared size.
     let mut stl = vec![b' '; 80];
     stl.extend(1u32.to_le_bytes());

@@ -264,6 +264,11 @@ struct Npy<'a> {
     data: &'a [u8],
 }
 
+/// Longest header accepted: the most a version 1.0 header can hold (its length is a `u16`).
+/// Versions 2 and 3 allow 4 GiB for structured dtypes with many fields, which no scan needs;
+/// numpy itself refuses headers over 10000 bytes by default.
+const MAX_HEADER_BYTES: usize = u16::MAX as usize;
+
 fn parse_npy(bytes: &[u8]) -> Result<Npy<'_>, MatrixError> {
     if bytes.len() < 8 || &bytes[..6] != b"\x93NUMPY" {
         return Err(MatrixError::BadMagic);
@@ -275,6 +280,9 @@ fn parse_npy(bytes: &[u8]) -> Result<Npy<'_>, MatrixError> {
         1..=3 => return Err(MatrixError::Truncated { expected: 12, present: bytes.len() as u64 }),
         _ => return Err(MatrixError::UnsupportedVersion { major, minor }),
     };
+    if hlen > MAX_HEADER_BYTES {
+        return Err(bad(format!("header length {hlen} is more than {MAX_HEADER_BYTES} bytes (a scan's header needs about a hundred)")));
+    }
     if hlen > bytes.len() - start {
         return Err(bad(format!("header length {hlen} runs past the end of the {}-byte file", bytes.len())));
     }
@@ -344,7 +352,7 @@ fn read_npy_file(mut input: Input, path: &Path, limits: &ReadLimits, channels: u
         let b = input.head();
         match (b.get(..6), b.get(6)) {
             (Some(b"\x93NUMPY"), Some(1)) if b.len() >= 10 => Some(10 + u16::from_le_bytes([b[8], b[9]]) as u64),
-            (Some(b"\x93NUMPY"), Some(2 | 3)) if b.len() >= 12 => Some(12 + u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as u64),
+            (Some(b"\x93NUMPY"), Some(2 | 3)) if b.len() >= 12 => Some(12 + (u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as u64).min(MAX_HEADER_BYTES as u64 + 1)),
             _ => None,
         }
     };

@@ -107,6 +107,12 @@ fn npy_shapes_above_the_sample_limit_are_refused() {
     // A lying header stays a truncation, whatever the limit.
     let e = read_npy_bytes_with(&npy("(2000, 3000)", "<f8", &data), &l).unwrap_err();
     assert!(matches!(e, MatrixError::Truncated { .. }), "{e:?}");
+    // A version 2 header may claim 4 GiB of header: refused from the length word.
+    let mut v2 = b"\x93NUMPY\x02\x00".to_vec();
+    v2.extend(u32::MAX.to_le_bytes());
+    v2.extend(b"{'descr': '<f8'");
+    let e = read_npy_bytes_with(&v2, &ReadLimits::default()).unwrap_err();
+    assert_eq!(e.to_string(), "header: header length 4294967295 is more than 65535 bytes (a scan's header needs about a hundred)");
     // Colour images count pixels, not bytes.
     let rgb = vec![0u8; 20 * 30 * 3];
     assert!(read_npy_rgb_bytes_with(&npy("(20, 30, 3)", "|u1", &rgb), &lim(|l| l.max_samples = 600)).is_ok());
