@@ -5,7 +5,7 @@
 
 use super::depth::DepthOptions;
 use super::import::{import_input, ImportError, ImportOptions, Imported, InputFormat};
-use super::limits::{Input, InputError, ReadLimits, BOM};
+use super::limits::{strip_bom, Input, InputError, ReadLimits};
 use super::npy::{read_npy_input, read_npy_rgb_with};
 use super::text::read_text_input;
 use super::MatrixError;
@@ -114,30 +114,26 @@ pub fn read_meta(path: &Path) -> Result<MetaPatch, ScanFileError> {
     read_meta_with(path, &ReadLimits::default())
 }
 
-/// Reads a metadata patch from a JSON file (a leading UTF-8 byte order mark is skipped).
-/// The JSON is parsed as it streams in, through the byte limit, so a sidecar that is a FIFO
-/// or `/dev/zero` is refused at its first bad byte.
+/// Reads a metadata patch from a JSON file (a leading UTF-8 byte order mark is skipped),
+/// through the byte limit.
 pub fn read_meta_with(path: &Path, limits: &ReadLimits) -> Result<MetaPatch, ScanFileError> {
-    use std::io::BufRead;
     let io = |source: std::io::Error| ScanFileError::SidecarIo { path: path.into(), source };
-    let input = Input::open(path, limits).map_err(|e| match e {
+    let fail = |e: InputError| match e {
         InputError::Io(source) => io(source),
         InputError::Limit(l) => io(std::io::Error::other(l)),
-    })?;
-    let mut r = input.into_reader();
-    if r.fill_buf().map_err(io)?.starts_with(BOM) {
-        r.consume(BOM.len());
-    }
-    let mut patch: MetaPatch = serde_json::from_reader(r).map_err(|e| {
-        if e.is_io() {
-            return io(std::io::Error::other(e.to_string()));
-        }
-        ScanFileError::Sidecar {
-            path: path.into(),
-            line: e.line(),
-            column: e.column(),
-            message: e.to_string().split(" at line ").next().unwrap_or_default().to_string(),
-        }
+    };
+    let input = Input::open(path, limits).map_err(fail)?;
+    // JSON metadata starts with `{`: other first bytes (`/dev/zero`, a binary file) are
+    // refused from the head alone, the rest is read through the byte limit.
+    let head = strip_bom(input.head());
+    let json_like = head.iter().find(|b| !b.is_ascii_whitespace()).is_none_or(|&b| b == b'{');
+    let bytes = if json_like { input.read_all().map_err(fail)? } else { input.head().to_vec() };
+    let text = std::str::from_utf8(strip_bom(&bytes)).map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
+    let mut patch: MetaPatch = serde_json::from_str(text).map_err(|e| ScanFileError::Sidecar {
+        path: path.into(),
+        line: e.line(),
+        column: e.column(),
+        message: e.to_string().split(" at line ").next().unwrap_or_default().to_string(),
     })?;
     if let Some(rgb) = &patch.rgb {
         if rgb.is_relative() {
