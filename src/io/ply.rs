@@ -4,8 +4,17 @@
 //! The reader follows the header exactly: any scalar types in any order, unknown
 //! elements and properties (lists included) are skipped item by item. Counts are checked
 //! against the bytes that remain before anything is allocated, so a hostile header
-//! cannot make us reserve gigabytes.
+//! cannot make us reserve gigabytes; the vertex and face counts are checked against
+//! [`ReadLimits`] as well.
+//!
+//! Faces come from a `face` element (polygons) and from a `tristrips` element (the form of
+//! several classic test meshes, e.g. the Igea head): each item is a list of vertex indices
+//! where `-1` restarts the strip; triangle `k` of a strip is `(s[k], s[k+1], s[k+2])` for
+//! even `k` and `(s[k+1], s[k], s[k+2])` for odd `k`, so every triangle keeps the strip's
+//! orientation. Triangles with a repeated index (the zero-area joints strips use to turn)
+//! are dropped; they still count for the alternation.
 
+use super::limits::{LimitKind, ReadLimits};
 use super::{unit_to_u8, Encoding, MeshIoError, Place};
 use crate::mesh::{FaceTag, PolyList, PolyMesh};
 use std::io::Write;
@@ -331,6 +340,23 @@ impl Data<'_> {
     }
 }
 
+/// Appends the triangles of one strip (no `-1` inside): triangle `k` is `(s[k], s[k+1],
+/// s[k+2])`, its two first corners swapped for odd `k`; triangles with a repeated corner
+/// are skipped.
+fn strip_triangles(s: &[u32], faces: &mut PolyList, limits: &ReadLimits) -> Result<(), MeshIoError> {
+    for (k, w) in s.windows(3).enumerate() {
+        let t = if k % 2 == 0 { [w[0], w[1], w[2]] } else { [w[1], w[0], w[2]] };
+        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+            continue;
+        }
+        if faces.len() as u64 >= limits.max_faces {
+            return Err(limits.exceeded(LimitKind::Faces, "faces and tristrips give").into());
+        }
+        faces.push(&t);
+    }
+    Ok(())
+}
+
 fn colour_byte(v: f64, ty: Scalar) -> u8 {
     if ty.is_float() {
         unit_to_u8(v)
@@ -339,9 +365,17 @@ fn colour_byte(v: f64, ty: Scalar) -> u8 {
     }
 }
 
+/// The vertex and face counts a PLY header declares, when the whole header is in `head`
+/// (so that a file can be refused before the rest of it is read).
+pub(crate) fn declared_counts(head: &[u8]) -> Option<(u64, u64)> {
+    let (_, elements, _) = parse_header(head).ok()?;
+    let count = |name: &str| elements.iter().find(|e| e.name == name).map_or(0, |e| e.count);
+    Some((count("vertex"), count("face")))
+}
+
 /// Reads PLY; needs a `vertex` element with `x y z`, optionally `red green blue` and a
 /// `face` element with a `vertex_indices` (or `vertex_index`) list.
-pub fn read_ply_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
+pub fn read_ply_bytes(bytes: &[u8], limits: &ReadLimits) -> Result<PolyMesh, MeshIoError> {
     if bytes.is_empty() {
         return Err(MeshIoError::Empty);
     }
@@ -365,6 +399,10 @@ pub fn read_ply_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
         }
     }
     let vertex = elements.iter().find(|e| e.name == "vertex").ok_or_else(|| MeshIoError::Syntax { at: Place::Header, message: "no 'vertex' element".into() })?;
+    limits.check(LimitKind::Vertices, || "header declares".into(), vertex.count)?;
+    if let Some(el) = elements.iter().find(|e| e.name == "face") {
+        limits.check(LimitKind::Faces, || "header declares".into(), el.count)?;
+    }
     let nv = vertex.count as usize;
     super::check_vertex_count(nv, || Place::Header)?;
     let find = |names: &[&str]| -> Option<(usize, Scalar)> {
@@ -389,22 +427,24 @@ pub fn read_ply_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
     let mut face: Vec<u32> = Vec::new();
     let mut seen_vertex = false;
     let mut seen_face = false;
+    let mut seen_strips = false;
+    let mut strip: Vec<u32> = Vec::new();
     for el in &elements {
         let n = el.count as usize;
         if el.props.is_empty() {
             continue;
         }
         let is_vertex = el.name == "vertex" && !seen_vertex;
-        let face_prop = if el.name == "face" && !seen_face {
+        let index_list = |el: &Element| -> Result<usize, MeshIoError> {
             let k = el.props.iter().position(|p| matches!(p.name(), "vertex_indices" | "vertex_index"));
             match k.map(|k| (k, &el.props[k])) {
-                Some((k, Prop::List { .. })) => Some(k),
-                Some(_) => return Err(MeshIoError::Syntax { at: Place::Header, message: "face property 'vertex_indices' is not a list".into() }),
-                None => return Err(MeshIoError::Syntax { at: Place::Header, message: "face element has no 'vertex_indices' list".into() }),
+                Some((k, Prop::List { .. })) => Ok(k),
+                Some(_) => Err(MeshIoError::Syntax { at: Place::Header, message: format!("{} property 'vertex_indices' is not a list", el.name) }),
+                None => Err(MeshIoError::Syntax { at: Place::Header, message: format!("{} element has no 'vertex_indices' list", el.name) }),
             }
-        } else {
-            None
         };
+        let face_prop = if el.name == "face" && !seen_face { Some(index_list(el)?) } else { None };
+        let strip_prop = if el.name == "tristrips" && !seen_strips { Some(index_list(el)?) } else { None };
         if is_vertex {
             seen_vertex = true;
             positions.reserve_exact(n);
@@ -426,7 +466,9 @@ pub fn read_ply_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
             }
         } else if let Some(fk) = face_prop {
             seen_face = true;
-            faces = PolyList::with_capacity(n, 3);
+            if faces.is_empty() {
+                faces = PolyList::with_capacity(n, 3);
+            }
             for i in 0..n {
                 for (k, p) in el.props.iter().enumerate() {
                     match p {
@@ -443,9 +485,38 @@ pub fn read_ply_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
                                 }
                                 face.push(v as u32);
                             }
+                            if faces.len() as u64 >= limits.max_faces {
+                                return Err(limits.exceeded(LimitKind::Faces, "faces and tristrips give").into());
+                            }
                             faces.push(&face);
                         }
                         other => d.skip(other, "face", i)?,
+                    }
+                }
+            }
+        } else if let Some(sk) = strip_prop {
+            seen_strips = true;
+            for i in 0..n {
+                for (k, p) in el.props.iter().enumerate() {
+                    match p {
+                        Prop::List { count, item, .. } if k == sk => {
+                            let len = d.list_len(*count, *item, "tristrips", i)?;
+                            strip.clear();
+                            for _ in 0..len {
+                                let v = d.value(*item, "tristrips", i)?;
+                                if v == -1.0 {
+                                    strip_triangles(&strip, &mut faces, limits)?;
+                                    strip.clear();
+                                    continue;
+                                }
+                                if !(v >= 0.0 && v < nv as f64 && v.fract() == 0.0) {
+                                    return Err(MeshIoError::IndexOutOfRange { at: d.place("tristrips", i), index: v as i64, vertex_count: nv });
+                                }
+                                strip.push(v as u32);
+                            }
+                            strip_triangles(&strip, &mut faces, limits)?;
+                        }
+                        other => d.skip(other, "tristrips", i)?,
                     }
                 }
             }
@@ -459,4 +530,104 @@ pub fn read_ply_bytes(bytes: &[u8]) -> Result<PolyMesh, MeshIoError> {
     }
     let nf = faces.len();
     Ok(PolyMesh { positions, colors: rgb.map(|_| colors), faces, tags: vec![FaceTag::Unknown; nf] })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solid::validity::{analyze, Condition};
+
+    /// The unit cube's corners: bottom 0..3 counter-clockwise from above, top 4..7 above them.
+    const CUBE: [[f64; 3]; 8] = [[0., 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.], [0., 0., 1.], [1., 0., 1.], [1., 1., 1.], [0., 1., 1.]];
+    /// The four walls, then (after a restart) the top and the bottom.
+    const STRIPS: [i32; 20] = [4, 0, 5, 1, 6, 2, 7, 3, 4, 0, -1, 4, 5, 7, 6, -1, 0, 3, 1, 2];
+
+    fn ascii(strips: &[&[i32]]) -> Vec<u8> {
+        let mut s = format!("ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\nproperty float z\nelement tristrips {}\nproperty list int int vertex_indices\nend_header\n", strips.len());
+        for p in CUBE {
+            s += &format!("{} {} {}\n", p[0], p[1], p[2]);
+        }
+        for st in strips {
+            s += &format!("{} {}\n", st.len(), st.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" "));
+        }
+        s.into_bytes()
+    }
+
+    fn binary(strips: &[&[i32]], big_endian: bool) -> Vec<u8> {
+        let fmt = if big_endian { "binary_big_endian" } else { "binary_little_endian" };
+        let mut b = format!("ply\nformat {fmt} 1.0\nelement vertex 8\nproperty double x\nproperty double y\nproperty double z\nelement tristrips {}\nproperty list int int vertex_indices\nend_header\n", strips.len()).into_bytes();
+        let put = |b: &mut Vec<u8>, x: &[u8]| if big_endian { b.extend(x.iter().rev()) } else { b.extend(x) };
+        for p in CUBE {
+            for x in p {
+                put(&mut b, &x.to_le_bytes());
+            }
+        }
+        for st in strips {
+            put(&mut b, &(st.len() as i32).to_le_bytes());
+            for i in st.iter() {
+                put(&mut b, &i.to_le_bytes());
+            }
+        }
+        b
+    }
+
+    fn assert_unit_cube(bytes: &[u8]) {
+        let m = read_ply_bytes(bytes, &ReadLimits::default()).unwrap();
+        assert_eq!(m.faces.len(), 12);
+        assert!(m.faces.iter().all(|f| f.len() == 3));
+        let r = analyze(&m);
+        assert_eq!(r.condition, Condition::Solid, "{r:?}");
+        assert!((r.volume - 1.0).abs() < 1e-12, "volume {} (inside-out if negative)", r.volume);
+    }
+
+    #[test]
+    fn tristrips_with_restarts_give_an_oriented_closed_cube() {
+        assert_unit_cube(&ascii(&[&STRIPS]));
+        assert_unit_cube(&binary(&[&STRIPS], false));
+        assert_unit_cube(&binary(&[&STRIPS], true));
+        // One strip per item and no restart, and the caps joined by zero-area turns (the
+        // repeated indices keep the alternation: 4 skipped triangles).
+        let walls: &[i32] = &STRIPS[..10];
+        let caps: &[i32] = &[4, 5, 7, 6, 6, 0, 0, 3, 1, 2];
+        assert_unit_cube(&ascii(&[walls, caps]));
+        assert_unit_cube(&binary(&[walls, caps], false));
+    }
+
+    #[test]
+    fn tetrahedron_as_one_strip_alternates_winding() {
+        let src = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement tristrips 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n0 0 -1\n6 0 1 2 3 0 1\n";
+        let m = read_ply_bytes(src.as_bytes(), &ReadLimits::default()).unwrap();
+        let tris: Vec<&[u32]> = m.faces.iter().collect();
+        assert_eq!(tris, vec![&[0, 1, 2][..], &[2, 1, 3], &[2, 3, 0], &[0, 3, 1]]);
+        let r = analyze(&m);
+        assert_eq!(r.condition, Condition::Solid);
+        assert!((r.volume - 1.0 / 6.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn tristrips_errors_and_limits() {
+        let bad = ascii(&[&[0, 1, 9]]);
+        let e = read_ply_bytes(&bad, &ReadLimits::default()).unwrap_err();
+        assert!(matches!(e, MeshIoError::IndexOutOfRange { index: 9, vertex_count: 8, .. }), "{e:?}");
+        let e = read_ply_bytes(&ascii(&[&[0, 1, -2]]), &ReadLimits::default()).unwrap_err();
+        assert!(matches!(e, MeshIoError::IndexOutOfRange { index: -2, .. }), "{e:?}");
+        let b = binary(&[&STRIPS[..12]], false);
+        let e = read_ply_bytes(&b[..b.len() - 4], &ReadLimits::default()).unwrap_err();
+        assert!(matches!(e, MeshIoError::Truncated { .. }), "{e:?}");
+        // Strips shorter than 3 give no triangles (not an error).
+        assert_eq!(read_ply_bytes(&ascii(&[&[0, 1], &[-1], &[]]), &ReadLimits::default()).unwrap().faces.len(), 0);
+        let few = ReadLimits { max_faces: 11, ..ReadLimits::default() };
+        let e = read_ply_bytes(&ascii(&[&STRIPS]), &few).unwrap_err();
+        assert_eq!(e.to_string(), "faces and tristrips give more than 11 faces, the limit (raise it with --max-faces)");
+        let e = read_ply_bytes(&ascii(&[&STRIPS]), &ReadLimits { max_vertices: 7, ..ReadLimits::default() }).unwrap_err();
+        assert_eq!(e.to_string(), "header declares 8 vertices, more than the limit of 7 (raise it with --max-vertices)");
+    }
+
+    #[test]
+    fn faces_and_strips_together_and_bom() {
+        let src = "\u{feff}ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nelement tristrips 1\nproperty list int int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n0 0 -1\n3 0 1 2\n4 2 1 3 0\n";
+        let m = crate::io::read_mesh_bytes(src.as_bytes(), crate::io::MeshFormat::Ply).unwrap();
+        assert_eq!(m.faces.len(), 3);
+        assert_eq!(crate::io::MeshFormat::sniff(src.as_bytes()), Some(crate::io::MeshFormat::Ply));
+    }
 }

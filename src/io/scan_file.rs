@@ -4,8 +4,11 @@
 //! placement (Cyberware header, binning) is the bottom layer, under the sidecar.
 
 use super::depth::DepthOptions;
-use super::import::{import, ImportError, ImportOptions, Imported, InputFormat};
-use super::{read_npy, read_npy_rgb, read_text_matrix, MatrixError};
+use super::import::{import_input, ImportError, ImportOptions, Imported, InputFormat};
+use super::limits::{strip_bom, Input, InputError, ReadLimits};
+use super::npy::{read_npy_input, read_npy_rgb_with};
+use super::text::read_text_input;
+use super::MatrixError;
 use crate::grid::{Closure, Sampling};
 use crate::scan::{ClosureSpec, Mode, Placement, Scan, ScanError, ScanMeta};
 use serde::{Deserialize, Serialize};
@@ -179,10 +182,27 @@ pub fn sidecar_of(scan_path: &Path) -> Option<PathBuf> {
     sidecar_path(scan_path).filter(|p| p.is_file())
 }
 
-/// Reads a metadata patch from a JSON file.
+/// Reads a metadata patch from a JSON file with the default limits.
 pub fn read_meta(path: &Path) -> Result<MetaPatch, ScanFileError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ScanFileError::SidecarIo { path: path.into(), source })?;
-    let mut patch: MetaPatch = serde_json::from_str(&text).map_err(|e| match not_metadata_kind(&text) {
+    read_meta_with(path, &ReadLimits::default())
+}
+
+/// Reads a metadata patch from a JSON file (a leading UTF-8 byte order mark is skipped),
+/// through the byte limit.
+pub fn read_meta_with(path: &Path, limits: &ReadLimits) -> Result<MetaPatch, ScanFileError> {
+    let io = |source: std::io::Error| ScanFileError::SidecarIo { path: path.into(), source };
+    let fail = |e: InputError| match e {
+        InputError::Io(source) => io(source),
+        InputError::Limit(l) => io(std::io::Error::other(l)),
+    };
+    let input = Input::open(path, limits).map_err(fail)?;
+    // JSON metadata starts with `{`: other first bytes (`/dev/zero`, a binary file) are
+    // refused from the head alone, the rest is read through the byte limit.
+    let head = strip_bom(input.head());
+    let json_like = head.iter().find(|b| !b.is_ascii_whitespace()).is_none_or(|&b| b == b'{');
+    let bytes = if json_like { input.read_all().map_err(fail)? } else { input.head().to_vec() };
+    let text = std::str::from_utf8(strip_bom(&bytes)).map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
+    let mut patch: MetaPatch = serde_json::from_str(text).map_err(|e| match not_metadata_kind(text) {
         Some(kind) => ScanFileError::NotMetadata { path: path.into(), kind },
         None => ScanFileError::Sidecar {
             path: path.into(),
@@ -199,17 +219,6 @@ pub fn read_meta(path: &Path) -> Result<MetaPatch, ScanFileError> {
     Ok(patch)
 }
 
-/// The first bytes of a file, for format recognition (empty when unreadable: the reader
-/// then reports the error).
-fn head(path: &Path) -> Vec<u8> {
-    use std::io::Read;
-    let mut buf = Vec::new();
-    if let Ok(f) = std::fs::File::open(path) {
-        let _ = f.take(4096).read_to_end(&mut buf);
-    }
-    buf
-}
-
 /// Reads a scan: the matrix (NPY by content, else text), then metadata from the explicit
 /// `meta` file or the sidecar, then `overrides` on top.
 pub fn read_scan(path: &Path, meta: Option<&Path>, overrides: &MetaPatch) -> Result<Scan, ScanFileError> {
@@ -221,18 +230,22 @@ pub fn read_scan(path: &Path, meta: Option<&Path>, overrides: &MetaPatch) -> Res
 /// `theta_step_deg`/`z_step` (the sidecar's when the flags are absent), so those are not
 /// applied a second time. Also returns what the importer found (None for matrices).
 pub fn read_scan_with(path: &Path, meta: Option<&Path>, overrides: &MetaPatch, opts: &ImportOptions) -> Result<(Scan, Option<Imported>), ScanFileError> {
-    let format = opts.format.unwrap_or_else(|| InputFormat::detect(path, &head(path)));
+    let limits = &opts.limits;
     let mut patch = match meta.map(Path::to_path_buf).or_else(|| sidecar_of(path)) {
-        Some(p) => read_meta(&p)?,
+        Some(p) => read_meta_with(&p, limits)?,
         None => MetaPatch::default(),
     };
+    // One open: the head that tells the format is also the start of the data (a FIFO can be
+    // read only once).
+    let input = Input::open(path, limits).map_err(|e| MatrixError::from_input(e, path))?;
+    let format = opts.format.unwrap_or_else(|| InputFormat::detect(path, input.head()));
     if overrides.rgb.is_some() {
         patch.rgb = overrides.rgb.clone();
     }
     let mut overrides = overrides.clone();
     let (m, imported) = match format {
-        InputFormat::Npy => (read_npy(path)?, None),
-        InputFormat::Text => (read_text_matrix(path)?, None),
+        InputFormat::Npy => (read_npy_input(input, path, limits)?, None),
+        InputFormat::Text => (read_text_input(input, path, limits)?, None),
         _ => {
             let mut o = *opts;
             if format.is_cloud() {
@@ -241,7 +254,7 @@ pub fn read_scan_with(path: &Path, meta: Option<&Path>, overrides: &MetaPatch, o
             }
             let side_depth = (patch.depth_scale.is_some() || patch.depth_offset.is_some())
                 .then(|| DepthOptions { scale: patch.depth_scale.unwrap_or(1.0), offset: patch.depth_offset.unwrap_or(0.0) });
-            let imp = import(path, format, &o, side_depth)?;
+            let imp = import_input(input, path, format, &o, side_depth)?;
             (imp.matrix.clone(), Some(imp))
         }
     };
@@ -254,7 +267,7 @@ pub fn read_scan_with(path: &Path, meta: Option<&Path>, overrides: &MetaPatch, o
     let scan_err = |source| ScanFileError::Scan { path: path.into(), source };
     let mut scan = Scan::new(m.rows, m.cols, m.data, scan_meta).map_err(scan_err)?;
     if let Some(rgb) = &patch.rgb {
-        let (r, c, px) = read_npy_rgb(rgb)?;
+        let (r, c, px) = read_npy_rgb_with(rgb, limits)?;
         scan = scan.with_rgb(r, c, px).map_err(scan_err)?;
     } else if let Some(px) = imported.as_ref().and_then(|i| i.rgb.clone()) {
         scan = scan.with_rgb(m.rows, m.cols, px).map_err(scan_err)?;
