@@ -13,7 +13,9 @@ NAME.elements-MODE-quad.ply and its report):
     along its first diagonal. The correction, sum over sheet quads of (other split - first
     split) / 2, is computed here from the nodes; then the two agree to 1e-9 (measured ~1e-15);
   * the elements conform: the exterior surface VTK extracts has no boundary and no
-    non-manifold edges (so neighbouring elements share whole faces);
+    non-manifold edges, it has exactly the faces the boundary of the (rows x cols, mode,
+    closure) solid has -- an inner face that two neighbours do not share (a crack, a hanging
+    node) shows up there as extra faces --, and no two nodes share a position;
   * meshio reads it with the same cells (the route into gmsh/FEM pre-processors).
 Prints one line per file and `check_elements: N passed, M failed`.
 """
@@ -113,6 +115,19 @@ def check(path):
     open_edges = fe.GetOutput().GetNumberOfCells()
     if open_edges:
         reasons.append("exterior surface has %d boundary/non-manifold edges" % open_edges)
+    surf.Update()
+    exterior = surf.GetOutput().GetNumberOfCells()
+    # Outer sheet faces (object: one per cell; scene: sheet and cut-off side), the top and bottom
+    # rows' faces, and on a sector the two side walls' faces.
+    sheets = 1 if mode == "object" else 2
+    want_ext = sheets * want + 2 * cell_cols + (0 if rep["closure"] == "full" else 2 * (rep["rows"] - 1))
+    if exterior != want_ext:
+        reasons.append("exterior surface has %d faces, the solid's boundary has %d (elements that "
+                       "do not share whole faces)" % (exterior, want_ext))
+    pts = np.asarray(m.points, dtype=np.float64)
+    dup = len(pts) - len(np.unique(pts, axis=0))
+    if dup:
+        reasons.append("%d nodes share their position with another node (unjoined elements)" % dup)
     mcells = sum(len(c.data) for c in m.cells)
     if mcells != n or len(m.points) != grid.GetNumberOfPoints():
         reasons.append("meshio reads %d cells / %d points, VTK %d / %d" % (mcells, len(m.points), n, grid.GetNumberOfPoints()))

@@ -25,7 +25,13 @@ from check_mesh import find_mesh_files, orphan_reports, rel_close  # noqa: E402
 VOL_TOL = 1e-2
 
 
-def freecad_check(verts, faces, report_volume=None):
+# The checks, by name: each catches a mesh that all the others pass (proved by --selftest,
+# which runs freecad_check with each one disabled on a mesh that only it rejects).
+CHECKS = ("facets", "isSolid", "nonmanifold", "orientation", "volume")
+
+
+def freecad_check(verts, faces, report_volume=None, disabled=()):
+    """Failure reasons from FreeCAD's mesh kernel; `disabled` names CHECKS to skip (self-test)."""
     import FreeCAD  # noqa: F401  (must come before Mesh)
     import Mesh
     tris = meshfile.fan_triangulate(faces)
@@ -35,17 +41,20 @@ def freecad_check(verts, faces, report_volume=None):
     m = Mesh.Mesh()
     m.addFacets(facets)
     reasons = []
-    if m.CountFacets != len(tris):
+    # FreeCAD drops degenerate facets (a repeated point) on the way in.
+    if "facets" not in disabled and m.CountFacets != len(tris):
         reasons.append("FreeCAD has %d facets, expected %d" % (m.CountFacets, len(tris)))
-    if not m.isSolid():
+    if "isSolid" not in disabled and not m.isSolid():
         reasons.append("FreeCAD: not solid")
-    if m.hasNonManifolds():
+    if "nonmanifold" not in disabled and m.hasNonManifolds():
         reasons.append("FreeCAD: non-manifolds")
-    if m.hasNonUniformOrientedFacets():
+    if "orientation" not in disabled and m.hasNonUniformOrientedFacets():
         reasons.append("FreeCAD: %d non-uniformly oriented facets"
                        % m.countNonUniformOrientedFacets())
     vol = m.Volume
-    if report_volume is not None:
+    if "volume" in disabled:
+        pass
+    elif report_volume is not None:
         if not (isinstance(report_volume, (int, float)) and report_volume > 0):
             reasons.append("report volume %r not positive" % (report_volume,))
         elif not rel_close(vol, report_volume, VOL_TOL):
@@ -54,6 +63,64 @@ def freecad_check(verts, faces, report_volume=None):
     elif not vol > 0:
         reasons.append("FreeCAD volume %.9g" % vol)
     return reasons
+
+
+def _cube(o=(0.0, 0.0, 0.0)):
+    v = [(o[0] + x, o[1] + y, o[2] + z) for x in (0, 1) for y in (0, 1) for z in (0, 1)]
+    f = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]]
+    return v, f
+
+
+def _merge(a, b):
+    verts = list(a[0])
+    idx = {p: i for i, p in enumerate(verts)}
+    faces = [list(f) for f in a[1]]
+    remap = []
+    for p in b[0]:
+        if p not in idx:
+            idx[p] = len(verts)
+            verts.append(p)
+        remap.append(idx[p])
+    return verts, faces + [[remap[i] for i in f] for f in b[1]]
+
+
+def selftest():
+    """Mutation test of freecad_check: a good cube passes; for each check, a mesh that only that
+    check rejects fails with every check on and passes with that one disabled. (Face 0 of the
+    unit cube at the origin lies in the plane x = 0, so removing or flipping it leaves FreeCAD's
+    volume, taken about the origin, at 1.)"""
+    v, f = _cube()
+    flipped = [list(x) for x in f]
+    flipped[0] = flipped[0][::-1]
+    only = {
+        "facets": ((v, f + [[0, 0, 1]]), 1.0),        # a degenerate facet FreeCAD drops
+        "isSolid": ((v, f[1:]), 1.0),                 # open: the x = 0 face missing
+        "nonmanifold": (_merge(_cube(), _cube((1.0, 1.0, 0.0))), 2.0),  # an edge with 4 faces
+        "orientation": ((v, flipped), 1.0),           # the x = 0 face flipped
+        "volume": ((v, f), 2.0),                      # a good cube, a wrong report
+    }
+    passed = failed = 0
+
+    def ok(cond, what):
+        nonlocal passed, failed
+        if cond:
+            passed += 1
+        else:
+            failed += 1
+            print("FAIL %s" % what)
+
+    r = freecad_check(v, f, 1.0)
+    ok(not r, "good cube must pass, got %s" % r)
+    ok(set(only) == set(CHECKS), "a fixture for every check")
+    for name in CHECKS:
+        (mv, mf), vol = only[name]
+        r = freecad_check(mv, mf, vol)
+        ok(bool(r), "%s fixture must fail with every check on" % name)
+        r = freecad_check(mv, mf, vol, disabled=(name,))
+        ok(not r, "%s fixture must pass without the %s check (only it catches this), got %s"
+           % (name, name, r))
+    print("check_freecad selftest: %d passed, %d failed" % (passed, failed))
+    return 0 if failed == 0 else 1
 
 
 def check_file(path):
@@ -80,8 +147,10 @@ def check_file(path):
 
 def main(argv):
     if len(argv) != 2:
-        print("usage: check_freecad.py DIR", file=sys.stderr)
+        print("usage: check_freecad.py DIR | --selftest", file=sys.stderr)
         return 2
+    if argv[1] == "--selftest":
+        return selftest()
     d = argv[1]
     try:
         import FreeCAD  # noqa: F401

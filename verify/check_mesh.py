@@ -1,7 +1,11 @@
 #!/usr/bin/env python3
-"""check_mesh.py DIR -- verify every mesh file in DIR against its FILE.report.json.
+"""check_mesh.py DIR -- verify every mesh file in DIR against its FILE.report.json and what it
+must be (FILE.expect.json, written by verify/run-matrix: mode, closure, kind).
 
-Three independent judges, each needed because the others miss traps:
+Per-output expectations, independent of the program's report: one connected component, Euler
+characteristic 2 (object mode, or a scene sector) or 0 with genus 1 (a full-turn scene: the
+shell between sheet and cut-off cylinder is a torus), no zero-area face, no pinched vertex, a
+positive volume. Then three independent judges, each needed because the others miss traps:
   * own checks on the polygon face list (edge use, orientation, repeated
     vertices, pinched vertices, positive signed volume, Euler, counts);
   * manifold3d (status NoError, volume);
@@ -26,6 +30,21 @@ MODES = ("object", "scene")
 VOL_TOL = {"stl": 1e-5, "obj": 1e-9, "ply": 1e-9, "off": 1e-9}
 # area: fan triangles for faces of <= 4 sides, vector area for larger (planar) polygons
 AREA_TOL = VOL_TOL  # same convention as the Rust report: exact up to storage precision
+
+
+# A face whose area is below ZERO_AREA_REL x (bounding-box diagonal)^2 has collapsed to a
+# segment or a point (repeated positions, collinear corners). Our smallest legitimate faces are
+# above 5e-8 of it (measured on the run-matrix outputs up to 30 MB: 9.0e-8, a quad of the
+# 512 x 1024 bunny scan), and float32 STL rounding moves areas by ~1e-7 relative: 1e-12 sits far
+# below both and far above the rounding noise of a truly degenerate face (~1e-16).
+ZERO_AREA_REL = 1e-12
+
+
+def expected_topology(expect):
+    """(euler, genus) a single closed shell of this mode and closure must have."""
+    if expect.get("mode") == "scene" and expect.get("closure") == "full":
+        return 0, 1
+    return 2, 0
 
 
 def rel_close(a, b, tol):
@@ -120,6 +139,57 @@ def topology(verts, faces):
         if pinched:
             reasons.append("%d pinched vertices (faces around them form >1 fan)" % pinched)
     return reasons, info
+
+
+def components(n, faces):
+    """Number of connected components of the faces (joined through shared vertices)."""
+    parent = list(range(n))
+
+    def find(x):
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    used = set()
+    for f in faces:
+        r = find(f[0])
+        used.update(f)
+        for v in f[1:]:
+            rv = find(v)
+            if rv != r:
+                parent[rv] = r
+    return len({find(v) for v in used})
+
+
+def zero_area_faces(verts, faces):
+    """Faces whose area (meshfile.area's convention) is below ZERO_AREA_REL x diagonal^2."""
+    if not verts:
+        return 0
+    lo = [min(p[k] for p in verts) for k in range(3)]
+    hi = [max(p[k] for p in verts) for k in range(3)]
+    diag2 = sum((h - l) ** 2 for h, l in zip(hi, lo))
+    tol = ZERO_AREA_REL * diag2
+    return sum(1 for f in faces
+               if (meshfile.fan_area(verts, f) if len(f) <= 4 else meshfile.polygon_area(verts, f))
+               <= tol)
+
+
+def expectation_check(verts, faces, info, expect):
+    """Failure reasons against what the output must be (its manifest), not the report."""
+    reasons = []
+    euler, genus = expected_topology(expect)
+    comps = components(len(verts), faces)
+    if comps != 1:
+        reasons.append("%d connected components, expected 1" % comps)
+    if info["euler"] is not None and info["euler"] != euler:
+        reasons.append("euler %d, expected %d for a %s %s (genus %d)"
+                       % (info["euler"], euler, expect.get("closure"), expect.get("mode"), genus))
+    z = zero_area_faces(verts, faces)
+    if z:
+        reasons.append("%d zero-area faces (area <= %g x bounding-box diagonal^2)"
+                       % (z, ZERO_AREA_REL))
+    return reasons
 
 
 # ------------------------------------------------------------------ external judges
@@ -218,7 +288,7 @@ def _norm(s):
     return str(s).strip().lower().replace("_", "-")
 
 
-def check_report(path, report, info, fmt, own_vol, own_area, ntris):
+def check_report(path, report, info, fmt, own_vol, own_area, ntris, expect=None):
     reasons = []
 
     def need(key):
@@ -263,6 +333,15 @@ def check_report(path, report, info, fmt, own_vol, own_area, ntris):
         ra = report["area"]
         if not isinstance(ra, (int, float)) or not rel_close(own_area, ra, AREA_TOL[fmt]):
             reasons.append("own area %.9g != report %r (tol %g)" % (own_area, ra, AREA_TOL[fmt]))
+    if expect is not None:
+        euler, genus = expected_topology(expect)
+        if "genus" in report and report["genus"] != genus:
+            reasons.append("report genus %r, expected %d" % (report["genus"], genus))
+        if "components" in report and report["components"] != 1:
+            reasons.append("report components %r, expected 1" % (report["components"],))
+        for key in ("mode", "kind", "closure"):
+            if key in report and key in expect and _norm(report[key]) != _norm(expect[key]):
+                reasons.append("report %s %r, manifest says %r" % (key, report[key], expect[key]))
     mode, kind = split_name(path)
     if mode is not None:
         if "mode" in report and _norm(report["mode"]) != mode:
@@ -272,11 +351,15 @@ def check_report(path, report, info, fmt, own_vol, own_area, ntris):
     return reasons
 
 
-def check_mesh_data(verts, faces, fmt="obj", report=None, path="mesh", external=True):
-    """All checks on parsed data. Returns a list of failure reasons (empty = PASS)."""
+def check_mesh_data(verts, faces, fmt="obj", report=None, path="mesh", external=True,
+                    expect=None):
+    """All checks on parsed data. Returns a list of failure reasons (empty = PASS).
+    expect: the output's manifest (mode, closure); None skips the per-output expectations."""
     reasons, info = topology(verts, faces)
     if any("out-of-range" in r or "no faces" in r for r in reasons):
         return reasons
+    if expect is not None:
+        reasons += expectation_check(verts, faces, info, expect)
     tris = meshfile.fan_triangulate(faces)
     own_vol = meshfile.signed_volume(verts, faces)
     own_area = meshfile.area(verts, faces)
@@ -301,7 +384,7 @@ def check_mesh_data(verts, faces, fmt="obj", report=None, path="mesh", external=
                 and not rel_close(tvol, report["volume"], tol):
             reasons.append("trimesh volume %.12g != report %.12g" % (tvol, report["volume"]))
     if report is not None:
-        reasons += check_report(path, report, info, fmt, own_vol, own_area, len(tris))
+        reasons += check_report(path, report, info, fmt, own_vol, own_area, len(tris), expect)
     return reasons
 
 
@@ -318,12 +401,23 @@ def check_file(path, external=True):
         return ["report is not valid JSON: %s" % e]
     if not isinstance(report, dict):
         return ["report is not a JSON object"]
+    try:
+        with open(path + ".expect.json") as fh:
+            expect = json.load(fh)
+    except FileNotFoundError:
+        return ["no manifest %s.expect.json (what the output must be: mode, closure)"
+                % os.path.basename(path)]
+    except ValueError as e:
+        return ["manifest is not valid JSON: %s" % e]
+    if not isinstance(expect, dict) or expect.get("mode") not in MODES \
+            or expect.get("closure") not in ("full", "sector"):
+        return ["manifest lacks mode (object/scene) or closure (full/sector): %r" % (expect,)]
     fmt = meshfile.mesh_kind(path)
     try:
         verts, faces = meshfile.read_mesh(path)
     except (meshfile.MeshFormatError, ValueError, IndexError, OSError) as e:
         return ["parse error: %s" % e]
-    return check_mesh_data(verts, faces, fmt, report, path, external)
+    return check_mesh_data(verts, faces, fmt, report, path, external, expect)
 
 
 def find_mesh_files(d):
@@ -349,6 +443,15 @@ def _job(path):
         return path, ["checker crashed: %s: %s" % (type(e).__name__, e)]
 
 
+def _guarded(job, path):
+    """job(path), with a crash (of the job itself, e.g. a broken custom checker) counted as a
+    failure of that file rather than ending the run without a summary."""
+    try:
+        return job(path)
+    except Exception as e:
+        return path, ["checker crashed: %s: %s" % (type(e).__name__, e)]
+
+
 def run_dir(d, label="check_mesh", job=_job):
     files = find_mesh_files(d) if os.path.isdir(d) else []
     results = {}
@@ -360,12 +463,13 @@ def run_dir(d, label="check_mesh", job=_job):
         by_size = sorted(files, key=lambda p: -os.path.getsize(p))
         if jobs > 1:
             from concurrent.futures import ProcessPoolExecutor
+            from functools import partial
             with ProcessPoolExecutor(max_workers=jobs) as ex:
-                for path, reasons in ex.map(job, by_size):
+                for path, reasons in ex.map(partial(_guarded, job), by_size):
                     results[path] = reasons
         else:
             for path in by_size:
-                results[path] = job(path)[1]
+                results[path] = _guarded(job, path)[1]
     passed = failed = 0
     if not files:
         print("FAIL %s: no mesh files (*.stl, *.obj, *.ply, *.off)" % d)

@@ -88,8 +88,40 @@ def star_cylinder(n=64, rows=5, quads=True):
     return verts, faces
 
 
-def fake_report(verts, faces, mode="object", kind="quad"):
+def zero_area_cube():
+    """Unit cube with the midpoint m of its edge 0-1 (the z edge at x = y = 0) inserted: face
+    [0, 4, 5, 1] becomes the pentagon [0, 4, 5, 1, m] (edge 1 -> 0 now runs 1 -> m -> 0), and the
+    triangle [1, 0, m], whose corners are collinear, closes the slit. Closed, oriented, manifold,
+    one component, Euler 2, volume 1: only the zero-area check rejects it."""
+    v, f = cube()
+    v = v + [(0.0, 0.0, 0.5)]  # m = 8
+    f = [list(x) for x in f]
+    f[2] = [0, 4, 5, 1, 8]
+    f.append([1, 0, 8])
+    return v, f
+
+
+def torus(n=8, m=6, big=3.0, small=1.0):
+    """A closed quad torus (genus 1, Euler 0), outward oriented: the shape of a full-turn
+    scene shell."""
+    verts = []
+    for i in range(n):
+        a = 2 * math.pi * i / n
+        for j in range(m):
+            b = 2 * math.pi * j / m
+            r = big + small * math.cos(b)
+            verts.append((r * math.cos(a), r * math.sin(a), small * math.sin(b)))
+    faces = []
+    for i in range(n):
+        for j in range(m):
+            p, q = i * m + j, ((i + 1) % n) * m + j
+            faces.append([p, q, q - j + (j + 1) % m, p - j + (j + 1) % m])
+    return verts, faces
+
+
+def fake_report(verts, faces, mode="object", kind="quad", closure="full"):
     rep, info = check_mesh.topology(verts, faces)
+    euler = info["euler"] if info["euler"] is not None else 2
     return {
         "rows": 0, "cols": 0, "vertices": len(verts), "faces": len(faces),
         "triangles": len(meshfile.fan_triangulate(faces)),
@@ -97,8 +129,8 @@ def fake_report(verts, faces, mode="object", kind="quad"):
         "volume": meshfile.signed_volume(verts, faces),
         "area": meshfile.area(verts, faces),
         "closed": True, "oriented": True, "manifold": True,
-        "euler": info["euler"], "genus": 0, "voids_filled": 0, "seconds": 0.0,
-        "mode": mode, "kind": kind, "closure": "test",
+        "euler": info["euler"], "genus": (2 - euler) // 2, "voids_filled": 0, "seconds": 0.0,
+        "mode": mode, "kind": kind, "closure": closure, "components": 1,
     }
 
 
@@ -117,9 +149,17 @@ WRITERS = {
 }
 
 
-def write_case(d, name, verts, faces, ext, report=None):
+def write_expect(path, mode="object", closure="full", kind="quad"):
+    """The manifest run-matrix writes beside each output (what it must be)."""
+    with open(path + ".expect.json", "w") as fh:
+        json.dump({"mode": mode, "kind": kind, "closure": closure, "cap": "fan",
+                   "format": path.rsplit(".", 1)[1], "scan": "selftest", "fixture": False}, fh)
+
+
+def write_case(d, name, verts, faces, ext, report=None, mode="object", closure="full"):
     path = os.path.join(d, "%s.%s" % (name, ext))
     WRITERS[ext](path, verts, faces)
+    write_expect(path, mode, closure)
     if report is None:
         if ext == "be.ply":  # float32 vertices: the report describes the stored mesh
             report = fake_report(*meshfile.read_ply(path))
@@ -130,6 +170,7 @@ def write_case(d, name, verts, faces, ext, report=None):
             report["volume"] = meshfile.signed_volume(verts, faces)  # double truth
         else:
             report = fake_report(verts, faces)
+        report["mode"], report["closure"] = mode, closure
     with open(path + ".report.json", "w") as fh:
         json.dump(report, fh)
     return path
@@ -193,10 +234,11 @@ def test_parsers(d):
            "smoke %s matches trimesh's reader" % os.path.basename(p))
 
 
-def expect(name, verts, faces, want_pass, must_mention=None, exts=("obj", "off", "stl")):
+def expect(name, verts, faces, want_pass, must_mention=None, exts=("obj", "off", "stl"),
+           mode="object", closure="full"):
     """Run check_mesh on the case in several formats and assert the verdict."""
     for ext in exts:
-        path = write_case(TMP, name, verts, faces, ext)
+        path = write_case(TMP, name, verts, faces, ext, mode=mode, closure=closure)
         reasons = check_mesh.check_file(path)
         if want_pass:
             ok(not reasons, "%s.%s should PASS, got: %s" % (name, ext, "; ".join(reasons)))
@@ -232,6 +274,7 @@ def test_manifold3d_fan_trap():
     # an STL whose non-convex cap is a vertex-0 fan (self-overlapping) must FAIL
     path = os.path.join(TMP, "star-v0fan.stl")
     meshfile.write_stl(path, v, f, center_fan=False)
+    write_expect(path)
     wv, wf = meshfile.read_stl(path)
     rep = fake_report(wv, wf)
     with open(path + ".report.json", "w") as fh:
@@ -248,7 +291,31 @@ def test_traps():
     expect("star", sv, sf, True, exts=tuple(WRITERS))
     sv, sf = star_cylinder(n=48, quads=False)
     expect("startri", sv, sf, True, exts=("obj", "ply", "stl"))
-    expect("two-tets-apart", *merge(tetra(), tetra((3, 0, 0))), True, exts=("obj",))
+    # Per-output expectations (the manifest): traps that every judge and the report accept.
+    expect("two-tets-apart", *merge(tetra(), tetra((3, 0, 0))), False, "components",
+           exts=("obj",))
+    expect("extra-shell", *merge(cube(), cube((3.0, 0.0, 0.0))), False, "components")
+    cv, cf = cube((-1.0, -1.0, -1.0), 3.0)
+    iv, if_ = cube()
+    cavity = merge((cv, cf), (iv, [g[::-1] for g in if_]))  # a sealed, inward-facing void
+    expect("sealed-cavity", *cavity, False, "components")
+    expect("sealed-cavity", *cavity, False, "euler 4, expected 2", exts=("obj",))
+    ok(not own_only(*cavity), "trap documented: the own edge/orientation/volume checks pass a "
+       "sealed cavity (only the manifest's expectations catch it)")
+    zv, zf = zero_area_cube()
+    ok(not own_only(zv, zf), "trap documented: the own checks pass a closed cube with a "
+       "zero-area triangle")
+    expect("zero-area", zv, zf, False, "zero-area")
+    tv_, tf_ = torus()
+    expect("torus-scene-full", tv_, tf_, True, exts=("obj", "off", "stl"), mode="scene",
+           closure="full")
+    expect("torus-object", tv_, tf_, False, "euler 0, expected 2", exts=("obj",))
+    expect("cube-scene-full", v, f, False, "euler 2, expected 0", exts=("obj",), mode="scene",
+           closure="full")
+    expect("cube-scene-sector", v, f, True, exts=("obj",), mode="scene", closure="sector")
+    path = write_case(TMP, "nomanifest", v, f, "obj")
+    os.remove(path + ".expect.json")
+    ok(any("manifest" in r for r in check_mesh.check_file(path)), "mesh without manifest must fail")
 
     inv = [g[::-1] for g in f]
     expect("inside-out", v, inv, False, "signed volume")
@@ -334,23 +401,176 @@ def test_freecad():
     r = subprocess.run([py, script, bad], capture_output=True, text=True)
     ok(r.returncode == 1 and "check_freecad: 0 passed, 4 failed" in r.stdout,
        "check_freecad bad dir: rc=%d %s %s" % (r.returncode, r.stdout, r.stderr[-2000:]))
+    # mutation test: each of its checks (isSolid included) is the only one to catch some mesh
+    r = subprocess.run([py, script, "--selftest"], capture_output=True, text=True)
+    ok(r.returncode == 0 and "check_freecad selftest: 12 passed, 0 failed" in r.stdout,
+       "check_freecad --selftest: rc=%d %s %s" % (r.returncode, r.stdout, r.stderr[-2000:]))
 
 
-def test_run_dir():
-    d = os.path.join(TMP, "empty-dir")
-    os.makedirs(d)
+def _crashing_job(path):
+    raise RuntimeError("checker bug")
+
+
+def _run_dir(d, **kw):
     import contextlib
     import io
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        res = check_mesh.run_dir(d)
-    ok(res is False and "0 passed, 1 failed" in buf.getvalue(), "empty dir must fail")
+        res = check_mesh.run_dir(d, **kw)
+    return res, buf.getvalue()
+
+
+def test_run_dir():
+    """run_dir's counting: known-good and known-bad meshes, serial and in a process pool; a
+    crashing checker and an orphan report count as failures, never as passes."""
+    d = os.path.join(TMP, "empty-dir")
+    os.makedirs(d)
+    res, out = _run_dir(d)
+    ok(res is False and "check_mesh: 0 passed, 1 failed" in out, "empty dir must fail")
+
+    d = os.path.join(TMP, "counting")
+    os.makedirs(d)
+    v, f = cube()
+    g = [list(x) for x in f]
+    g[0] = g[0][::-1]
+    write_case(d, "good", v, f, "obj")
+    write_case(d, "good", *star_cylinder(), "ply")
+    write_case(d, "flipped", v, g, "obj", fake_report(v, f))
+    write_case(d, "inside-out", v, [x[::-1] for x in f], "off")
+    write_case(d, "extra-shell", *merge(cube(), cube((3.0, 0.0, 0.0))), "stl")
+    write_case(d, "zero-area", *zero_area_cube(), "obj")
+    with open(os.path.join(d, "gone.obj.report.json"), "w") as fh:
+        json.dump(fake_report(v, f), fh)  # a report whose mesh is missing
+    old = os.environ.get("ORGMESH_VERIFY_JOBS")
+    try:
+        for jobs in ("1", "2"):
+            os.environ["ORGMESH_VERIFY_JOBS"] = jobs
+            res, out = _run_dir(d)
+            ok(res is False and out.rstrip().endswith("check_mesh: 2 passed, 5 failed"),
+               "run_dir counting (jobs %s): want 2 passed, 5 failed, got %r" % (jobs, out[-300:]))
+            for name in ("flipped.obj", "inside-out.off", "extra-shell.stl", "zero-area.obj",
+                         "gone.obj"):
+                ok("FAIL %s:" % name in out, "run_dir (jobs %s) must list FAIL %s" % (jobs, name))
+            for name in ("good.obj", "good.ply"):
+                ok("PASS %s" % name in out, "run_dir (jobs %s) must list PASS %s" % (jobs, name))
+            res, out = _run_dir(d, job=_crashing_job)
+            ok(res is False and "check_mesh: 0 passed, 7 failed" in out,
+               "a crashing checker must count every file as failed (jobs %s), got %r"
+               % (jobs, out[-200:]))
+    finally:
+        if old is None:
+            os.environ.pop("ORGMESH_VERIFY_JOBS", None)
+        else:
+            os.environ["ORGMESH_VERIFY_JOBS"] = old
+
+
+def wedge_ring(cols=6, rad=2.0, h=1.0):
+    """Object-mode volume elements of one row band on a full turn, in orgmesh's wedge order
+    (axis_i, p[i][j+1], p[i][j], axis_i+1, p[i+1][j+1], p[i+1][j]), and their exact volume."""
+    pts = [(rad * math.cos(2 * math.pi * j / cols), rad * math.sin(2 * math.pi * j / cols), z)
+           for z in (0.0, h) for j in range(cols)]
+    pts += [(0.0, 0.0, 0.0), (0.0, 0.0, h)]
+    o0, o1 = 2 * cols, 2 * cols + 1
+    cells = [[o0, (j + 1) % cols, j, o1, cols + (j + 1) % cols, cols + j] for j in range(cols)]
+    vol = cols * 0.5 * rad * rad * math.sin(2 * math.pi / cols) * h
+    return pts, cells, vol
+
+
+def test_elements():
+    """check_elements.py on a good wedge ring, an inverted wedge and a crack (one wedge on
+    copies of two shared nodes: count, volume and orientation all right, only conformity
+    catches it)."""
+    import meshio
+    import check_elements
+    d = os.path.join(TMP, "elements")
+    os.makedirs(d)
+
+    def case(name, pts, cells, vol):
+        path = os.path.join(d, "%s.elements-object.vtu" % name)
+        meshio.write(path, meshio.Mesh(pts, [("wedge", cells)]))
+        with open(os.path.join(d, "%s.elements-object-quad.ply.report.json" % name), "w") as fh:
+            json.dump({"rows": 2, "cols": 6, "closure": "full", "volume": vol,
+                       "sampling": "sequential"}, fh)
+        return check_elements.check(path)
+
+    pts, cells, vol = wedge_ring()
+    r = case("good", pts, cells, vol)
+    ok(not r, "check_elements: good wedge ring must pass, got %s" % r)
+    inv = [list(c) for c in cells]
+    c = inv[0]
+    inv[0] = [c[0], c[2], c[1], c[3], c[5], c[4]]
+    r = case("inverted", pts, inv, vol)
+    ok(any("non-positive VTK volume" in x for x in r),
+       "check_elements: an inverted wedge must fail on its volume, got %s" % r)
+    crack = [list(c) for c in cells]
+    a, b = crack[0][1], crack[0][4]  # wedge 0's nodes shared with wedge 1
+    pts2 = pts + [pts[a], pts[b]]
+    crack[0][1], crack[0][4] = len(pts), len(pts) + 1
+    r = case("crack", pts2, crack, vol)
+    ok(bool(r) and all("exterior surface" in x or "share their position" in x for x in r),
+       "check_elements: a crack (unshared face) must fail on conformity only, got %s" % r)
+    ok(any("exterior surface has 20 faces" in x for x in r),
+       "check_elements: the crack shows as 2 extra exterior faces, got %s" % r)
+
+
+def test_reader_matrix():
+    """The reader matrix's own machinery: the triangulation mapping, the Open3D ear-test
+    replay and that every expected failure is predicted both ways."""
+    import reader_matrix as rm
+    v, f = cube()
+    tris = meshfile.fan_triangulate(f)
+    delta, err = rm.triangulation_check(v, f, v, tris, False)
+    ok(not err and abs(delta) < 1e-15, "triangulation_check: the fan itself, got %r %r" % (delta, err))
+    other = [(q[1], q[2], q[3]) for q in f] + [(q[0], q[1], q[3]) for q in f]
+    delta, err = rm.triangulation_check(v, f, v, other, False)
+    ok(not err and abs(delta) < 1e-15, "triangulation_check: other diagonals of planar quads")
+    sv, sf = star_cylinder()  # non-planar sheet quads
+    q = sf[70]                # split along its other diagonal
+    alt = [(q[1], q[2], q[3]), (q[0], q[1], q[3])] + meshfile.fan_triangulate(sf[:70] + sf[71:])
+    delta, err = rm.triangulation_check(sv, sf, sv, alt, False)
+    want = (meshfile.signed_volume(sv, [[q[1], q[2], q[3]], [q[0], q[1], q[3]]])
+            - meshfile.signed_volume(sv, [q]))
+    ok(not err and abs(want) > 1e-3 and abs(delta - want) < 1e-12,
+       "triangulation_check: exact volume change of another split, got %r want %r" % (delta, want))
+    bad = [tuple(reversed(tris[0]))] + tris[1:]
+    ok(any("against" in e for e in rm.triangulation_check(v, f, v, bad, False)[1]),
+       "triangulation_check: a reversed triangle")
+    ok(any("not split" in e for e in rm.triangulation_check(v, f, v, tris[:-1], False)[1]),
+       "triangulation_check: a missing triangle")
+    ok(any("lies in 0 polygons" in e
+           for e in rm.triangulation_check(v, f, v, [(0, 1, 7)] + tris[1:], False)[1]),
+       "triangulation_check: a triangle across the solid")
+    ok(any("no vertex" in e for e in rm.triangulation_check(v, f, [(9, 9, 9)] + v[1:], tris,
+                                                             False)[1]),
+       "triangulation_check: a vertex that is not in the file")
+    # Open3D's XY-only ear test: a vertical rectangle whose projection is a segment is split
+    # or refused depending on rounding; a horizontal square always has an ear.
+    ok(not rm.open3d_ear_clipping_fails([(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)],
+                                        [0, 1, 2, 3]), "ear clipping: a horizontal square")
+    # every rule's prediction and the matrix verdict, on a fake info
+    info = {"sides": Counter({3: 10, 4: 5}), "colors": False, "open3d_no_ear": False}
+    ok(rm.predicted_failure("trimesh", "ply", info) == "trimesh-ply-mixed"
+       and rm.predicted_failure("trimesh", "ascii.ply", info) is None
+       and rm.predicted_failure("meshio", "off", info) == "meshio-off-polygons"
+       and rm.predicted_failure("vtk", "off", info) is None,
+       "reader_matrix rules: predictions on a triangle + quad mesh")
+    good = {"want_volume": 1.0, "fmt": "obj", "want_sides": {3: 12}, "want_triangles": 12}
+    ok(not rm.judge("trimesh", good, {"ok": True, "volume": 1.0, "sides": {"3": 12}}),
+       "reader_matrix judge: an agreeing reading")
+    ok(rm.judge("trimesh", good, {"ok": True, "volume": 1.0 + 1e-6, "sides": {"3": 12}}),
+       "reader_matrix judge: a volume off by 1e-6 in a double format")
+    ok(rm.judge("trimesh", good, {"ok": True, "volume": 1.0, "sides": {"3": 11}}),
+       "reader_matrix judge: a triangle missing")
+    ok(rm.judge("vtk", good, {"ok": True, "volume": 1.0, "sides": {"4": 6}}),
+       "reader_matrix judge: polygons other than the report's")
+    ok(rm.judge("meshio", good, {"ok": False, "error": "x"}), "reader_matrix judge: a failed read")
 
 
 def main():
     global TMP
     with tempfile.TemporaryDirectory(prefix="orgmesh-selftest-") as TMP:
-        for t in (test_parsers, test_traps, test_manifold3d_fan_trap, test_run_dir, test_freecad):
+        for t in (test_parsers, test_traps, test_manifold3d_fan_trap, test_run_dir, test_elements,
+                  test_reader_matrix, test_freecad):
             try:
                 t(TMP) if t is test_parsers else t()
             except Exception as e:
