@@ -9,7 +9,7 @@ compared with the output's report (FILE.report.json):
 
   * the signed volume of what the reader returns (its triangles, or its polygons fanned from
     vertex 0 where it keeps polygons) equals the report's volume (`triangulated_volume` for STL,
-    which holds the triangulated mesh) within TOLERANCES below;
+    which holds the triangulated mesh), to the tolerances below;
   * FreeCAD's own `Mesh.Volume` (unsigned, float32) is within its looser bound too;
   * the count: readers that keep polygons (meshio, VTK) return the report's faces_by_sides;
     readers that triangulate return sum((sides - 2) x count) triangles (STL: `triangles`).
@@ -56,17 +56,17 @@ DOC_END = "<!-- reader-matrix:end -->"
 # ------------------------------------------------------------------ tolerances
 # Relative volume tolerance by what the reading passes through. Our polygon formats store
 # doubles exactly (shortest round-trip text, binary double), so a double reader agrees to
-# rounding (measured <= 4e-16). Float32 on the way -- STL itself, and readers that keep float
-# points: VTK's PLY reader, Open3D's OFF parser and its OBJ reader (assimp), FreeCAD everywhere -- moves each coordinate by
-# up to 6e-8 relative: measured <= 3e-8 on the fixtures, 1e-6 allowed (DESIGN-NOTES: "volumes
-# from an STL agree with the f64 report only to ~1e-6").
+# rounding. Float32 on the way -- STL itself, and readers that keep float points: VTK's PLY
+# reader, Open3D's OFF parser and its OBJ reader (assimp), FreeCAD everywhere -- moves each
+# coordinate by up to 6e-8 relative, 1e-6 allowed (DESIGN-NOTES: "volumes from an STL agree with
+# the f64 report only to ~1e-6"). The largest errors measured go into the doc (--write-doc).
 REL_TOL_DOUBLE = 1e-9
 REL_TOL_FLOAT32 = 1e-6
 FLOAT32_READINGS = {("vtk", "ply"), ("vtk", "ascii.ply"), ("open3d", "off"), ("open3d", "obj")}
-# FreeCAD's `Mesh.Volume` is unsigned and accumulated in float32: measured <= 2.6e-5 relative on
-# the fixtures, -3.2e-3 on the 643k-triangle Fran scene (DESIGN-NOTES); a sanity bound only
-# (the signed volume from FreeCAD's own points is held to REL_TOL_FLOAT32).
-FREECAD_VOLUME_TOL = 1e-2
+# FreeCAD's `Mesh.Volume` is unsigned and accumulated in float32: measured <= 4e-5 relative on
+# the fixture outputs (-3.2e-3 on the 643k-triangle Fran scene, which this matrix does not read:
+# DESIGN-NOTES). The signed volume from FreeCAD's own points is held to REL_TOL_FLOAT32.
+FREECAD_VOLUME_TOL = 1e-3
 # Readers that triangulate polygons their own way (Open3D's ear clipping, MeshLab's quad split,
 # FreeCAD) may split a non-planar polygon (sheet quads and hexagons) along other diagonals than the
 # report's fan from vertex 0. No triangulation is the true one, so for these readers the worker
@@ -567,8 +567,40 @@ def worker(reader, results_path):
     return 0
 
 
+# A worker that writes nothing for this long is stuck on its current file: it is killed and
+# that file fails (the largest fixture output takes a reader well under 5 s).
+STALL_SECONDS = 300
+
+
+def _run_worker(py, reader, todo, rpath):
+    """Runs one worker over todo; returns (exit status or None if killed, stderr tail)."""
+    import time
+    with tempfile.TemporaryFile("w+") as inp, tempfile.TemporaryFile("w+") as err:
+        inp.write("".join(t + "\n" for t in todo))
+        inp.seek(0)
+        p = subprocess.Popen([py, os.path.abspath(__file__), "--worker", reader, rpath],
+                             stdin=inp, stdout=subprocess.DEVNULL, stderr=err, text=True)
+        size, since = -1, time.monotonic()
+        while True:
+            try:
+                rc = p.wait(timeout=1.0)
+                break
+            except subprocess.TimeoutExpired:
+                now = os.path.getsize(rpath)
+                if now != size:
+                    size, since = now, time.monotonic()
+                elif time.monotonic() - since > STALL_SECONDS:
+                    p.kill()
+                    p.wait()
+                    rc = None
+                    break
+        err.seek(0)
+        return rc, err.read().strip()[-300:]
+
+
 def run_reader(reader, paths):
-    """{path: result} for one reader; a worker that dies costs the file it was reading."""
+    """{path: result} for one reader; a worker that dies or stalls costs the file it was
+    reading, and a new worker goes on with the rest."""
     py = FREECAD_PYTHON if reader == "freecad" else sys.executable
     results = {}
     todo = list(paths)
@@ -576,9 +608,7 @@ def run_reader(reader, paths):
         with tempfile.NamedTemporaryFile("w+", suffix=".jsonl", delete=False) as fh:
             rpath = fh.name
         try:
-            p = subprocess.run([py, os.path.abspath(__file__), "--worker", reader, rpath],
-                               input="".join(t + "\n" for t in todo), text=True,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+            rc, err = _run_worker(py, reader, todo, rpath)
             begun = None
             with open(rpath) as fh:
                 for line in fh:
@@ -593,15 +623,14 @@ def run_reader(reader, paths):
                         begun = None
         finally:
             os.unlink(rpath)
+        why = "stalled for %d s (killed)" % STALL_SECONDS if rc is None else "exit %d" % rc
         if begun is not None:
             results[begun] = {"path": begun, "ok": False,
-                              "error": "reader process died (exit %d): %s"
-                                       % (p.returncode, p.stderr.strip()[-200:])}
+                              "error": "reader process died (%s): %s" % (why, err)}
         left = [t for t in todo if t not in results]
         if len(left) == len(todo):  # no progress at all: the worker cannot start
             for t in left:
-                results[t] = {"path": t, "ok": False, "error": "worker failed (exit %d): %s"
-                              % (p.returncode, p.stderr.strip()[-300:])}
+                results[t] = {"path": t, "ok": False, "error": "worker failed (%s): %s" % (why, err)}
             left = []
         todo = left
     return results
@@ -689,10 +718,19 @@ def run(d, jobs):
             else:
                 outcome, note = "pass", ""
             tri = res.get("triangulation")
-            delta = abs(tri[0]) / want if tri and not tri[1] and want else 0.0
+            ok_tri = bool(tri) and not tri[1]
+            delta = tri[0] if ok_tri else 0.0
+            err = own_err = None
+            if res.get("ok") and isinstance(res.get("volume"), (int, float)) and want:
+                err = abs(res["volume"] - (want + delta)) / abs(want)
+                if isinstance(res.get("own_volume"), (int, float)):
+                    own_err = abs(res["own_volume"] - want) / abs(want)
             cells.append({"reader": reader, "fmt": info["fmt"], "kind": kind_label(info["expect"]),
                           "mode": info["expect"]["mode"], "outcome": outcome, "note": note,
-                          "path": path, "scan": info["expect"]["scan"], "delta": delta})
+                          "path": path, "scan": info["expect"]["scan"],
+                          "delta": abs(delta) / abs(want) if want else 0.0, "err": err,
+                          "own_err": own_err,
+                          "float32": rel_tol(reader, info["fmt"]) == REL_TOL_FLOAT32})
     return cells, problems
 
 
@@ -719,6 +757,15 @@ def markdown(cells, versions):
                                                  os.path.basename(top["path"]))
     else:
         max_delta = "none"
+    passing = [c for c in cells if c["outcome"] == "pass" and c["err"] is not None]
+
+    def measured(pred, key="err"):
+        vals = [c[key] for c in passing if pred(c) and c[key] is not None]
+        return "%.1g" % max(vals) if vals else "none"
+
+    m_double = measured(lambda c: not c["float32"])
+    m_float = measured(lambda c: c["float32"])
+    m_own = measured(lambda c: c["reader"] == "freecad", "own_err")
     lines = [DOC_START, "## Reader matrix", "",
              "Written by `verify/reader_matrix.py --write-doc` (the `reader-matrix` step of "
              "`verify/test-all` runs the same checks): every fixture output of `verify/run-matrix` "
@@ -766,14 +813,14 @@ def markdown(cells, versions):
               "fanned from vertex 0 where it keeps polygons) against the report's `volume` "
               "(`triangulated_volume` for STL, which holds the triangulated mesh);",
               "- polygon formats read in double: %g (our OBJ/PLY/OFF store doubles exactly; "
-              "measured <= 4e-16);" % REL_TOL_DOUBLE,
+              "largest error measured in this run: %s);" % (REL_TOL_DOUBLE, m_double),
               "- float32 on the way (STL itself; VTK's PLY reader, Open3D's OFF parser and its "
-              "assimp OBJ reader, and FreeCAD keep float points): %g (measured <= 3e-8 on the "
-              "fixtures; DESIGN-NOTES: ~1e-6 for STL);" % REL_TOL_FLOAT32,
+              "assimp OBJ reader, and FreeCAD keep float points): %g (measured: %s; "
+              "DESIGN-NOTES: ~1e-6 for STL);" % (REL_TOL_FLOAT32, m_float),
               "- FreeCAD's own `Mesh.Volume` (unsigned, accumulated in float32) as well: %g "
-              "(measured <= 2.6e-5 on the fixtures, 3.2e-3 on the Fran scene solid in "
-              "DESIGN-NOTES); the signed volume from FreeCAD's points is held to the float32 "
-              "bound;" % FREECAD_VOLUME_TOL,
+              "(measured: %s; the 643k-triangle Fran scene solid, not in this matrix, reaches "
+              "3.2e-3: DESIGN-NOTES); the signed volume from FreeCAD's points is held to the "
+              "float32 bound;" % (FREECAD_VOLUME_TOL, m_own),
               "- readers that triangulate polygons their own way (%s) may split a non-planar "
               "sheet quad or hexagon along other diagonals than the report's fan from vertex 0: "
               "their triangles are mapped back onto the file's polygons (each must lie in one "
@@ -797,7 +844,7 @@ def write_doc(text):
     elif old:
         new = old.rstrip("\n") + "\n\n" + text
     else:
-        new = "# Reliability\n\n" + text
+        new = text
     with open(DOC, "w") as fh:
         fh.write(new)
 
