@@ -136,6 +136,11 @@ enum CapArg {
     Polygon,
     Fan,
 }
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum FacesArg {
+    Triangles,
+    Polygons,
+}
 #[derive(Clone, Copy, ValueEnum)]
 enum ClosureArg {
     Auto,
@@ -318,6 +323,11 @@ struct ReconstructArgs {
     /// Write ASCII instead of binary (STL, PLY).
     #[arg(long)]
     ascii: bool,
+    /// Faces of OBJ/PLY/OFF files: triangles (default: every common reader loads them —
+    /// trimesh, Open3D, meshio, VTK, MeshLab, FreeCAD) or polygons (the organized quads,
+    /// hexagons and rhombi as they are, for tools that keep polygons; a watermark needs them).
+    #[arg(long, value_enum)]
+    faces: Option<FacesArg>,
     /// Output mesh (.stl, .obj, .ply or .off).
     #[arg(short, long)]
     output: PathBuf,
@@ -427,6 +437,8 @@ struct Job<'a> {
     elements: Option<&'a Path>,
     save_regions: Option<&'a Path>,
     source: String,
+    /// Write the organized polygons (else triangles) to OBJ/PLY/OFF.
+    polygons: bool,
     /// Warnings found before the reconstruction (flags that do not apply, the input's).
     warnings: Vec<String>,
 }
@@ -440,7 +452,7 @@ fn run_demo(output: &Path, report: Option<&Path>) -> CliResult<()> {
     }
     files.check().map_err(|e| e.to_string())?;
     let opts = ReconstructOptions::default();
-    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, save_regions: None, source: "built-in demo scan".into(), warnings: Vec::new() })
+    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, save_regions: None, source: "built-in demo scan".into(), polygons: false, warnings: Vec::new() })
 }
 
 fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
@@ -529,6 +541,11 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         elements: a.elements.as_deref(),
         save_regions: a.save_regions.as_deref(),
         source: a.scan.display().to_string(),
+        // A watermark lives in the polygons: asking for one asks for them.
+        polygons: match a.faces {
+            Some(f) => f == FacesArg::Polygons,
+            None => a.watermark.is_some(),
+        },
         warnings,
     })
 }
@@ -664,6 +681,16 @@ fn flag_warnings(a: &ReconstructArgs, mode: Mode, input: Option<InputFormat>, ha
         if has_rgb {
             w.push(format!("{name}: STL has no colour; the scan's RGB is not written (write .ply, .obj or .off)"));
         }
+    }
+    let triangles = out == Some(MeshFormat::Stl) || a.faces == Some(FacesArg::Triangles) || (a.faces.is_none() && a.watermark.is_none());
+    if out == Some(MeshFormat::Stl) && a.faces == Some(FacesArg::Polygons) {
+        w.push(format!("{name}: STL holds triangles only; --faces polygons applies to OBJ, PLY and OFF"));
+    }
+    if out != Some(MeshFormat::Stl) && a.watermark.is_some() && a.faces == Some(FacesArg::Triangles) {
+        w.push(format!("{name}: --faces triangles fans the watermark's hexagons, so it cannot be read back from it (drop --faces triangles)"));
+    }
+    if out != Some(MeshFormat::Stl) && triangles && matches!(a.cap, Some(CapArg::Polygon)) {
+        w.push(format!("{name}: --cap polygon caps are split into triangles in a triangle file; add --faces polygons to keep them as n-gons"));
     }
     if a.ascii && matches!(out, Some(MeshFormat::Obj | MeshFormat::Off)) {
         w.push(format!("--ascii applies to STL and PLY; {name} is text anyway"));
@@ -823,12 +850,15 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     // Every output is staged and renamed into place only when all are written.
     let mut batch = Batch::new();
     let mut stl_offset = None;
+    let polygons = job.polygons && format != MeshFormat::Stl;
     let mesh = if format == MeshFormat::Stl {
         let mut tri = rec.mesh.triangulated();
         stl_offset = float32_placement(&mut tri, job.output, &rec.scan.meta.units, &mut warnings)?;
         tri
-    } else {
+    } else if polygons {
         rec.mesh.compacted()
+    } else {
+        rec.mesh.triangulated()
     };
     batch.write(job.output, |mut w| write_mesh_to(&mut w, &mesh, format, &wopts)).map_err(|e: MeshIoError| e.in_file(job.output, "write").to_string())?;
     pb.inc(1);
@@ -850,6 +880,9 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     }
     let mut summary = serde_json::to_value(rec.summary()).map_err(|e| e.to_string())?;
     summary["warnings"] = serde_json::json!(warnings);
+    // What the file holds: its faces are the polygons (`faces`, `volume`, ...) or their
+    // triangulation (`triangles`, `triangulated_volume`, ...).
+    summary["output_faces"] = serde_json::json!(if polygons { "polygons" } else { "triangles" });
     if let Some(off) = stl_offset {
         summary["stl_offset"] = serde_json::json!(off);
     }

@@ -283,3 +283,32 @@ fn meshing_flags_with_unusable_values_are_refused() {
         Case::new(name, &d, &args, 1).says(&[says]).leaves_none(&["x.ply"]).check();
     }
 }
+
+#[test]
+fn default_files_hold_triangles_and_polygons_come_on_request() {
+    let d = tmpdir("hostile-faces");
+    let row = vec!["10"; 60].join(" ");
+    std::fs::write(d.join("s.txt"), format!("{row}\n").repeat(30)).unwrap();
+    // Default: triangles in every format (common readers refuse or misread mixed polygons).
+    Case::new("default-ply-triangles", &d, &["reconstruct", "s.txt", "-o", "t.ply", "--report", "t-report.json"], 0).check();
+    let r = report(&d, "t-report.json");
+    assert_eq!(r["output_faces"], "triangles");
+    let c = checked(&d, "t.ply");
+    assert_eq!(c["faces"], r["triangles"]);
+    assert_eq!(c["faces_by_sides"], serde_json::json!([[3, r["triangles"].as_u64().unwrap()]]));
+    // On request: the organized quads.
+    Case::new("faces-polygons-ply", &d, &["reconstruct", "s.txt", "--faces", "polygons", "-o", "p.ply", "--report", "p-report.json"], 0).check();
+    let r = report(&d, "p-report.json");
+    assert_eq!(r["output_faces"], "polygons");
+    assert_eq!(checked(&d, "p.ply")["faces"], r["faces"]);
+    // A watermark asks for the polygons it lives in, and reads back.
+    Case::new("watermark-obj-polygons", &d, &["reconstruct", "s.txt", "--mesh", "hex", "--watermark", "c0ffee", "-o", "w.obj"], 0).check();
+    let o = Case::new("watermark-read-back", &d, &["watermark", "read", "w.obj"], 0).check();
+    assert_eq!(o.stdout.trim(), "c0ffee");
+    Case::new("watermark-faces-triangles", &d, &["reconstruct", "s.txt", "--mesh", "hex", "--watermark", "c0ffee", "--faces", "triangles", "-o", "wt.obj"], 0)
+        .says(&["warning: wt.obj: --faces triangles fans the watermark's hexagons"])
+        .check();
+    Case::new("watermark-read-triangles", &d, &["watermark", "read", "wt.obj"], 1).says(&["no watermark found"]).check();
+    Case::new("faces-polygons-into-stl", &d, &["reconstruct", "s.txt", "--faces", "polygons", "-o", "p.stl"], 0).says(&["STL holds triangles only"]).check();
+    Case::new("cap-polygon-in-triangle-file", &d, &["reconstruct", "s.txt", "--cap", "polygon", "-o", "cp.obj"], 0).says(&["add --faces polygons"]).check();
+}

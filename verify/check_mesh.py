@@ -300,7 +300,7 @@ def check_report(path, report, info, fmt, own_vol, own_area, ntris, expect=None)
     if need("euler") and info["euler"] is not None and report["euler"] != info["euler"]:
         reasons.append("euler V-E+F = %d-%d+%d = %d, report %r"
                        % (info["V"], info["E"], info["F"], info["euler"], report["euler"]))
-    if fmt == "stl":
+    if fmt == "stl" or report.get("output_faces") == "triangles":
         if need("triangles") and report["triangles"] != ntris:
             reasons.append("%d triangles, report %r" % (ntris, report["triangles"]))
     else:

@@ -38,11 +38,16 @@ def mesh_kind(path):
     return None
 
 
+def holds_triangles(path, report):
+    """STL, or an OBJ/PLY/OFF written with triangle faces (the default, `output_faces`)."""
+    return mesh_kind(path) == "stl" or (isinstance(report, dict) and report.get("output_faces") == "triangles")
+
+
 def report_for_file(path, report):
     """The report figures that describe this file. STL holds the triangulated mesh, in which
     hexagons fan around their centre samples: its volume and area are the report's
     `triangulated_volume` / `triangulated_area` (equal to `volume` / `area` for other kinds)."""
-    if isinstance(report, dict) and mesh_kind(path) == "stl":
+    if isinstance(report, dict) and holds_triangles(path, report):
         report = dict(report)
         for key in ("volume", "area"):
             if isinstance(report.get("triangulated_" + key), (int, float)):

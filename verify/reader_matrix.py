@@ -300,7 +300,7 @@ def file_info(path, expect, report):
     verts, faces = meshfile.read_mesh(path)
     info = {"path": path, "fmt": fmt, "expect": expect, "report": report,
             "sides": Counter(len(f) for f in faces), "colors": has_vertex_colors(path, fmt)}
-    if fmt.endswith("stl"):
+    if fmt.endswith("stl") or report.get("output_faces") == "triangles":
         info["open3d_no_ear"] = False
         info["want_volume"] = report.get("triangulated_volume", report.get("volume"))
         info["want_sides"] = {3: report.get("triangles")}
@@ -642,6 +642,8 @@ def kind_label(expect):
     label = expect["kind"]
     args = expect.get("args", "")
     notes = []
+    if "--faces polygons" in args or ("--watermark" in args and "--faces triangles" not in args):
+        notes.append("polygons")
     if expect.get("cap") == "polygon":
         notes.append("--cap polygon")
     if "--watermark" in args:
