@@ -100,7 +100,7 @@ fn lengths_outside_the_usable_range_are_user_errors_naming_the_range() {
 fn radii_no_arithmetic_can_measure_are_refused() {
     let d = tmpdir("hostile-radii");
     for (name, value) in [("radii-1e-300", "1e-300"), ("radii-subnormal", "5e-324"), ("radii-1e-12", "1e-12")] {
-        let row = vec![value; 8].join(" ");
+        let row = [value; 8].join(" ");
         let file = format!("{name}.txt");
         std::fs::write(d.join(&file), format!("{row}\n{row}\n{row}\n")).unwrap();
         Case::new(name, &d, &["reconstruct", &file, "-o", "x.stl"], 1).says(&["largest radius", "is outside the usable range 1e-9 ..= 1e12 mm"]).leaves_none(&["x.stl"]).check();
@@ -133,7 +133,7 @@ fn float32_stl_is_checked_against_the_solid_it_reports() {
     assert!(!o.stderr.contains("warning"), "{}", o.stderr);
     assert!(report(&d, "farply.json").get("stl_offset").is_none());
     // A hexahedron 1 thick at radius 1e9: float32 cannot hold it anywhere; refused, nothing left.
-    let row = vec!["1e9"; 8].join(" ");
+    let row = ["1e9"; 8].join(" ");
     std::fs::write(d.join("thin.txt"), format!("{row}\n{row}\n{row}\n")).unwrap();
     Case::new("scene-thin-shell-at-1e9-stl", &d, &["reconstruct", "thin.txt", "--mode", "scene", "--cutoff", "1000000001", "-o", "thin.stl", "--report", "thin-report.json"], 1)
         .says(&["thin.stl: STL stores float32 coordinates, which cannot hold this solid", "write .ply"])

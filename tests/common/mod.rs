@@ -59,6 +59,8 @@ pub struct Outcome {
 }
 
 /// Runs `orgmesh ARGS` in `cwd` (stdin from `/dev/null`), killing it after `limit`.
+// The child is reaped by `wait4` (for its resource usage), not by `Child::wait`.
+#[allow(clippy::zombie_processes)]
 pub fn run_in(cwd: &Path, args: &[OsString], limit: Duration) -> Outcome {
     let t0 = Instant::now();
     let mut child = Command::new(env!("CARGO_BIN_EXE_orgmesh"))
