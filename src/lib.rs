@@ -30,6 +30,6 @@ pub use pipeline::{reconstruct, ReconstructError, ReconstructOptions, Reconstruc
 pub use geometry::{Axis, ScanFrame};
 pub use scanner::{scan_mesh, NoiseOptions, ScanOptions, Scanner, ScannerError, VirtualScan};
 pub use scan::{voids::VoidPolicy, SampleStatus, Scan, ScanMeta};
-pub use solid::validity::{analyze, Condition, MeshReport};
+pub use solid::validity::{analyze, analyze_with, AnalyzeOptions, Condition, MeshReport};
 pub use solid::{CapStyle, Mode};
 pub use topology::{MeshKind, Topology};

@@ -700,6 +700,11 @@ fn run_check(file: &Path, json: bool) -> ExitCode {
         }
     };
     let r = analyze(&mesh);
+    let intersections = match (r.self_intersections, r.first_self_intersection) {
+        (None, _) => "not checked".to_string(),
+        (Some(n), Some((f, g))) => format!("{n} (first: faces {f} and {g})"),
+        (Some(n), None) => n.to_string(),
+    };
     if json {
         let mut v = serde_json::to_value(&r).unwrap_or_default();
         v["closed"] = serde_json::json!(r.closed());
@@ -710,7 +715,7 @@ fn run_check(file: &Path, json: bool) -> ExitCode {
         println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
     } else {
         println!(
-            "{}: {:?} — {} vertices, {} edges, {} faces, euler {}, genus {}, {} component(s), volume {}, area {}; {} boundary, {} non-manifold, {} misoriented edges, {} pinched vertices, {} degenerate faces",
+            "{}: {:?} — {} vertices, {} edges, {} faces, euler {}, genus {}, {} component(s), volume {}, area {}; {} boundary, {} non-manifold, {} misoriented edges, {} pinched vertices, {} degenerate faces ({} zero-area), self-intersecting face pairs: {}",
             file.display(),
             r.condition,
             r.vertices,
@@ -725,12 +730,33 @@ fn run_check(file: &Path, json: bool) -> ExitCode {
             r.non_manifold_edges,
             r.misoriented_edges,
             r.pinched_vertices,
-            r.degenerate_faces
+            r.degenerate_faces,
+            r.zero_area_faces,
+            intersections
         );
     }
     if r.is_solid() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(3)
+        return ExitCode::SUCCESS;
     }
+    // Every defect found, not only the one that stopped the grade.
+    let mut why = Vec::new();
+    if r.condition == orgmesh::Condition::Empty {
+        why.push(format!("no faces (an empty mesh or a point cloud: {} vertices)", mesh.positions.len()));
+    }
+    if r.degenerate_faces > 0 {
+        why.push(format!("{} degenerate faces ({} zero-area, {} vertices not finite)", r.degenerate_faces, r.zero_area_faces, r.non_finite_vertices));
+    }
+    for (n, what) in [(r.non_manifold_edges, "non-manifold edges"), (r.misoriented_edges, "misoriented edges"), (r.boundary_edges, "boundary edges"), (r.pinched_vertices, "pinched vertices")] {
+        if n > 0 {
+            why.push(format!("{n} {what}"));
+        }
+    }
+    if r.condition == orgmesh::Condition::VertexManifold {
+        why.push(format!("volume {} is not positive (inside out?)", r.volume));
+    }
+    if r.self_intersections.unwrap_or(0) > 0 {
+        why.push(format!("self-intersections: {intersections} pairs of faces intersect, so the volume counts overlaps twice"));
+    }
+    eprintln!("{}: not a solid ({}): {}", file.display(), r.condition.name(), why.join("; "));
+    ExitCode::from(3)
 }

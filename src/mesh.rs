@@ -148,38 +148,16 @@ impl PolyMesh {
                     }
                 }
                 n if n >= 5 && planar => {
-                    // Newell normal, then project along its dominant axis.
-                    let mut nn = [0.0; 3];
-                    for k in 0..n {
-                        let (a, b) = (p(f[k]), p(f[(k + 1) % n]));
-                        nn[0] += (a[1] - b[1]) * (a[2] + b[2]);
-                        nn[1] += (a[2] - b[2]) * (a[0] + b[0]);
-                        nn[2] += (a[0] - b[0]) * (a[1] + b[1]);
-                    }
-                    let ax = (0..3).max_by(|&x, &y| nn[x].abs().total_cmp(&nn[y].abs())).unwrap_or(2);
-                    let (u, w) = ((ax + 1) % 3, (ax + 2) % 3);
-                    let q: Vec<[f64; 2]> = f.iter().map(|&v| [p(v)[u], p(v)[w]]).collect();
-                    ear.earcut(q.iter().copied(), &[] as &[u32], &mut tri_out);
-                    // Earcut winds all its triangles one way; turn them to the polygon's way as
-                    // a set, and accept them only if they tile the polygon (their signed areas
-                    // add up to its own). Otherwise, for degenerate slivers, fall back to the
-                    // fan, whose signed area is the polygon's for any planar polygon.
-                    let area2 = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
-                    let poly: f64 = (1..n - 1).map(|k| area2(q[0], q[k], q[k + 1])).sum();
-                    let (mut sum, mut abs) = (0.0, 0.0);
-                    for t in tri_out.chunks_exact(3) {
-                        let a = area2(q[t[0] as usize], q[t[1] as usize], q[t[2] as usize]);
-                        sum += a;
-                        abs += a.abs();
-                    }
-                    let flip = sum * poly < 0.0;
-                    let tiles = tri_out.len() == 3 * (n - 2) && (sum.abs() - poly.abs()).abs() <= 1e-9 * abs && abs <= sum.abs() * (1.0 + 1e-9);
-                    if tiles {
-                        for t in tri_out.chunks_exact(3) {
-                            let t = [f[t[0] as usize], f[t[1] as usize], f[t[2] as usize]];
-                            emit(if flip { [t[0], t[2], t[1]] } else { t });
+                    if !self.ear_clip(f, &mut ear, &mut tri_out, &mut emit) {
+                        for k in 1..n - 1 {
+                            emit([f[0], f[k], f[k + 1]]);
                         }
-                    } else {
+                    }
+                }
+                // Faces read from a file: their fan unless it folds (a concave n-gon), then the
+                // polygon's own triangulation, as `analyze` tests them.
+                n if tag == FaceTag::Unknown && self.first_fan_folds(f) => {
+                    if !self.ear_clip(f, &mut ear, &mut tri_out, &mut emit) {
                         for k in 1..n - 1 {
                             emit([f[0], f[k], f[k + 1]]);
                         }
@@ -194,6 +172,114 @@ impl PolyMesh {
         }
         // Same vertices, same indices: callers index `positions` with the triangles.
         PolyMesh { positions: self.positions.clone(), colors: self.colors.clone(), faces, tags }
+    }
+
+    /// The coordinate axis along which polygon `f` projects best (its Newell normal's largest
+    /// component), and its corners projected along it.
+    fn projected(&self, f: &[u32]) -> Vec<[f64; 2]> {
+        let p = |v: u32| self.positions[v as usize];
+        let n = f.len();
+        let mut nn = [0.0; 3];
+        for k in 0..n {
+            let (a, b) = (p(f[k]), p(f[(k + 1) % n]));
+            nn[0] += (a[1] - b[1]) * (a[2] + b[2]);
+            nn[1] += (a[2] - b[2]) * (a[0] + b[0]);
+            nn[2] += (a[0] - b[0]) * (a[1] + b[1]);
+        }
+        let ax = (0..3).max_by(|&x, &y| nn[x].abs().total_cmp(&nn[y].abs())).unwrap_or(2);
+        let (u, w) = ((ax + 1) % 3, (ax + 2) % 3);
+        f.iter().map(|&v| [p(v)[u], p(v)[w]]).collect()
+    }
+
+    /// Whether the fan of polygon `f` from its corner `apex` turns one way: every triangle's
+    /// exact projected orientation (Shewchuk's `orient2d`) is nonzero and the same. Such a
+    /// fan covers the polygon once when the polygon is simple (a disk of triangles that all
+    /// turn like its boundary), so it does not fold.
+    fn fan_turns_one_way(q: &[[f64; 2]], apex: usize) -> bool {
+        let n = q.len();
+        let sign = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| {
+            let o = robust::orient2d(robust::Coord { x: a[0], y: a[1] }, robust::Coord { x: b[0], y: b[1] }, robust::Coord { x: c[0], y: c[1] });
+            (o > 0.0) as i32 - (o < 0.0) as i32
+        };
+        let s = sign(q[apex], q[(apex + 1) % n], q[(apex + 2) % n]);
+        s != 0 && (2..n - 1).all(|j| sign(q[apex], q[(apex + j) % n], q[(apex + j + 1) % n]) == s)
+    }
+
+    /// Whether the fan of polygon `f` from its first vertex (the volume's convention) folds
+    /// over itself in projection (a concave n-gon, a dart-shaped quad).
+    pub(crate) fn first_fan_folds(&self, f: &[u32]) -> bool {
+        f.len() >= 4 && !Self::fan_turns_one_way(&self.projected(f), 0)
+    }
+
+    /// Triangulates the planar polygon `f`, projected along its Newell normal's dominant
+    /// axis, into triangles that cover it once, wound like the polygon: earcut's triangles
+    /// when they are `n − 2` triangles that all turn one way (exact orientation) and form a
+    /// disk bounded by the polygon (each polygon edge once, each diagonal twice, in opposite
+    /// directions); otherwise the fan from the first corner that turns one way (any
+    /// star-shaped polygon, such as a cap around its axis point, has one). Returns `false`,
+    /// emitting nothing, when neither exists (a polygon overlapping itself): callers fall
+    /// back to the fan, whose signed area is the polygon's for any planar polygon.
+    ///
+    /// An area-sum check is not used: earcut's triangles of a sliver cap (radii 1e-7 and 40
+    /// in one polygon) are right, but the polygon's own area cancels to 1e-7 relative.
+    pub(crate) fn ear_clip(&self, f: &[u32], ear: &mut earcut::Earcut<f64>, tri_out: &mut Vec<u32>, mut emit: impl FnMut([u32; 3])) -> bool {
+        let n = f.len();
+        if n < 3 {
+            return false;
+        }
+        let q = self.projected(f);
+        ear.earcut(q.iter().copied(), &[] as &[u32], tri_out);
+        if let Some(flip) = Self::tiles(&q, tri_out) {
+            for t in tri_out.chunks_exact(3) {
+                let t = [f[t[0] as usize], f[t[1] as usize], f[t[2] as usize]];
+                emit(if flip { [t[0], t[2], t[1]] } else { t });
+            }
+            return true;
+        }
+        let Some(apex) = (0..n).find(|&a| Self::fan_turns_one_way(&q, a)) else { return false };
+        for j in 1..n - 1 {
+            emit([f[apex], f[(apex + j) % n], f[(apex + j + 1) % n]]);
+        }
+        true
+    }
+
+    /// Whether triangles `tri` (corner positions in `q`) cover polygon `q` once: `Some(flip)`
+    /// (whether they wind against the polygon) or `None`.
+    fn tiles(q: &[[f64; 2]], tri: &[u32]) -> Option<bool> {
+        let n = q.len();
+        if tri.len() != 3 * (n - 2) || tri.iter().any(|&v| v as usize >= n) {
+            return None;
+        }
+        let sign = |t: &[u32]| {
+            let c = |k: usize| robust::Coord { x: q[t[k] as usize][0], y: q[t[k] as usize][1] };
+            let o = robust::orient2d(c(0), c(1), c(2));
+            (o > 0.0) as i32 - (o < 0.0) as i32
+        };
+        let s = sign(&tri[..3]);
+        if s == 0 || tri.chunks_exact(3).any(|t| sign(t) != s) {
+            return None;
+        }
+        let mut edges: Vec<(u32, u32)> = tri.chunks_exact(3).flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])]).collect();
+        edges.sort_unstable();
+        if edges.windows(2).any(|w| w[0] == w[1]) {
+            return None;
+        }
+        let n32 = n as u32;
+        let (mut forward, mut backward) = (0usize, 0usize);
+        for &(a, b) in &edges {
+            if b == (a + 1) % n32 {
+                forward += 1;
+            } else if a == (b + 1) % n32 {
+                backward += 1;
+            } else if edges.binary_search(&(b, a)).is_err() {
+                return None;
+            }
+        }
+        match (forward, backward) {
+            (f, 0) if f == n => Some(false),
+            (0, b) if b == n => Some(true),
+            _ => None,
+        }
     }
 
     /// True when some face is fanned around a centre vertex in triangulated output, so the

@@ -8,7 +8,7 @@ use crate::mesh::PolyMesh;
 use crate::scan::voids::{fill_voids, VoidError, VoidPolicy, VoidStats};
 use crate::scan::{Placement, SampleStatus, Scan, ScanError};
 use crate::solid::elements::{elements, ElementMesh};
-use crate::solid::validity::{analyze, MeshReport};
+use crate::solid::validity::{analyze_with, AnalyzeOptions, MeshReport};
 use crate::solid::{assemble, AssemblyError, CapStyle, Inner, Intervals, Mode, SolidOptions};
 use crate::topology::{MeshKind, Topology, TopologyError};
 use serde::Serialize;
@@ -250,6 +250,12 @@ fn intervals_of<'a>(mode: Mode, inner: &'a [f64], outer: &'a [f64]) -> Intervals
     }
 }
 
+/// What the gate checks: everything but self-intersection, which the construction rules out
+/// (docs/DESIGN.md, "Embedding") and which would cost more than the rest of `analyze` (on a
+/// 512×1024 scan, docs/DESIGN.md "Validity"); reports then say it was not checked, and
+/// `orgmesh check` or [`crate::solid::validity::analyze`] run it on any output.
+const GATE_ANALYSIS: AnalyzeOptions = AnalyzeOptions { self_intersection: false, zero_area_tolerance: crate::solid::validity::ZERO_AREA_TOLERANCE };
+
 /// Every representation written must be a valid solid. Faces that skip a sample (hexagons
 /// as polygons, trapezoids) can fold over when radii jump by orders of magnitude inside one
 /// face: that is a property of the input for that kind, reported as such; any other defect
@@ -259,7 +265,8 @@ fn gate(r: &MeshReport, kind: MeshKind) -> Result<(), ReconstructError> {
         return Ok(());
     }
     let skips_samples = matches!(kind, MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Mixed);
-    if skips_samples && r.condition == crate::solid::validity::Condition::VertexManifold {
+    use crate::solid::validity::Condition;
+    if skips_samples && matches!(r.condition, Condition::VertexManifold | Condition::Outward) {
         return Err(ReconstructError::Folded { kind: kind.name(), volume: r.volume });
     }
     Err(ReconstructError::Invalid(Box::new(r.clone())))
@@ -325,12 +332,12 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     };
     let iv = intervals_of(opts.mode, &inner, &outer);
     let mesh = assemble(&topology, &frame, &iv, scan.rgb(), &SolidOptions { cap: opts.cap })?;
-    let report = analyze(&mesh);
+    let report = analyze_with(&mesh, &GATE_ANALYSIS);
     gate(&report, opts.kind)?;
     // Hexagons fan around their centre samples when triangulated, which is another surface
     // than the polygons' fan convention: measure it too, and check it.
     let triangulated = if mesh.has_centred_faces() {
-        let t = analyze(&mesh.triangulated());
+        let t = analyze_with(&mesh.triangulated(), &GATE_ANALYSIS);
         gate(&t, opts.kind)?;
         Triangulated { triangles: t.faces, volume: t.volume, area: t.area }
     } else {

@@ -1,19 +1,50 @@
 //! The graded validity condition of a polygon mesh as a solid, and its measures.
 //!
 //! Grades follow truck's `ShellCondition` (irregular < regular < oriented < closed) and go
-//! two steps further, because edge checks alone miss the traps of real meshes: a closed,
-//! oriented mesh can still pinch at a vertex (two fans meeting at one point), and an
-//! inside-out mesh is closed and oriented with negative volume.
+//! further, because edge checks alone miss the traps of real meshes: a closed, oriented mesh
+//! can still pinch at a vertex (two fans meeting at one point), an inside-out mesh is closed
+//! and oriented with negative volume, and a mesh whose faces pass through each other (two
+//! overlapping cubes) passes every edge and vertex check with the wrong volume (2 for a union
+//! of 1.875). The ladder stops at the first check a mesh fails:
+//!
+//! `empty < irregular < regular < oriented < closed < vertex_manifold < outward < solid`.
+//!
+//! **Self-intersection** ([`MeshReport::self_intersections`]) is the last rung: an outward,
+//! vertex-manifold mesh is a solid only if no two faces meet away from the vertices and edges
+//! they share (crossing, coplanar overlap or touching: see `intersect`). It is exact (Shewchuk's
+//! orientation predicates on the stored coordinates) and costs a hierarchy over the triangles,
+//! so it can be skipped ([`AnalyzeOptions::self_intersection`]); the report then says `None`
+//! ("not checked"), never zero, and the grade does not depend on it. Polygons are tested as the
+//! surface whose volume is reported, their fan from the first vertex, except that a polygon
+//! whose fan folds over itself (a concave n-gon cap, a concave planar quad) is tested as its
+//! ear-clipped triangulation, which covers the same planar region.
+//!
+//! **Shells.** Components are separate shells: two disjoint cubes are a solid with two
+//! components; a cube inside a larger one with its faces turned inward is a hollow solid (its
+//! volume is the difference), also graded solid. A nested shell oriented outward is not
+//! detected (it adds its volume instead of removing it).
+//!
+//! **Degenerate faces** have fewer than 3 vertices, a repeated vertex, an index out of range,
+//! a corner with a non-finite coordinate, or zero area: thinner than
+//! [`AnalyzeOptions::zero_area_tolerance`] times the bounding-box diagonal, or exactly
+//! collinear corners (exact predicates, so caught at any tolerance). They make a mesh
+//! irregular.
 
+mod intersect;
+
+use crate::mesh::{FaceTag, PolyMesh};
 use crate::vec3::{cross, dot, norm, sub};
-use crate::mesh::PolyMesh;
 use serde::Serialize;
+
+pub use intersect::EXACT_RANGE;
 
 /// How far a mesh is from a valid solid; each grade implies all lower ones.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Condition {
-    /// An edge is used by more than two faces, or a face repeats a vertex or has < 3.
+    /// No faces at all: an empty mesh or a point cloud.
+    Empty,
+    /// An edge is used by more than two faces, or a face is degenerate (see the module docs).
     Irregular,
     /// Every edge is used by at most two faces.
     Regular,
@@ -23,8 +54,52 @@ pub enum Condition {
     Closed,
     /// Closed, and the faces around every vertex form a single fan (no pinched vertex).
     VertexManifold,
-    /// Vertex-manifold with positive signed volume: a valid, outward-oriented solid.
+    /// Vertex-manifold with positive signed volume (outward-oriented), but faces intersect
+    /// each other: the volume counts overlaps twice, so it is not the solid's.
+    Outward,
+    /// Outward and free of self-intersections: a valid, outward-oriented solid. When the
+    /// self-intersection test was skipped, [`MeshReport::self_intersections`] is `None`.
     Solid,
+}
+
+impl Condition {
+    /// The grade as `check` and the reports name it (snake case, as serialized).
+    pub fn name(self) -> &'static str {
+        match self {
+            Condition::Empty => "empty",
+            Condition::Irregular => "irregular",
+            Condition::Regular => "regular",
+            Condition::Oriented => "oriented",
+            Condition::Closed => "closed",
+            Condition::VertexManifold => "vertex_manifold",
+            Condition::Outward => "outward",
+            Condition::Solid => "solid",
+        }
+    }
+}
+
+/// What [`analyze_with`] checks beyond the edge and vertex structure.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AnalyzeOptions {
+    /// Test every pair of faces for intersection (exact). Default `true`. Skipping it leaves
+    /// [`MeshReport::self_intersections`] at `None`.
+    pub self_intersection: bool,
+    /// A face is zero-area when twice its vector area is at most this times the bounding-box
+    /// diagonal `L` (of the used vertices) times its longest edge: for a triangle, when its
+    /// smallest height is at most `tolerance · L`. Default `1e-12`: four orders of magnitude
+    /// above f64 rounding at the mesh's scale (a triangle computed as collinear comes out
+    /// ~1e-16·L thick), far below any face a scan makes (a 1024-column scan's faces are
+    /// ~1e-3·L wide).
+    pub zero_area_tolerance: f64,
+}
+
+/// The default [`AnalyzeOptions::zero_area_tolerance`].
+pub const ZERO_AREA_TOLERANCE: f64 = 1e-12;
+
+impl Default for AnalyzeOptions {
+    fn default() -> Self {
+        AnalyzeOptions { self_intersection: true, zero_area_tolerance: ZERO_AREA_TOLERANCE }
+    }
 }
 
 /// The measures and defects of a mesh.
@@ -44,8 +119,13 @@ pub struct MeshReport {
     pub faces_by_sides: Vec<(usize, usize)>,
     /// Triangles after fan triangulation: `Σ (sides − 2)`.
     pub triangles: usize,
-    /// Faces with fewer than 3 vertices or a repeated vertex.
+    /// Degenerate faces: fewer than 3 vertices, a repeated vertex, an index out of range, a
+    /// non-finite corner, or zero area (see the module docs).
     pub degenerate_faces: usize,
+    /// Of the degenerate faces, those with valid distinct finite corners but zero area.
+    pub zero_area_faces: usize,
+    /// Used vertices with a NaN or infinite coordinate.
+    pub non_finite_vertices: usize,
     /// Edges used by one face.
     pub boundary_edges: usize,
     /// Edges used by more than two faces.
@@ -63,6 +143,12 @@ pub struct MeshReport {
     /// Signed volume by the divergence theorem, fan-triangulating each polygon from its first
     /// vertex (exact for planar polygons; the convention every common tool uses otherwise).
     pub volume: f64,
+    /// Pairs of faces that intersect away from the vertices and edges they share; `None` when
+    /// not checked (skipped by [`AnalyzeOptions::self_intersection`], or coordinates outside
+    /// [`EXACT_RANGE`], where the exact predicates could overflow).
+    pub self_intersections: Option<usize>,
+    /// The first intersecting pair of face indices (lowest first), when there is one.
+    pub first_self_intersection: Option<(usize, usize)>,
     /// Surface area of the same triangulation (n-gons with ≥ 5 sides, always planar caps
     /// here, by their vector area).
     pub area: f64,
@@ -81,7 +167,7 @@ impl MeshReport {
     pub fn manifold(&self) -> bool {
         self.condition >= Condition::VertexManifold
     }
-    /// A valid solid: vertex-manifold with positive volume.
+    /// A valid solid: vertex-manifold with positive volume and no self-intersection found.
     pub fn is_solid(&self) -> bool {
         self.condition == Condition::Solid
     }
@@ -156,31 +242,120 @@ fn bbox_center(p: &[[f64; 3]]) -> [f64; 3] {
     [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])]
 }
 
-/// Analyzes a polygon mesh. Deterministic; `O(corners · log corners)`.
+/// Analyzes a polygon mesh with the default options (self-intersection tested).
 pub fn analyze(mesh: &PolyMesh) -> MeshReport {
+    analyze_with(mesh, &AnalyzeOptions::default())
+}
+
+/// Bounding-box diagonal of the used vertices with finite coordinates.
+fn used_diagonal(positions: &[[f64; 3]], used: &[bool]) -> f64 {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for (p, _) in positions.iter().zip(used).filter(|(p, &u)| u && p.iter().all(|c| c.is_finite())) {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    if lo[0] > hi[0] {
+        return 0.0;
+    }
+    norm(sub(hi, lo))
+}
+
+/// Whether face `f` (valid, distinct, finite corners) has zero area: thinner than `tol`
+/// (twice its vector area at most `tol` times its longest edge), or all corners exactly
+/// collinear.
+fn zero_area(positions: &[[f64; 3]], f: &[u32], tol: f64) -> bool {
+    let p = |v: u32| positions[v as usize];
+    let a = p(f[0]);
+    let mut n = [0.0; 3];
+    let mut longest = 0.0f64;
+    for k in 0..f.len() {
+        longest = longest.max(norm(sub(p(f[(k + 1) % f.len()]), p(f[k]))));
+    }
+    for k in 1..f.len() - 1 {
+        let t = cross(sub(p(f[k]), a), sub(p(f[k + 1]), a));
+        for m in 0..3 {
+            n[m] += t[m];
+        }
+    }
+    if !(norm(n) > tol * longest) {
+        return true;
+    }
+    // Exactly collinear corners have no area at any tolerance (rounding can leave a tiny
+    // nonzero cross product).
+    (2..f.len()).all(|k| intersect::projection_axis(a, p(f[1]), p(f[k])).is_none())
+}
+
+/// The triangles the self-intersection test sees for face `f`: the face itself, its fan from
+/// the first vertex (the volume's convention), or, when a face other than a sheet face has a
+/// fan that folds over in projection (a concave n-gon cap), the polygon's triangulation
+/// (`PolyMesh::ear_clip`, as `PolyMesh::triangulated` writes it). Exactly collinear triangles are dropped (they carry
+/// no area; their face is degenerate or covered by its other triangles).
+fn test_triangles(mesh: &PolyMesh, k: usize, scratch: &mut (earcut::Earcut<f64>, Vec<u32>), out: &mut Vec<[u32; 3]>) {
+    let f = mesh.faces.get(k);
+    let p = |v: u32| mesh.positions[v as usize];
+    let start = out.len();
+    let n = f.len();
+    let sheet = matches!(mesh.tags.get(k), Some(FaceTag::Sheet | FaceTag::Centred(_)));
+    let fan = |out: &mut Vec<[u32; 3]>| {
+        for j in 1..n - 1 {
+            out.push([f[0], f[j], f[j + 1]]);
+        }
+    };
+    if n == 3 || sheet || !mesh.first_fan_folds(f) || !mesh.ear_clip(f, &mut scratch.0, &mut scratch.1, |t| out.push(t)) {
+        fan(out);
+    }
+    let mut w = start;
+    for r in start..out.len() {
+        let t = out[r];
+        if intersect::projection_axis(p(t[0]), p(t[1]), p(t[2])).is_some() {
+            out[w] = t;
+            w += 1;
+        }
+    }
+    out.truncate(w);
+}
+
+/// Analyzes a polygon mesh. Deterministic; `O(corners · log corners)`.
+pub fn analyze_with(mesh: &PolyMesh, opts: &AnalyzeOptions) -> MeshReport {
     use rayon::prelude::*;
     let nv = mesh.positions.len();
     let faces = &mesh.faces;
     let nf = faces.len();
     let corners = faces.corner_count();
-    // Half-edge h is the corner h's outgoing edge; face_of/start give its face and position.
+    let finite: Vec<bool> = mesh.positions.iter().map(|p| p.iter().all(|c| c.is_finite())).collect();
+    // Faces whose indices are unusable (then no volume) or whose corners are not distinct and
+    // finite (then no geometry): both degenerate.
     let mut start = Vec::with_capacity(nf + 1);
-    let mut degenerate = 0usize;
+    let mut bad_index = 0usize;
+    let mut proper = vec![false; nf];
     let mut triangles = 0usize;
     let mut acc = 0usize;
-    for f in faces.iter() {
+    let mut used = vec![false; nv];
+    for (fi, f) in faces.iter().enumerate() {
         start.push(acc);
         acc += f.len();
         triangles += f.len().saturating_sub(2);
+        let in_range = f.iter().all(|&v| (v as usize) < nv);
+        if !in_range {
+            bad_index += 1;
+        }
+        for &v in f.iter().filter(|&&v| (v as usize) < nv) {
+            used[v as usize] = true;
+        }
         let mut s = f.to_vec();
         s.sort_unstable();
         s.dedup();
-        if f.len() < 3 || s.len() != f.len() || f.iter().any(|&v| v as usize >= nv) {
-            degenerate += 1;
-        }
+        proper[fi] = f.len() >= 3 && s.len() == f.len() && in_range && f.iter().all(|&v| finite[v as usize]);
     }
     start.push(acc);
-    let mut used = vec![false; nv];
+    let non_finite_vertices = (0..nv).filter(|&v| used[v] && !finite[v]).count();
+    let tol = opts.zero_area_tolerance * used_diagonal(&mesh.positions, &used);
+    let zero: Vec<bool> = (0..nf).into_par_iter().map(|k| proper[k] && zero_area(&mesh.positions, faces.get(k), tol)).collect();
+    let zero_area_faces = zero.iter().filter(|&&z| z).count();
+    let degenerate = proper.iter().filter(|&&p| !p).count() + zero_area_faces;
     // (undirected edge key, half-edge index); half-edge h leaves corner h.
     let mut keys: Vec<(u64, u32)> = Vec::with_capacity(corners);
     let mut origin = vec![0u32; corners];
@@ -190,9 +365,6 @@ pub fn analyze(mesh: &PolyMesh) -> MeshReport {
         let n = f.len();
         for m in 0..n {
             let (a, b) = (f[m], f[(m + 1) % n]);
-            if (a as usize) < nv {
-                used[a as usize] = true;
-            }
             let h = s + m;
             origin[h] = a;
             prev_in_face[h] = (s + (m + n - 1) % n) as u32;
@@ -227,7 +399,9 @@ pub fn analyze(mesh: &PolyMesh) -> MeshReport {
     }
     let vertices = used.iter().filter(|&&u| u).count();
     let euler = vertices as i64 - edges as i64 + nf as i64;
-    let mut condition = if degenerate > 0 || nonman > 0 {
+    let mut condition = if nf == 0 {
+        Condition::Empty
+    } else if degenerate > 0 || nonman > 0 {
         Condition::Irregular
     } else if misor > 0 {
         Condition::Regular
@@ -264,11 +438,40 @@ pub fn analyze(mesh: &PolyMesh) -> MeshReport {
         }
     }
     let components = (0..nv).filter(|&v| used[v] && vdsu.find(v as u32) == v as u32).count();
-    let (volume, area) = if degenerate == 0 { volume_and_area(mesh) } else { (f64::NAN, f64::NAN) };
+    let (volume, area) = if bad_index == 0 { volume_and_area(mesh) } else { (f64::NAN, f64::NAN) };
+    let (self_intersections, first_self_intersection) = if opts.self_intersection && intersect::in_exact_range(&mesh.positions, &used) {
+        let canon = intersect::canonical_ids(&mesh.positions);
+        let per_face: Vec<Vec<[u32; 3]>> = (0..nf)
+            .into_par_iter()
+            .map_init(
+                || (earcut::Earcut::new(), Vec::new()),
+                |scratch, k| {
+                    let mut out = Vec::new();
+                    if proper[k] {
+                        test_triangles(mesh, k, scratch, &mut out);
+                    }
+                    out
+                },
+            )
+            .collect();
+        let count: usize = per_face.iter().map(Vec::len).sum();
+        let mut surface = intersect::Surface { positions: &mesh.positions, canon: &canon, tris: Vec::with_capacity(count), face: Vec::with_capacity(count) };
+        for (k, ts) in per_face.into_iter().enumerate() {
+            surface.face.extend(std::iter::repeat_n(k as u32, ts.len()));
+            surface.tris.extend(ts);
+        }
+        let found = surface.find();
+        (Some(found.face_pairs.len()), found.face_pairs.first().map(|&(f, g)| (f as usize, g as usize)))
+    } else {
+        (None, None)
+    };
     if condition == Condition::Closed && pinched == 0 {
         condition = Condition::VertexManifold;
         if volume > 0.0 {
-            condition = Condition::Solid;
+            condition = Condition::Outward;
+            if self_intersections.unwrap_or(0) == 0 {
+                condition = Condition::Solid;
+            }
         }
     }
     let genus = (condition >= Condition::Closed && (2 * components as i64 - euler) % 2 == 0)
@@ -282,6 +485,8 @@ pub fn analyze(mesh: &PolyMesh) -> MeshReport {
         faces_by_sides: mesh.faces_by_sides(),
         triangles,
         degenerate_faces: degenerate,
+        zero_area_faces,
+        non_finite_vertices,
         boundary_edges: boundary,
         non_manifold_edges: nonman,
         misoriented_edges: misor,
@@ -290,6 +495,8 @@ pub fn analyze(mesh: &PolyMesh) -> MeshReport {
         euler,
         genus,
         volume,
+        self_intersections,
+        first_self_intersection,
         area,
     }
 }

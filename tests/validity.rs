@@ -1,0 +1,276 @@
+//! The graded condition beyond edges and vertices (issue 13: hardening): self-intersections
+//! (exact), zero-area faces, and meshes without faces.
+
+use orgmesh::io::scan_file::{read_scan, MetaPatch};
+use orgmesh::mesh::{FaceTag, PolyList, PolyMesh};
+use orgmesh::solid::validity::{analyze, analyze_with, AnalyzeOptions, Condition};
+use orgmesh::*;
+use std::path::Path;
+
+fn mesh(positions: Vec<[f64; 3]>, faces: &[Vec<u32>]) -> PolyMesh {
+    let mut list = PolyList::new();
+    for f in faces {
+        list.push(f);
+    }
+    PolyMesh { positions, colors: None, tags: vec![FaceTag::Unknown; faces.len()], faces: list }
+}
+
+/// Vertices and outward quads of an axis-aligned cube (faces reversed when `inward`).
+fn cube(origin: [f64; 3], size: f64, inward: bool, first: u32) -> (Vec<[f64; 3]>, Vec<Vec<u32>>) {
+    let v = (0..8).map(|k| [origin[0] + size * (k & 1) as f64, origin[1] + size * ((k >> 1) & 1) as f64, origin[2] + size * ((k >> 2) & 1) as f64]).collect();
+    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    let faces = quads
+        .iter()
+        .map(|q| {
+            let mut f: Vec<u32> = q.iter().map(|&k| k + first).collect();
+            if inward {
+                f.reverse();
+            }
+            f
+        })
+        .collect();
+    (v, faces)
+}
+
+/// Several cubes `(origin, size, inward)` in one mesh.
+fn cubes(parts: &[([f64; 3], f64, bool)]) -> PolyMesh {
+    let (mut pos, mut faces) = (Vec::new(), Vec::new());
+    for &(o, s, inward) in parts {
+        let (v, f) = cube(o, s, inward, pos.len() as u32);
+        pos.extend(v);
+        faces.extend(f);
+    }
+    mesh(pos, &faces)
+}
+
+/// The same mesh fanned into triangles, in another face order (the test must not depend on
+/// polygon structure or order).
+fn fanned_reversed(m: &PolyMesh) -> PolyMesh {
+    let mut faces = Vec::new();
+    for f in m.faces.iter() {
+        for k in 1..f.len() - 1 {
+            faces.push(vec![f[0], f[k], f[k + 1]]);
+        }
+    }
+    faces.reverse();
+    mesh(m.positions.clone(), &faces)
+}
+
+#[test]
+fn one_cube_is_a_solid_with_no_intersection() {
+    let r = analyze(&cubes(&[([0.0; 3], 1.0, false)]));
+    assert_eq!((r.condition, r.self_intersections), (Condition::Solid, Some(0)));
+    assert!((r.volume - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn overlapping_cubes_are_not_a_solid() {
+    // Two unit cubes offset by half an edge: the union is 1.5, the volume counts 2.
+    let m = cubes(&[([0.0; 3], 1.0, false), ([0.5, 0.0, 0.0], 1.0, false)]);
+    for m in [m.clone(), fanned_reversed(&m)] {
+        let r = analyze(&m);
+        assert_eq!(r.condition, Condition::Outward, "{r:?}");
+        assert!((r.volume - 2.0).abs() < 1e-12);
+        assert!(r.self_intersections.unwrap() > 0);
+        assert!(!r.is_solid());
+        assert!(r.first_self_intersection.is_some());
+    }
+    // The issue's case: offset along two axes (union 1.875 = 2 − 0.5·0.5·0.5).
+    let r = analyze(&cubes(&[([0.0; 3], 1.0, false), ([0.5, 0.5, 0.5], 1.0, false)]));
+    assert_eq!(r.condition, Condition::Outward);
+    // Skipping the test says "not checked", never "none", and cannot see the defect.
+    let off = analyze_with(&m, &AnalyzeOptions { self_intersection: false, ..Default::default() });
+    assert_eq!((off.self_intersections, off.first_self_intersection), (None, None));
+}
+
+#[test]
+fn a_vertex_pushed_through_the_opposite_face_intersects() {
+    let mut m = cubes(&[([0.0; 3], 1.0, false)]);
+    m.positions[7] = [0.4, 0.3, -0.5]; // (1,1,1) pushed down through the bottom face
+    let r = analyze(&fanned_reversed(&m));
+    assert!(r.self_intersections.unwrap() > 0, "{r:?}");
+    assert!(!r.is_solid());
+}
+
+#[test]
+fn disjoint_cubes_are_a_solid_of_two_components() {
+    let r = analyze(&cubes(&[([0.0; 3], 1.0, false), ([3.0, 0.0, 0.0], 1.0, false)]));
+    assert_eq!((r.condition, r.components, r.self_intersections), (Condition::Solid, 2, Some(0)));
+    assert!((r.volume - 2.0).abs() < 1e-12);
+}
+
+#[test]
+fn a_cube_with_an_inward_cube_inside_is_a_hollow_solid() {
+    let r = analyze(&cubes(&[([0.0; 3], 3.0, false), ([1.0; 3], 1.0, true)]));
+    assert_eq!((r.condition, r.components, r.self_intersections), (Condition::Solid, 2, Some(0)));
+    assert!((r.volume - 26.0).abs() < 1e-12);
+    assert_eq!(r.genus, Some(0));
+}
+
+#[test]
+fn touching_cubes_are_not_a_solid() {
+    // Each intersection found is between a face of the first cube (0..6) and the second.
+    let between = |r: &orgmesh::MeshReport| matches!(r.first_self_intersection, Some((f, g)) if f < 6 && g >= 6);
+    // A face region of one lies on a face of the other (coplanar contact, opposite normals).
+    let r = analyze(&cubes(&[([0.0; 3], 1.0, false), ([1.0, 0.5, 0.0], 1.0, false)]));
+    assert!(r.self_intersections.unwrap() > 0 && between(&r), "{r:?}");
+    assert_eq!(r.condition, Condition::Outward);
+    // A whole face in common, each cube with its own vertices there.
+    let r = analyze(&cubes(&[([0.0; 3], 1.0, false), ([1.0, 0.0, 0.0], 1.0, false)]));
+    assert!(r.self_intersections.unwrap() > 0 && between(&r));
+    // A corner of a smaller box on the middle of a face of the other.
+    let mut m = cubes(&[([0.0; 3], 1.0, false), ([1.1, 0.25, 0.25], 0.5, false)]);
+    m.positions[8] = [1.0, 0.5, 0.5];
+    let r = analyze(&m);
+    assert!(r.self_intersections.unwrap() > 0 && between(&r), "{r:?}");
+    // Moved off by a hair, it is a solid of two components.
+    m.positions[8][0] = 1.0 + 1e-12;
+    let r = analyze(&m);
+    assert_eq!((r.condition, r.components, r.self_intersections), (Condition::Solid, 2, Some(0)));
+}
+
+#[test]
+fn cubes_meeting_at_an_edge_through_shared_positions_do_not_intersect() {
+    // Split edges (scene mode's pinch splitting): positions repeat, faces meet only there.
+    let r = analyze(&cubes(&[([0.0; 3], 1.0, false), ([1.0, 1.0, 0.0], 1.0, false)]));
+    assert_eq!((r.condition, r.self_intersections), (Condition::Solid, Some(0)));
+    let r = analyze(&cubes(&[([0.0; 3], 1.0, false), ([1.0, 1.0, 1.0], 1.0, false)]));
+    assert_eq!((r.condition, r.self_intersections), (Condition::Solid, Some(0)));
+}
+
+/// A prism over a star-shaped (concave) polygon, caps as one n-gon each or as fans to a
+/// centre; `tag` marks the caps.
+fn star_prism(n: usize, fan: bool, tag: FaceTag) -> PolyMesh {
+    let mut pos = Vec::new();
+    for z in [0.0, 1.0] {
+        for k in 0..n {
+            let t = std::f64::consts::TAU * k as f64 / n as f64;
+            let r = if k % 2 == 0 { 1.0 } else { 0.3 };
+            pos.push([r * t.cos(), r * t.sin(), z]);
+        }
+    }
+    let (b, t) = (0u32, n as u32);
+    let mut faces: Vec<Vec<u32>> = Vec::new();
+    let mut tags = Vec::new();
+    for k in 0..n as u32 {
+        let k1 = (k + 1) % n as u32;
+        faces.push(vec![b + k, b + k1, t + k1, t + k]);
+        tags.push(FaceTag::Sheet);
+    }
+    if fan {
+        pos.push([0.0, 0.0, 0.0]);
+        pos.push([0.0, 0.0, 1.0]);
+        let (cb, ct) = (2 * n as u32, 2 * n as u32 + 1);
+        for k in 0..n as u32 {
+            let k1 = (k + 1) % n as u32;
+            faces.push(vec![cb, b + k1, b + k]);
+            faces.push(vec![ct, t + k, t + k1]);
+            tags.extend([tag, tag]);
+        }
+    } else {
+        faces.push((0..n as u32).rev().map(|k| b + k).collect());
+        faces.push((0..n as u32).map(|k| t + k).collect());
+        tags.extend([tag, tag]);
+    }
+    let mut m = mesh(pos, &faces);
+    m.tags = tags;
+    m
+}
+
+#[test]
+fn fan_and_concave_polygon_caps_are_no_intersection() {
+    for tag in [FaceTag::Cap, FaceTag::Unknown] {
+        for fan in [true, false] {
+            let m = star_prism(16, fan, tag);
+            let r = analyze(&m);
+            assert_eq!((r.condition, r.self_intersections), (Condition::Solid, Some(0)), "fan {fan} {tag:?}");
+            // Written as triangles: faces read from a file (unknown) are fanned unless the fan
+            // folds, then triangulated like caps.
+            assert_eq!(analyze(&m.triangulated()).self_intersections, Some(0), "fan {fan} {tag:?}");
+        }
+    }
+}
+
+#[test]
+fn zero_area_faces_are_degenerate() {
+    // A cube whose edge p→q (top face) is matched by a side face through the edge's
+    // midpoint m, closed by the collinear triangle (q, p, m).
+    let (mut pos, mut faces) = cube([0.0; 3], 1.0, false, 0);
+    // Top face (4,5,7,6) has the half-edge 4→5; the side y=0 (0,1,5,4) has 5→4.
+    pos.push([0.5, 0.0, 1.0]); // 8: midpoint of 4–5
+    faces[2] = vec![0, 1, 5, 8, 4];
+    faces.push(vec![5, 4, 8]);
+    let m = mesh(pos.clone(), &faces);
+    let r = analyze(&m);
+    assert_eq!((r.condition, r.zero_area_faces, r.degenerate_faces), (Condition::Irregular, 1, 1), "{r:?}");
+    assert!((r.volume - 1.0).abs() < 1e-12);
+    // Thinner than the tolerance (1e-12 of the diagonal): still zero; a tolerance of 0
+    // leaves only exact collinearity.
+    pos[8][2] = 1.0 + 1e-14;
+    let thin = mesh(pos.clone(), &faces);
+    assert_eq!(analyze(&thin).zero_area_faces, 1);
+    let exact = AnalyzeOptions { zero_area_tolerance: 0.0, ..Default::default() };
+    assert_eq!(analyze_with(&thin, &exact).zero_area_faces, 0);
+    assert_eq!(analyze_with(&m, &exact).zero_area_faces, 1);
+    // Two corners at one position (distinct indices) also have zero area.
+    let mut pos2 = pos.clone();
+    pos2[8] = pos2[4];
+    assert_eq!(analyze(&mesh(pos2, &faces)).zero_area_faces, 1);
+}
+
+#[test]
+fn meshes_without_faces_are_empty() {
+    let r = analyze(&PolyMesh::default());
+    assert_eq!((r.condition, r.faces, r.self_intersections), (Condition::Empty, 0, Some(0)));
+    let cloud = mesh(vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], &[]);
+    let r = analyze(&cloud);
+    assert_eq!((r.condition, r.unused_vertices), (Condition::Empty, 3));
+    assert!(!r.closed() && !r.manifold() && !r.is_solid());
+}
+
+#[test]
+fn non_finite_corners_are_degenerate_not_a_panic() {
+    let mut m = cubes(&[([0.0; 3], 1.0, false)]);
+    m.positions[3] = [f64::NAN, 0.0, f64::INFINITY];
+    let r = analyze(&m);
+    assert_eq!((r.condition, r.non_finite_vertices, r.degenerate_faces), (Condition::Irregular, 1, 3));
+    // Out of the exact predicates' range: not checked rather than guessed.
+    let mut big = cubes(&[([0.0; 3], 1.0, false)]);
+    big.positions.iter_mut().for_each(|p| p[0] *= 1e60);
+    assert_eq!(analyze(&big).self_intersections, None);
+}
+
+#[test]
+fn fixture_reconstructions_never_intersect_themselves() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "npy") {
+            continue;
+        }
+        let scan = read_scan(&path, None, &MetaPatch::default()).unwrap();
+        for kind in [MeshKind::Quad, MeshKind::Tri, MeshKind::TriAlt, MeshKind::Hex, MeshKind::Trapezoid, MeshKind::Rhombus, MeshKind::Mixed] {
+            if kind == MeshKind::TriAlt && scan.meta.sampling == Sampling::Interlaced {
+                continue;
+            }
+            for mode in [Mode::Object, Mode::Scene] {
+                for cap in [CapStyle::Polygon, CapStyle::Fan] {
+                    let regions = (kind == MeshKind::Mixed).then_some(Regions::HexBelowCurvature(0.05));
+                    let rec = match reconstruct(&scan, &ReconstructOptions { kind, mode, cap, regions, ..Default::default() }) {
+                        Ok(r) => r,
+                        Err(ReconstructError::Folded { .. }) => continue,
+                        Err(e) => panic!("{}: {kind:?} {mode:?}: {e}", path.display()),
+                    };
+                    let what = format!("{} {kind:?} {mode:?} {cap:?}", path.display());
+                    for m in [rec.mesh.clone(), rec.mesh.triangulated(), rec.mesh.compacted()] {
+                        let r = analyze(&m);
+                        assert_eq!((r.condition, r.self_intersections), (Condition::Solid, Some(0)), "{what}: {:?}", r.first_self_intersection);
+                    }
+                    n += 1;
+                }
+            }
+        }
+    }
+    assert!(n >= 6 * 6 * 4, "only {n} reconstructions");
+}
