@@ -11,7 +11,7 @@ use orgmesh::io::atomic::write_atomic;
 use orgmesh::io::{read_mesh, write_mesh, write_npy, Encoding, Matrix, MeshFormat, WriteOptions};
 use orgmesh::scan::resample::{resample, Resample, ResampleMode};
 use orgmesh::scan::ClosureSpec;
-use orgmesh::{analyze, reconstruct, scan_mesh, synth, Axis, CapStyle, NoiseOptions, ScanOptions, MeshKind, Mode, ReconstructOptions, Sampling, Scan, VoidPolicy};
+use orgmesh::{reconstruct, scan_mesh, synth, Axis, CapStyle, NoiseOptions, ScanOptions, MeshKind, Mode, ReconstructOptions, Sampling, Scan, VoidPolicy};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -56,6 +56,11 @@ enum Command {
         /// Print the full report as JSON.
         #[arg(long)]
         json: bool,
+        /// Faces thinner than this fraction of the bounding-box diagonal count as zero-area
+        /// (default: 4 f64 ulps, about 8.9e-16; try 1e-6 for coordinates rounded to six
+        /// decimals).
+        #[arg(long, value_name = "FRACTION")]
+        zero_area_tolerance: Option<f64>,
     },
 }
 
@@ -336,7 +341,7 @@ fn main() -> ExitCode {
         Command::Reconstruct(args) => run_reconstruct(&args),
         Command::Scan(args) => run_scan(&args),
         Command::Import(args) => run_import(&args),
-        Command::Check { file, json } => return run_check(&file, json),
+        Command::Check { file, json, zero_area_tolerance } => return run_check(&file, json, zero_area_tolerance),
         Command::Watermark(WatermarkCommand::Read { file }) => run_watermark_read(&file),
     };
     match result {
@@ -691,7 +696,15 @@ fn run_watermark_read(file: &Path) -> CliResult<()> {
     Ok(())
 }
 
-fn run_check(file: &Path, json: bool) -> ExitCode {
+fn run_check(file: &Path, json: bool, zero_area_tolerance: Option<f64>) -> ExitCode {
+    let mut opts = orgmesh::AnalyzeOptions::default();
+    if let Some(t) = zero_area_tolerance {
+        if !(t.is_finite() && t >= 0.0) {
+            eprintln!("error: --zero-area-tolerance {t}: expected a finite fraction ≥ 0 of the bounding-box diagonal");
+            return ExitCode::from(2);
+        }
+        opts.zero_area_tolerance = t;
+    }
     let mesh = match read_mesh(file) {
         Ok(m) => m,
         Err(e) => {
@@ -699,7 +712,7 @@ fn run_check(file: &Path, json: bool) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let r = analyze(&mesh);
+    let r = orgmesh::analyze_with(&mesh, &opts);
     let intersections = match (r.self_intersections, r.first_self_intersection) {
         (None, _) => "not checked".to_string(),
         (Some(n), Some((f, g))) => format!("{n} (first: faces {f} and {g})"),

@@ -111,67 +111,67 @@ impl PolyMesh {
 
     /// The same solid as triangles, for STL and other triangle-only consumers.
     ///
-    /// Sheet faces (and faces of unknown origin) fan from their first vertex: that fixes the
-    /// diagonal of non-planar quads and is the convention of the reported volume. Planar cap
-    /// and wall quads take whichever diagonal lies inside the quad, and planar n-gons are ear
-    /// clipped, so no triangle folds over; their volume is the same either way.
+    /// Sheet faces fan from their first vertex: that fixes the diagonal of non-planar quads
+    /// and is the convention of the reported volume. Hexagons tagged with their centre sample
+    /// fan around it. Planar cap and wall quads take whichever diagonal lies inside the quad,
+    /// and planar n-gons are ear clipped, so no triangle folds over; their volume is the same
+    /// either way. Faces read from a file fan from their first vertex unless that fan folds (a
+    /// concave n-gon), then are triangulated like caps.
     pub fn triangulated(&self) -> PolyMesh {
         let mut faces = PolyList::with_capacity(self.faces.corner_count().saturating_sub(2 * self.faces.len()), 3);
         let mut tags = Vec::new();
-        let mut ear = earcut::Earcut::new();
-        let mut tri_out: Vec<u32> = Vec::new();
-        let p = |v: u32| self.positions[v as usize];
-        for (f, &tag) in self.faces.iter().zip(&self.tags) {
-            let planar = matches!(tag, FaceTag::Cap | FaceTag::Wall);
-            let mut emit = |t: [u32; 3]| {
+        let mut scratch = (earcut::Earcut::new(), Vec::new());
+        for (k, &tag) in self.tags.iter().enumerate().take(self.faces.len()) {
+            self.face_triangles(k, false, &mut scratch, |t| {
                 faces.push(&t);
                 tags.push(tag);
-            };
-            if let FaceTag::Centred(c) = tag {
-                for k in 0..f.len() {
-                    emit([c, f[k], f[(k + 1) % f.len()]]);
-                }
-                continue;
-            }
-            match f.len() {
-                0..=2 => {}
-                3 => emit([f[0], f[1], f[2]]),
-                4 if planar => {
-                    let a1 = cross(sub(p(f[1]), p(f[0])), sub(p(f[2]), p(f[0])));
-                    let a2 = cross(sub(p(f[2]), p(f[0])), sub(p(f[3]), p(f[0])));
-                    if dot(a1, a2) >= 0.0 {
-                        emit([f[0], f[1], f[2]]);
-                        emit([f[0], f[2], f[3]]);
-                    } else {
-                        emit([f[1], f[2], f[3]]);
-                        emit([f[1], f[3], f[0]]);
-                    }
-                }
-                n if n >= 5 && planar => {
-                    if !self.ear_clip(f, &mut ear, &mut tri_out, &mut emit) {
-                        for k in 1..n - 1 {
-                            emit([f[0], f[k], f[k + 1]]);
-                        }
-                    }
-                }
-                // Faces read from a file: their fan unless it folds (a concave n-gon), then the
-                // polygon's own triangulation, as `analyze` tests them.
-                n if tag == FaceTag::Unknown && self.first_fan_folds(f) => {
-                    if !self.ear_clip(f, &mut ear, &mut tri_out, &mut emit) {
-                        for k in 1..n - 1 {
-                            emit([f[0], f[k], f[k + 1]]);
-                        }
-                    }
-                }
-                n => {
-                    for k in 1..n - 1 {
-                        emit([f[0], f[k], f[k + 1]]);
-                    }
-                }
-            }
+            });
         }
         // Same vertices, same indices: callers index `positions` with the triangles.
         PolyMesh { positions: self.positions.clone(), colors: self.colors.clone(), faces, tags }
+    }
+
+    /// The triangles of face `k` as [`Self::triangulated`] writes them, or, with
+    /// `polygon_convention`, as the polygon itself is read (a centred hexagon fans from its
+    /// first vertex, as polygon files store it and the reported volume counts it); `analyze`
+    /// tests faces this way.
+    pub(crate) fn face_triangles(&self, k: usize, polygon_convention: bool, scratch: &mut (earcut::Earcut<f64>, Vec<u32>), mut emit: impl FnMut([u32; 3])) {
+        let f = self.faces.get(k);
+        let tag = self.tags.get(k).copied().unwrap_or(FaceTag::Unknown);
+        let p = |v: u32| self.positions[v as usize];
+        let planar = matches!(tag, FaceTag::Cap | FaceTag::Wall);
+        let fan = |emit: &mut dyn FnMut([u32; 3])| {
+            for j in 1..f.len().saturating_sub(1) {
+                emit([f[0], f[j], f[j + 1]]);
+            }
+        };
+        if let (FaceTag::Centred(c), false) = (tag, polygon_convention) {
+            for j in 0..f.len() {
+                emit([c, f[j], f[(j + 1) % f.len()]]);
+            }
+            return;
+        }
+        match f.len() {
+            0..=2 => {}
+            3 => emit([f[0], f[1], f[2]]),
+            4 if planar => {
+                let a1 = cross(sub(p(f[1]), p(f[0])), sub(p(f[2]), p(f[0])));
+                let a2 = cross(sub(p(f[2]), p(f[0])), sub(p(f[3]), p(f[0])));
+                if dot(a1, a2) >= 0.0 {
+                    emit([f[0], f[1], f[2]]);
+                    emit([f[0], f[2], f[3]]);
+                } else {
+                    emit([f[1], f[2], f[3]]);
+                    emit([f[1], f[3], f[0]]);
+                }
+            }
+            n if (n >= 5 && planar) || (tag == FaceTag::Unknown && self.first_fan_folds(f)) => {
+                if !self.ear_clip(f, &mut scratch.0, &mut scratch.1, &mut emit) {
+                    fan(&mut emit);
+                }
+            }
+            _ => fan(&mut emit),
+        }
     }
 
     /// The coordinate axis along which polygon `f` projects best (its Newell normal's largest
@@ -229,18 +229,69 @@ impl PolyMesh {
         }
         let q = self.projected(f);
         ear.earcut(q.iter().copied(), &[] as &[u32], tri_out);
-        if let Some(flip) = Self::tiles(&q, tri_out) {
-            for t in tri_out.chunks_exact(3) {
-                let t = [f[t[0] as usize], f[t[1] as usize], f[t[2] as usize]];
-                emit(if flip { [t[0], t[2], t[1]] } else { t });
-            }
-            return true;
-        }
-        let Some(apex) = (0..n).find(|&a| Self::fan_turns_one_way(&q, a)) else { return false };
-        for j in 1..n - 1 {
-            emit([f[apex], f[(apex + j) % n], f[(apex + j + 1) % n]]);
+        // Local corner indices, wound like the polygon.
+        let mut tris: Vec<[u32; 3]> = if let Some(flip) = Self::tiles(&q, tri_out) {
+            tri_out.chunks_exact(3).map(|t| if flip { [t[0], t[2], t[1]] } else { [t[0], t[1], t[2]] }).collect()
+        } else if let Some(apex) = (0..n).find(|&a| Self::fan_turns_one_way(&q, a)) {
+            (1..n - 1).map(|j| [apex, (apex + j) % n, (apex + j + 1) % n].map(|k| k as u32)).collect()
+        } else {
+            return false;
+        };
+        Self::delaunay_flips(&q, &mut tris);
+        for t in tris {
+            emit(t.map(|k| f[k as usize]));
         }
         true
+    }
+
+    /// Lawson flips to the constrained Delaunay triangulation of polygon `q` (its edges kept):
+    /// it maximizes the smallest angle, so earcut's needless slivers go (found by the property
+    /// test: a ring of 2e-7 radius with a 0.69 spike ear-clipped to a triangle 4e-14 thick,
+    /// which is zero-area at the mesh's scale, where a 1.5e-7 thick one exists). Exact
+    /// `incircle` and `orient2d` decide, so it terminates and keeps the triangles valid.
+    fn delaunay_flips(q: &[[f64; 2]], tris: &mut [[u32; 3]]) {
+        use std::collections::HashMap;
+        let c = |k: u32| robust::Coord { x: q[k as usize][0], y: q[k as usize][1] };
+        let Some(first) = tris.first() else { return };
+        // Work counter-clockwise in the projection.
+        let ccw = robust::orient2d(c(first[0]), c(first[1]), c(first[2])) > 0.0;
+        if !ccw {
+            tris.iter_mut().for_each(|t| t.swap(1, 2));
+        }
+        let mut owner: HashMap<(u32, u32), usize> = HashMap::with_capacity(3 * tris.len());
+        for (i, t) in tris.iter().enumerate() {
+            for k in 0..3 {
+                owner.insert((t[k], t[(k + 1) % 3]), i);
+            }
+        }
+        let mut stack: Vec<(u32, u32)> = owner.keys().copied().filter(|&(a, b)| a < b && owner.contains_key(&(b, a))).collect();
+        stack.sort_unstable();
+        while let Some((a, b)) = stack.pop() {
+            let (Some(&t1), Some(&t2)) = (owner.get(&(a, b)), owner.get(&(b, a))) else { continue };
+            let third = |t: [u32; 3], x: u32, y: u32| t.iter().copied().find(|&v| v != x && v != y);
+            let (Some(cv), Some(dv)) = (third(tris[t1], a, b), third(tris[t2], a, b)) else { continue };
+            // t1 = (a, b, c) and t2 = (b, a, d), both counter-clockwise.
+            let illegal = robust::incircle(c(a), c(b), c(cv), c(dv)) > 0.0;
+            let convex = robust::orient2d(c(cv), c(a), c(dv)) > 0.0 && robust::orient2d(c(dv), c(b), c(cv)) > 0.0;
+            if !(illegal && convex) {
+                continue;
+            }
+            tris[t1] = [cv, a, dv];
+            tris[t2] = [dv, b, cv];
+            owner.remove(&(a, b));
+            owner.remove(&(b, a));
+            for (e, t) in [((cv, a), t1), ((a, dv), t1), ((dv, cv), t1), ((dv, b), t2), ((b, cv), t2), ((cv, dv), t2)] {
+                owner.insert(e, t);
+            }
+            for (x, y) in [(a, dv), (dv, b), (b, cv), (cv, a)] {
+                if owner.contains_key(&(y, x)) {
+                    stack.push((x.min(y), x.max(y)));
+                }
+            }
+        }
+        if !ccw {
+            tris.iter_mut().for_each(|t| t.swap(1, 2));
+        }
     }
 
     /// Whether triangles `tri` (corner positions in `q`) cover polygon `q` once: `Some(flip)`

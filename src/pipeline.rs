@@ -69,12 +69,14 @@ pub enum ReconstructError {
         kind: &'static str,
     },
     /// Faces of a kind that skips samples fold over on this scan.
-    #[error("the {kind} faces fold over on this scan (signed volume {volume} in their fan convention): radii jump by orders of magnitude within single faces; use --mesh quad, tri or rhombus, or remove the spikes first")]
+    #[error("the {kind} faces fold over on this scan (signed volume {volume} in their fan convention, {intersecting} pairs of faces intersect): radii jump by orders of magnitude within single faces; use --mesh quad, tri or rhombus, or remove the spikes first")]
     Folded {
         /// Kind name.
         kind: &'static str,
         /// Signed volume found.
         volume: f64,
+        /// Pairs of faces that intersect (0 when the fold shows as a non-positive volume).
+        intersecting: usize,
     },
     /// The assembled mesh is not a valid solid (an internal error: it should never happen).
     #[error("internal error: the assembled mesh is not a valid solid ({0:?})")]
@@ -250,11 +252,22 @@ fn intervals_of<'a>(mode: Mode, inner: &'a [f64], outer: &'a [f64]) -> Intervals
     }
 }
 
-/// What the gate checks: everything but self-intersection, which the construction rules out
-/// (docs/DESIGN.md, "Embedding") and which would cost more than the rest of `analyze` (on a
-/// 512×1024 scan, docs/DESIGN.md "Validity"); reports then say it was not checked, and
-/// `orgmesh check` or [`crate::solid::validity::analyze`] run it on any output.
-const GATE_ANALYSIS: AnalyzeOptions = AnalyzeOptions { self_intersection: false, zero_area_tolerance: crate::solid::validity::ZERO_AREA_TOLERANCE };
+/// Kinds whose faces skip samples (hexagons as polygons, trapezoids): their faces span two
+/// angular steps and can fold over, or through the other sheet, when radii jump by orders of
+/// magnitude inside one face (found by the property test: a 5-column full-turn scene scan
+/// with radii 1 and 200, whose outer hexagons' fans cut to radius 77 of a 250 cut-off).
+fn skips_samples(kind: MeshKind) -> bool {
+    matches!(kind, MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Mixed)
+}
+
+/// What the gate checks: everything, except self-intersection on kinds whose faces stay inside
+/// their cells' angular wedges, where the construction rules it out (docs/DESIGN.md,
+/// "Embedding") and the test would cost more than the rest of `analyze` (docs/DESIGN.md,
+/// "Validity"); their reports say it was not checked, and `orgmesh check` or
+/// [`crate::solid::validity::analyze`] run it on any output.
+fn gate_analysis(kind: MeshKind) -> AnalyzeOptions {
+    AnalyzeOptions { self_intersection: skips_samples(kind), ..AnalyzeOptions::default() }
+}
 
 /// Every representation written must be a valid solid. Faces that skip a sample (hexagons
 /// as polygons, trapezoids) can fold over when radii jump by orders of magnitude inside one
@@ -264,10 +277,9 @@ fn gate(r: &MeshReport, kind: MeshKind) -> Result<(), ReconstructError> {
     if r.is_solid() {
         return Ok(());
     }
-    let skips_samples = matches!(kind, MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Mixed);
     use crate::solid::validity::Condition;
-    if skips_samples && matches!(r.condition, Condition::VertexManifold | Condition::Outward) {
-        return Err(ReconstructError::Folded { kind: kind.name(), volume: r.volume });
+    if skips_samples(kind) && matches!(r.condition, Condition::VertexManifold | Condition::Outward) {
+        return Err(ReconstructError::Folded { kind: kind.name(), volume: r.volume, intersecting: r.self_intersections.unwrap_or(0) });
     }
     Err(ReconstructError::Invalid(Box::new(r.clone())))
 }
@@ -332,12 +344,12 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     };
     let iv = intervals_of(opts.mode, &inner, &outer);
     let mesh = assemble(&topology, &frame, &iv, scan.rgb(), &SolidOptions { cap: opts.cap })?;
-    let report = analyze_with(&mesh, &GATE_ANALYSIS);
+    let report = analyze_with(&mesh, &gate_analysis(opts.kind));
     gate(&report, opts.kind)?;
     // Hexagons fan around their centre samples when triangulated, which is another surface
     // than the polygons' fan convention: measure it too, and check it.
     let triangulated = if mesh.has_centred_faces() {
-        let t = analyze_with(&mesh.triangulated(), &GATE_ANALYSIS);
+        let t = analyze_with(&mesh.triangulated(), &gate_analysis(opts.kind));
         gate(&t, opts.kind)?;
         Triangulated { triangles: t.faces, volume: t.volume, area: t.area }
     } else {

@@ -124,6 +124,11 @@ proptest! {
                 prop_assert_eq!((c.condition, c.unused_vertices), (Condition::Solid, 0));
             }
             Err(ReconstructError::Scan(ScanError::AllVoid { .. })) => prop_assert!(all_void),
+            // An interlaced sector reaches half a step past its last column: at 360° or more
+            // its end wall would pass through its first (found by the self-intersection test).
+            Err(ReconstructError::Scan(ScanError::Overlap { span_deg, .. })) => {
+                prop_assert!(c.interlaced && c.sector.is_some() && span_deg >= 360.0, "{span_deg}");
+            }
             // Only kinds whose faces skip samples may fold, and only on wild radii.
             Err(ReconstructError::Folded { .. }) => {
                 prop_assert!(matches!(kind, MeshKind::Hex | MeshKind::Trapezoid | MeshKind::Mixed));

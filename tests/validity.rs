@@ -204,14 +204,19 @@ fn zero_area_faces_are_degenerate() {
     let r = analyze(&m);
     assert_eq!((r.condition, r.zero_area_faces, r.degenerate_faces), (Condition::Irregular, 1, 1), "{r:?}");
     assert!((r.volume - 1.0).abs() < 1e-12);
-    // Thinner than the tolerance (1e-12 of the diagonal): still zero; a tolerance of 0
-    // leaves only exact collinearity.
-    pos[8][2] = 1.0 + 1e-14;
+    // Thinner than the tolerance (4 ulps of the diagonal): still zero; a tolerance of 0
+    // leaves only exact collinearity; a tolerance for text-rounded files catches more.
+    pos[8][2] = f64::from_bits(1f64.to_bits() + 1);
     let thin = mesh(pos.clone(), &faces);
     assert_eq!(analyze(&thin).zero_area_faces, 1);
     let exact = AnalyzeOptions { zero_area_tolerance: 0.0, ..Default::default() };
     assert_eq!(analyze_with(&thin, &exact).zero_area_faces, 0);
     assert_eq!(analyze_with(&m, &exact).zero_area_faces, 1);
+    pos[8][2] = 1.0 + 1e-8;
+    let rounded = mesh(pos.clone(), &faces);
+    assert_eq!(analyze(&rounded).zero_area_faces, 0);
+    let text = AnalyzeOptions { zero_area_tolerance: 1e-6, ..Default::default() };
+    assert_eq!(analyze_with(&rounded, &text).zero_area_faces, 1);
     // Two corners at one position (distinct indices) also have zero area.
     let mut pos2 = pos.clone();
     pos2[8] = pos2[4];

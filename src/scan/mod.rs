@@ -284,7 +284,10 @@ impl Scan {
         let theta_step_deg = match closure {
             Closure::FullTurn => 360.0 / cols.max(1) as f64,
             Closure::Sector => {
-                let span = (cols.saturating_sub(1)) as f64 * step_given;
+                // Interlaced odd rows sit half a step further on, so they reach half a step
+                // past the last column: past 360° the end wall passes through the first one.
+                let half = if m.sampling == Sampling::Interlaced { 0.5 } else { 0.0 };
+                let span = (cols.saturating_sub(1) as f64 + half) * step_given;
                 if span >= 360.0 {
                     return Err(ScanError::Overlap { cols, step_deg: step_given, span_deg: span });
                 }

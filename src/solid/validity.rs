@@ -32,7 +32,7 @@
 
 mod intersect;
 
-use crate::mesh::{FaceTag, PolyMesh};
+use crate::mesh::PolyMesh;
 use crate::vec3::{cross, dot, norm, sub};
 use serde::Serialize;
 
@@ -86,15 +86,18 @@ pub struct AnalyzeOptions {
     pub self_intersection: bool,
     /// A face is zero-area when twice its vector area is at most this times the bounding-box
     /// diagonal `L` (of the used vertices) times its longest edge: for a triangle, when its
-    /// smallest height is at most `tolerance · L`. Default `1e-12`: four orders of magnitude
-    /// above f64 rounding at the mesh's scale (a triangle computed as collinear comes out
-    /// ~1e-16·L thick), far below any face a scan makes (a 1024-column scan's faces are
-    /// ~1e-3·L wide).
+    /// smallest height is at most `tolerance · L`. Default [`ZERO_AREA_TOLERANCE`].
     pub zero_area_tolerance: f64,
 }
 
-/// The default [`AnalyzeOptions::zero_area_tolerance`].
-pub const ZERO_AREA_TOLERANCE: f64 = 1e-12;
+/// The default [`AnalyzeOptions::zero_area_tolerance`]: four units in the last place, so a
+/// face is zero-area when it is thinner than f64 can resolve at the mesh's size (a triangle
+/// computed as collinear comes out about one unit thick). Not more, because real faces get
+/// that thin: the range floor keeps radii down to 1e-9 of the largest
+/// (`ScanMeta::min_range_ratio`), and the property test's caps hold triangles 1.4e-14·L thin
+/// (a 2e-7 ring with one 0.69 spike, ear-clipped) that are sound. Coordinates rounded in text
+/// (six decimals) leave collinear corners ~1e-6·L apart: pass a larger tolerance for those.
+pub const ZERO_AREA_TOLERANCE: f64 = 4.0 * f64::EPSILON;
 
 impl Default for AnalyzeOptions {
     fn default() -> Self {
@@ -288,34 +291,19 @@ fn zero_area(positions: &[[f64; 3]], f: &[u32], tol: f64) -> bool {
     (2..f.len()).all(|k| intersect::projection_axis(a, p(f[1]), p(f[k])).is_none())
 }
 
-/// The triangles the self-intersection test sees for face `f`: the face itself, its fan from
-/// the first vertex (the volume's convention), or, when a face other than a sheet face has a
-/// fan that folds over in projection (a concave n-gon cap), the polygon's triangulation
-/// (`PolyMesh::ear_clip`, as `PolyMesh::triangulated` writes it). Exactly collinear triangles are dropped (they carry
-/// no area; their face is degenerate or covered by its other triangles).
+/// The triangles the self-intersection test sees for face `k`: those `PolyMesh::triangulated`
+/// writes (fans for sheet faces, the volume's convention; checked triangulations for planar
+/// caps and walls and for faces read from a file whose fan folds), except that a centred
+/// hexagon is tested as the polygon (its fan from the first vertex). Exactly collinear
+/// triangles are dropped (they carry no area; their face is degenerate or covered by its
+/// other triangles).
 fn test_triangles(mesh: &PolyMesh, k: usize, scratch: &mut (earcut::Earcut<f64>, Vec<u32>), out: &mut Vec<[u32; 3]>) {
-    let f = mesh.faces.get(k);
     let p = |v: u32| mesh.positions[v as usize];
-    let start = out.len();
-    let n = f.len();
-    let sheet = matches!(mesh.tags.get(k), Some(FaceTag::Sheet | FaceTag::Centred(_)));
-    let fan = |out: &mut Vec<[u32; 3]>| {
-        for j in 1..n - 1 {
-            out.push([f[0], f[j], f[j + 1]]);
-        }
-    };
-    if n == 3 || sheet || !mesh.first_fan_folds(f) || !mesh.ear_clip(f, &mut scratch.0, &mut scratch.1, |t| out.push(t)) {
-        fan(out);
-    }
-    let mut w = start;
-    for r in start..out.len() {
-        let t = out[r];
+    mesh.face_triangles(k, true, scratch, |t| {
         if intersect::projection_axis(p(t[0]), p(t[1]), p(t[2])).is_some() {
-            out[w] = t;
-            w += 1;
+            out.push(t);
         }
-    }
-    out.truncate(w);
+    });
 }
 
 /// Analyzes a polygon mesh. Deterministic; `O(corners · log corners)`.
