@@ -728,7 +728,7 @@ fn run_check(file: &Path, json: bool, zero_area_tolerance: Option<f64>) -> ExitC
         println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
     } else {
         println!(
-            "{}: {:?} — {} vertices, {} edges, {} faces, euler {}, genus {}, {} component(s), volume {}, area {}; {} boundary, {} non-manifold, {} misoriented edges, {} pinched vertices, {} degenerate faces ({} zero-area), self-intersecting face pairs: {}",
+            "{}: {:?} — {} vertices, {} edges, {} faces, euler {}, genus {}, {} component(s), volume {}, area {}; {} boundary, {} non-manifold, {} misoriented edges, {} pinched vertices, {} degenerate faces ({} zero-area), self-intersecting face pairs: {}, misnested shells: {}",
             file.display(),
             r.condition,
             r.vertices,
@@ -745,7 +745,8 @@ fn run_check(file: &Path, json: bool, zero_area_tolerance: Option<f64>) -> ExitC
             r.pinched_vertices,
             r.degenerate_faces,
             r.zero_area_faces,
-            intersections
+            intersections,
+            r.misnested_shells.map_or("not checked".to_string(), |n| n.to_string())
         );
     }
     if r.is_solid() {
@@ -769,6 +770,9 @@ fn run_check(file: &Path, json: bool, zero_area_tolerance: Option<f64>) -> ExitC
     }
     if r.self_intersections.unwrap_or(0) > 0 {
         why.push(format!("self-intersections: {intersections} pairs of faces intersect, so the volume counts overlaps twice"));
+    }
+    if let Some(n @ 1..) = r.misnested_shells {
+        why.push(format!("{n} misnested shells (an outward shell inside another outward one, or an inward shell outside all): the volume counts them with the wrong sign"));
     }
     eprintln!("{}: not a solid ({}): {}", file.display(), r.condition.name(), why.join("; "));
     ExitCode::from(3)

@@ -155,6 +155,7 @@ impl Reconstruction {
             volume: r.volume,
             area: r.area,
             condition: r.condition,
+            self_intersections: r.self_intersections,
             closed: r.closed(),
             oriented: r.oriented(),
             manifold: r.manifold(),
@@ -222,6 +223,9 @@ pub struct Summary {
     pub area: f64,
     /// Validity grade.
     pub condition: crate::solid::validity::Condition,
+    /// Pairs of intersecting faces; `None` ("not checked") for the kinds whose construction
+    /// rules intersections out (the gate skips the test there: docs/DESIGN.md, "Validity").
+    pub self_intersections: Option<usize>,
     /// Closed.
     pub closed: bool,
     /// Oriented.

@@ -72,6 +72,9 @@ fn disjoint_and_hollow_solids_are_solids() {
     write(&d, "hollow.obj", &hollow);
     let o = Case::new("check-hollow-cube", &d, &["check", "hollow.obj"], 0).check();
     assert!(o.stdout.contains("volume 26"), "{}", o.stdout);
+    // The same inner cube facing outward: volume 28, not a solid.
+    write(&d, "nested.obj", &boxes_obj(&[([0.0; 3], 3.0), ([1.0; 3], 1.0)]));
+    Case::new("check-nested-outward-cubes", &d, &["check", "nested.obj"], 3).says(&["1 misnested shells"]).check();
 }
 
 #[test]

@@ -102,9 +102,28 @@ fn disjoint_cubes_are_a_solid_of_two_components() {
 #[test]
 fn a_cube_with_an_inward_cube_inside_is_a_hollow_solid() {
     let r = analyze(&cubes(&[([0.0; 3], 3.0, false), ([1.0; 3], 1.0, true)]));
-    assert_eq!((r.condition, r.components, r.self_intersections), (Condition::Solid, 2, Some(0)));
+    assert_eq!((r.condition, r.components, r.self_intersections, r.misnested_shells), (Condition::Solid, 2, Some(0), Some(0)));
     assert!((r.volume - 26.0).abs() < 1e-12);
     assert_eq!(r.genus, Some(0));
+}
+
+#[test]
+fn nested_shells_must_alternate_orientation() {
+    // Two outward cubes, one inside the other: the volume adds the inner one (28, not 26).
+    let r = analyze(&cubes(&[([0.0; 3], 3.0, false), ([1.0; 3], 1.0, false)]));
+    assert_eq!((r.condition, r.self_intersections, r.misnested_shells), (Condition::Outward, Some(0), Some(1)));
+    assert!((r.volume - 28.0).abs() < 1e-12);
+    // An outward cube in the cavity of a hollow cube is a solid of three shells.
+    let r = analyze(&cubes(&[([0.0; 3], 5.0, false), ([1.0; 3], 3.0, true), ([2.0; 3], 1.0, false)]));
+    assert_eq!((r.condition, r.components, r.misnested_shells), (Condition::Solid, 3, Some(0)));
+    assert!((r.volume - (125.0 - 27.0 + 1.0)).abs() < 1e-12);
+    // An inward cube outside everything.
+    let r = analyze(&cubes(&[([0.0; 3], 3.0, false), ([5.0, 0.0, 0.0], 1.0, true)]));
+    assert_eq!((r.condition, r.misnested_shells), (Condition::Outward, Some(1)));
+    // Not checked without the intersection test.
+    let off = AnalyzeOptions { self_intersection: false, ..Default::default() };
+    let r = analyze_with(&cubes(&[([0.0; 3], 3.0, false), ([1.0; 3], 1.0, false)]), &off);
+    assert_eq!(r.misnested_shells, None);
 }
 
 #[test]

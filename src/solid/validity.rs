@@ -13,16 +13,21 @@
 //! vertex-manifold mesh is a solid only if no two faces meet away from the vertices and edges
 //! they share (crossing, coplanar overlap or touching: see `intersect`). It is exact (Shewchuk's
 //! orientation predicates on the stored coordinates) and costs a hierarchy over the triangles,
-//! so it can be skipped ([`AnalyzeOptions::self_intersection`]); the report then says `None`
-//! ("not checked"), never zero, and the grade does not depend on it. Polygons are tested as the
-//! surface whose volume is reported, their fan from the first vertex, except that a polygon
-//! whose fan folds over itself (a concave n-gon cap, a concave planar quad) is tested as its
-//! ear-clipped triangulation, which covers the same planar region.
+//! about four times a whole reconstruction, so it can be skipped
+//! ([`AnalyzeOptions::self_intersection`]); the report then says `None` ("not checked"), never
+//! zero, and the grade does not depend on it. Faces are tested as the triangles orgmesh writes
+//! for them (`PolyMesh::face_triangles`): sheet faces by their fan from the first vertex (the
+//! volume's convention), planar caps and walls by a checked, Delaunay-flipped triangulation
+//! (a concave n-gon's fan would overlap itself), centred hexagons as the polygon (first-vertex
+//! fan), faces read from a file by their fan unless it folds, then like caps.
 //!
-//! **Shells.** Components are separate shells: two disjoint cubes are a solid with two
-//! components; a cube inside a larger one with its faces turned inward is a hollow solid (its
-//! volume is the difference), also graded solid. A nested shell oriented outward is not
-//! detected (it adds its volume instead of removing it).
+//! **Shells.** Components are separate shells. Without intersections a mesh bounds a solid
+//! exactly when its winding number is 0 or 1 everywhere, so each shell must face outward where
+//! the others wind 0 around it and inward where they wind 1 ([`MeshReport::misnested_shells`],
+//! counted by exact ray crossings with the self-intersection test). Two disjoint cubes are a
+//! solid with two components; a cube inside a larger one with its faces turned inward is a
+//! hollow solid (its volume is the difference); two nested outward cubes are not (the volume
+//! adds the inner one).
 //!
 //! **Degenerate faces** have fewer than 3 vertices, a repeated vertex, an index out of range,
 //! a corner with a non-finite coordinate, or zero area: thinner than
@@ -55,10 +60,12 @@ pub enum Condition {
     /// Closed, and the faces around every vertex form a single fan (no pinched vertex).
     VertexManifold,
     /// Vertex-manifold with positive signed volume (outward-oriented), but faces intersect
-    /// each other: the volume counts overlaps twice, so it is not the solid's.
+    /// each other or a shell is oriented against its nesting: the volume counts some region
+    /// twice or with the wrong sign, so it is not the solid's.
     Outward,
-    /// Outward and free of self-intersections: a valid, outward-oriented solid. When the
-    /// self-intersection test was skipped, [`MeshReport::self_intersections`] is `None`.
+    /// Outward, free of self-intersections and with every shell oriented for its nesting: a
+    /// valid, outward-oriented solid. When the self-intersection test was skipped,
+    /// [`MeshReport::self_intersections`] and [`MeshReport::misnested_shells`] are `None`.
     Solid,
 }
 
@@ -152,6 +159,11 @@ pub struct MeshReport {
     pub self_intersections: Option<usize>,
     /// The first intersecting pair of face indices (lowest first), when there is one.
     pub first_self_intersection: Option<(usize, usize)>,
+    /// Shells (components) oriented against their nesting: an outward shell inside another
+    /// outward one, or an inward one not inside any (see the module docs). `None` when not
+    /// checked: with the self-intersection test (it needs no intersection and a closed,
+    /// oriented mesh; a single shell is always fine), or when no probe ray was clean.
+    pub misnested_shells: Option<usize>,
     /// Surface area of the same triangulation (n-gons with ≥ 5 sides, always planar caps
     /// here, by their vector area).
     pub area: f64,
@@ -306,6 +318,30 @@ fn test_triangles(mesh: &PolyMesh, k: usize, scratch: &mut (earcut::Earcut<f64>,
     });
 }
 
+/// The shell (connected component, dense ids) of every face, and the sign of each shell's
+/// signed volume (fan terms about the bounding-box centre, as [`volume_and_area`]).
+fn shells_of(mesh: &PolyMesh, vdsu: &mut Dsu) -> (Vec<u32>, Vec<i32>) {
+    let mut dense = std::collections::HashMap::new();
+    let of_face: Vec<u32> = mesh
+        .faces
+        .iter()
+        .map(|f| {
+            let root = f.first().map_or(0, |&v| vdsu.find(v));
+            let next = dense.len() as u32;
+            *dense.entry(root).or_insert(next)
+        })
+        .collect();
+    let c = bbox_center(&mesh.positions);
+    let p = |v: u32| sub(mesh.positions[v as usize], c);
+    let mut vol = vec![0.0f64; dense.len()];
+    for (f, &shell) in mesh.faces.iter().zip(&of_face) {
+        for k in 1..f.len().saturating_sub(1) {
+            vol[shell as usize] += dot(p(f[0]), cross(p(f[k]), p(f[k + 1])));
+        }
+    }
+    (of_face, vol.iter().map(|&v| (v > 0.0) as i32 - (v < 0.0) as i32).collect())
+}
+
 /// Analyzes a polygon mesh. Deterministic; `O(corners · log corners)`.
 pub fn analyze_with(mesh: &PolyMesh, opts: &AnalyzeOptions) -> MeshReport {
     use rayon::prelude::*;
@@ -427,7 +463,7 @@ pub fn analyze_with(mesh: &PolyMesh, opts: &AnalyzeOptions) -> MeshReport {
     }
     let components = (0..nv).filter(|&v| used[v] && vdsu.find(v as u32) == v as u32).count();
     let (volume, area) = if bad_index == 0 { volume_and_area(mesh) } else { (f64::NAN, f64::NAN) };
-    let (self_intersections, first_self_intersection) = if opts.self_intersection && intersect::in_exact_range(&mesh.positions, &used) {
+    let (self_intersections, first_self_intersection, misnested_shells) = if opts.self_intersection && intersect::in_exact_range(&mesh.positions, &used) {
         let canon = intersect::canonical_ids(&mesh.positions);
         let per_face: Vec<Vec<[u32; 3]>> = (0..nf)
             .into_par_iter()
@@ -448,16 +484,18 @@ pub fn analyze_with(mesh: &PolyMesh, opts: &AnalyzeOptions) -> MeshReport {
             surface.face.extend(std::iter::repeat_n(k as u32, ts.len()));
             surface.tris.extend(ts);
         }
-        let found = surface.find();
-        (Some(found.face_pairs.len()), found.face_pairs.first().map(|&(f, g)| (f as usize, g as usize)))
+        // Shells for the nesting check: closed, oriented meshes of several components only.
+        let shells = (condition == Condition::Closed && components > 1 && bad_index == 0).then(|| shells_of(mesh, &mut vdsu));
+        let found = surface.find(shells.as_ref().map(|(of_face, volume_sign)| intersect::Shells { of_face, volume_sign: volume_sign.clone() }).as_ref());
+        (Some(found.face_pairs.len()), found.face_pairs.first().map(|&(f, g)| (f as usize, g as usize)), if shells.is_some() { found.misnested } else { Some(0) })
     } else {
-        (None, None)
+        (None, None, None)
     };
     if condition == Condition::Closed && pinched == 0 {
         condition = Condition::VertexManifold;
         if volume > 0.0 {
             condition = Condition::Outward;
-            if self_intersections.unwrap_or(0) == 0 {
+            if self_intersections.unwrap_or(0) == 0 && misnested_shells.unwrap_or(0) == 0 {
                 condition = Condition::Solid;
             }
         }
@@ -485,6 +523,7 @@ pub fn analyze_with(mesh: &PolyMesh, opts: &AnalyzeOptions) -> MeshReport {
         volume,
         self_intersections,
         first_self_intersection,
+        misnested_shells,
         area,
     }
 }

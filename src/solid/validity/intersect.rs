@@ -321,7 +321,29 @@ pub struct Surface<'a> {
 pub struct Found {
     /// Distinct pairs of faces `(f, g)`, `f ≤ g` (`f = g`: a face folds onto itself).
     pub face_pairs: Vec<(u32, u32)>,
+    /// Shells whose orientation does not fit their nesting (see [`Shells`]); `None` when not
+    /// checked (no shells given, faces intersect, or every probe ray was degenerate).
+    pub misnested: Option<usize>,
 }
+
+/// The closed shells (connected components) of the surface, for the nesting check: without
+/// intersections, a mesh bounds a solid exactly when its winding number is 0 or 1 everywhere,
+/// so a shell must face outward (positive volume) where the other shells wind 0 around it and
+/// inward where they wind 1 (a cavity). Two nested outward cubes are not a solid (the volume
+/// adds the inner one instead of removing it).
+pub struct Shells<'a> {
+    /// Shell of each face.
+    pub of_face: &'a [u32],
+    /// Sign of each shell's signed volume.
+    pub volume_sign: Vec<i32>,
+}
+
+/// Probe directions for the winding number (generic, so a ray through an edge or vertex is
+/// unlikely; a degenerate ray is detected exactly and the next one tried).
+const PROBES: [P; 3] = [[1.0, 0.000_377_964_473, 0.000_301_511_345], [0.000_267_261_242, 1.0, 0.000_229_415_734], [0.000_208_514_414, 0.000_192_450_09, 1.0]];
+
+/// Representative triangles tried per shell before its nesting is left unchecked.
+const PROBE_TRIANGLES: usize = 4;
 
 /// A box in f32, rounded outward from the f64 box it stands for (so it still contains it).
 #[derive(Clone, Copy)]
@@ -418,11 +440,11 @@ impl Surface<'_> {
     }
 
     /// Every intersecting pair of faces. Deterministic (sorted), whatever the thread count.
-    pub fn find(mut self) -> Found {
+    pub fn find(mut self, shells: Option<&Shells>) -> Found {
         use rayon::prelude::*;
         let n = self.tris.len();
         if n < 2 {
-            return Found { face_pairs: Vec::new() };
+            return Found { face_pairs: Vec::new(), misnested: shells.map(|_| 0) };
         }
         // Morton order of centroids within their bounding box.
         let cent: Vec<P> = (0..n as u32)
@@ -472,11 +494,93 @@ impl Surface<'_> {
         let mut face_pairs = tree.self_pairs(0, 0);
         face_pairs.sort_unstable();
         face_pairs.dedup();
-        Found { face_pairs }
+        let misnested = match shells {
+            Some(sh) if face_pairs.is_empty() => tree.misnested(sh),
+            _ => None,
+        };
+        Found { face_pairs, misnested }
     }
 }
 
 impl Tree<'_, '_> {
+    /// Shells whose orientation contradicts their nesting, or `None` when some shell could
+    /// not be probed.
+    fn misnested(&self, sh: &Shells) -> Option<usize> {
+        let count = sh.volume_sign.len();
+        if count < 2 {
+            return Some(0);
+        }
+        let root = &self.nodes[0].bx;
+        let span = (0..3).map(|k| (root.hi[k] as f64).abs().max((root.lo[k] as f64).abs())).fold(0.0, f64::max) * 4.0 + 1.0;
+        // A few triangles of each shell, in index order.
+        let mut probes: Vec<Vec<u32>> = vec![Vec::new(); count];
+        for t in 0..self.s.tris.len() as u32 {
+            let shell = sh.of_face[self.s.face[t as usize] as usize] as usize;
+            if probes[shell].len() < PROBE_TRIANGLES {
+                probes[shell].push(t);
+            }
+        }
+        let mut bad = 0;
+        for (shell, tris) in probes.iter().enumerate() {
+            let w = tris.iter().find_map(|&t| {
+                let c = self.s.corners(t);
+                let p = [(c[0][0] + c[1][0] + c[2][0]) / 3.0, (c[0][1] + c[1][1] + c[2][1]) / 3.0, (c[0][2] + c[1][2] + c[2][2]) / 3.0];
+                PROBES.iter().find_map(|d| self.winding(p, [p[0] + span * d[0], p[1] + span * d[1], p[2] + span * d[2]], shell as u32, sh.of_face))
+            })?;
+            let s = sh.volume_sign[shell];
+            if !((w == 0 && s > 0) || (w == 1 && s < 0)) {
+                bad += 1;
+            }
+        }
+        Some(bad)
+    }
+
+    /// Winding number about `p` of every shell but `skip`, counted along the segment `p → q`
+    /// (`q` outside the surface's box): each crossing adds +1 where the segment leaves a
+    /// face's back side. `None` when the segment touches a face's edge, vertex or plane
+    /// (exactly), so the count would be ambiguous.
+    fn winding(&self, p: P, q: P, skip: u32, of_face: &[u32]) -> Option<i64> {
+        let lo: P = std::array::from_fn(|k| p[k].min(q[k]));
+        let hi: P = std::array::from_fn(|k| p[k].max(q[k]));
+        let hits = |b: &Bx| (0..3).all(|k| (b.lo[k] as f64) <= hi[k] && lo[k] <= b.hi[k] as f64);
+        let mut w = 0i64;
+        let mut stack = vec![0u32];
+        while let Some(id) = stack.pop() {
+            let node = &self.nodes[id as usize];
+            if !hits(&node.bx) {
+                continue;
+            }
+            if node.kids[0] != u32::MAX {
+                stack.extend(node.kids);
+                continue;
+            }
+            for t in node.first..node.first + node.len {
+                if of_face[self.s.face[t as usize] as usize] == skip || !hits(&self.boxes[t as usize]) {
+                    continue;
+                }
+                let [a, b, c] = self.s.corners(t);
+                let (sp, sq) = (o3(a, b, c, p), o3(a, b, c, q));
+                if sp * sq > 0 {
+                    continue;
+                }
+                if sp == 0 || sq == 0 {
+                    return None;
+                }
+                let e = [o3(p, q, a, b), o3(p, q, b, c), o3(p, q, c, a)];
+                if e.contains(&1) && e.contains(&-1) {
+                    continue;
+                }
+                if e.contains(&0) {
+                    return None;
+                }
+                // robust's orient3d is positive when the point is below the plane, the side
+                // opposite the right-hand normal: the back of the face.
+                w += sp as i64;
+            }
+        }
+        Some(w)
+    }
+
     /// Builds the node over triangles `first..end`, split where their Morton codes first
     /// differ (each node is one cell of the Morton octree, so its box stays compact), or in
     /// the middle when the codes are equal.
