@@ -2,7 +2,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use orgmesh::io::{write_mesh_to, Encoding, MeshFormat, WriteOptions};
-use orgmesh::{analyze, reconstruct, synth, CapStyle, Mode, ReconstructOptions};
+use orgmesh::{analyze, analyze_with, reconstruct, synth, AnalyzeOptions, CapStyle, Mode, ReconstructOptions};
 
 fn bench(c: &mut Criterion) {
     let (rows, cols) = (512usize, 1024usize);
@@ -15,7 +15,10 @@ fn bench(c: &mut Criterion) {
         g.bench_function(format!("reconstruct-{}", mode.name()), |b| b.iter(|| reconstruct(&scan, &opts).unwrap()));
     }
     let rec = reconstruct(&scan, &ReconstructOptions { cap: CapStyle::Fan, ..Default::default() }).unwrap();
+    // `analyze` runs the exact self-intersection test; the pipeline's gate skips it for quads.
     g.bench_function("analyze", |b| b.iter(|| analyze(&rec.mesh)));
+    let gate = AnalyzeOptions { self_intersection: false, ..AnalyzeOptions::default() };
+    g.bench_function("analyze-without-self-intersection", |b| b.iter(|| analyze_with(&rec.mesh, &gate)));
     let tri = rec.mesh.triangulated();
     g.bench_function("write-binary-stl", |b| {
         b.iter(|| {

@@ -2,6 +2,7 @@
 //! (exact), zero-area faces, and meshes without faces.
 
 use orgmesh::io::scan_file::{read_scan, MetaPatch};
+use orgmesh::io::{read_mesh_bytes, write_mesh_to, MeshFormat, WriteOptions};
 use orgmesh::mesh::{FaceTag, PolyList, PolyMesh};
 use orgmesh::solid::validity::{analyze, analyze_with, AnalyzeOptions, Condition};
 use orgmesh::*;
@@ -290,6 +291,13 @@ fn fixture_reconstructions_never_intersect_themselves() {
                     for m in [rec.mesh.clone(), rec.mesh.triangulated(), rec.mesh.compacted()] {
                         let r = analyze(&m);
                         assert_eq!((r.condition, r.self_intersections), (Condition::Solid, Some(0)), "{what}: {:?}", r.first_self_intersection);
+                    }
+                    // As stored: float32 STL and PLY, text OBJ and OFF, read back.
+                    for (format, m) in [(MeshFormat::Stl, rec.mesh.triangulated()), (MeshFormat::Ply, rec.mesh.compacted()), (MeshFormat::Obj, rec.mesh.compacted()), (MeshFormat::Off, rec.mesh.compacted())] {
+                        let mut bytes = Vec::new();
+                        write_mesh_to(&mut bytes, &m, format, &WriteOptions::default()).unwrap();
+                        let r = analyze(&read_mesh_bytes(&bytes, format).unwrap());
+                        assert_eq!((r.condition, r.self_intersections), (Condition::Solid, Some(0)), "{what} {format:?}: {:?}", r.first_self_intersection);
                     }
                     n += 1;
                 }

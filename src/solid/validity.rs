@@ -295,7 +295,8 @@ fn zero_area(positions: &[[f64; 3]], f: &[u32], tol: f64) -> bool {
             n[m] += t[m];
         }
     }
-    if !(norm(n) > tol * longest) {
+    // NaN (never here: corners are finite) would count as zero area too.
+    if norm(n).partial_cmp(&(tol * longest)) != Some(std::cmp::Ordering::Greater) {
         return true;
     }
     // Exactly collinear corners have no area at any tolerance (rounding can leave a tiny

@@ -414,12 +414,10 @@ impl Surface<'_> {
         // match_in_b[i]: the corner of b at a's corner i's position.
         let mut match_in_b = [usize::MAX; 3];
         let mut shared = 0;
-        for i in 0..3 {
-            for j in 0..3 {
-                if ca[i] == cb[j] {
-                    match_in_b[i] = j;
-                    shared += 1;
-                }
+        for (i, &a) in ca.iter().enumerate() {
+            if let Some(j) = cb.iter().position(|&b| b == a) {
+                match_in_b[i] = j;
+                shared += 1;
             }
         }
         match shared {
