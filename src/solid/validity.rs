@@ -13,7 +13,7 @@
 //! vertex-manifold mesh is a solid only if no two faces meet away from the vertices and edges
 //! they share (crossing, coplanar overlap or touching: see `intersect`). It is exact (Shewchuk's
 //! orientation predicates on the stored coordinates) and costs a hierarchy over the triangles,
-//! about four times a whole reconstruction, so it can be skipped
+//! three to four times a whole reconstruction, so it can be skipped
 //! ([`AnalyzeOptions::self_intersection`]); the report then says `None` ("not checked"), never
 //! zero, and the grade does not depend on it. Faces are tested as the triangles orgmesh writes
 //! for them (`PolyMesh::face_triangles`): sheet faces by their fan from the first vertex (the
@@ -466,24 +466,12 @@ pub fn analyze_with(mesh: &PolyMesh, opts: &AnalyzeOptions) -> MeshReport {
     let (volume, area) = if bad_index == 0 { volume_and_area(mesh) } else { (f64::NAN, f64::NAN) };
     let (self_intersections, first_self_intersection, misnested_shells) = if opts.self_intersection && intersect::in_exact_range(&mesh.positions, &used) {
         let canon = intersect::canonical_ids(&mesh.positions);
-        let per_face: Vec<Vec<[u32; 3]>> = (0..nf)
-            .into_par_iter()
-            .map_init(
-                || (earcut::Earcut::new(), Vec::new()),
-                |scratch, k| {
-                    let mut out = Vec::new();
-                    if proper[k] {
-                        test_triangles(mesh, k, scratch, &mut out);
-                    }
-                    out
-                },
-            )
-            .collect();
-        let count: usize = per_face.iter().map(Vec::len).sum();
-        let mut surface = intersect::Surface { positions: &mesh.positions, canon: &canon, tris: Vec::with_capacity(count), face: Vec::with_capacity(count) };
-        for (k, ts) in per_face.into_iter().enumerate() {
-            surface.face.extend(std::iter::repeat_n(k as u32, ts.len()));
-            surface.tris.extend(ts);
+        let mut surface = intersect::Surface { positions: &mesh.positions, canon: &canon, tris: Vec::with_capacity(triangles), face: Vec::with_capacity(triangles) };
+        let mut scratch = (earcut::Earcut::new(), Vec::new());
+        for k in (0..nf).filter(|&k| proper[k]) {
+            let before = surface.tris.len();
+            test_triangles(mesh, k, &mut scratch, &mut surface.tris);
+            surface.face.extend(std::iter::repeat_n(k as u32, surface.tris.len() - before));
         }
         // Shells for the nesting check: closed, oriented meshes of several components only.
         let shells = (condition == Condition::Closed && components > 1 && bad_index == 0).then(|| shells_of(mesh, &mut vdsu));

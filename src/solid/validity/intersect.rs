@@ -21,8 +21,9 @@
 //!
 //! The hierarchy is a Morton-order (linear) BVH: triangles sorted by the Morton code of their
 //! centroids, each node a contiguous run split where the codes first differ, boxes in f32
-//! rounded outward. It costs about 50 bytes per triangle, freed when the test ends (parry's
-//! `Bvh` keeps a 112-byte node per triangle in f64, and its parallel self-traversal returns
+//! rounded outward. It costs about 86 bytes per triangle at its peak (measured on a 1 M-triangle
+//! scan, sorts included), freed when the test ends (parry's
+//! `Bvh` keeps a 128-byte wide node, two 64-byte f64 nodes, per triangle, and its parallel self-traversal returns
 //! every overlapping pair, millions on a scan, as one vector). Exact filters come first: most
 //! pairs are neighbours on a smooth sheet, which floating-point separations with rounding
 //! bounds settle; only near-coplanar pairs reach the adaptive exact stages.
@@ -407,9 +408,8 @@ impl Surface<'_> {
 
     /// Triangles `s` and `t` (non-degenerate) share a point other than shared elements.
     fn intersect(&self, s: u32, t: u32) -> bool {
-        let (ia, ib) = (self.tris[s as usize], self.tris[t as usize]);
-        let ca = ia.map(|v| self.canon[v as usize]);
-        let cb = ib.map(|v| self.canon[v as usize]);
+        // Corners are canonical already (see `find`): equal indices mean equal positions.
+        let (ca, cb) = (self.tris[s as usize], self.tris[t as usize]);
         let (pa, pb) = (self.corners(s), self.corners(t));
         // match_in_b[i]: the corner of b at a's corner i's position.
         let mut match_in_b = [usize::MAX; 3];
@@ -482,7 +482,9 @@ impl Surface<'_> {
         let mut keyed: Vec<(u64, u32)> = cent.par_iter().enumerate().map(|(t, c)| (morton(c), t as u32)).collect();
         drop(cent);
         keyed.par_sort_unstable();
-        self.tris = keyed.par_iter().map(|&(_, t)| self.tris[t as usize]).collect();
+        // Renumber corners to their position's representative: same positions, and sharing
+        // is then a comparison of indices.
+        self.tris = keyed.par_iter().map(|&(_, t)| self.tris[t as usize].map(|v| self.canon[v as usize])).collect();
         self.face = keyed.par_iter().map(|&(_, t)| self.face[t as usize]).collect();
         let codes: Vec<u64> = keyed.into_iter().map(|(c, _)| c).collect();
         let boxes: Vec<Bx> = (0..n as u32).into_par_iter().map(|t| Bx::of(&self.corners(t))).collect();
