@@ -21,12 +21,12 @@
 //!
 //! The hierarchy is a Morton-order (linear) BVH: triangles sorted by the Morton code of their
 //! centroids, each node a contiguous run split where the codes first differ, boxes in f32
-//! rounded outward. It costs about 86 bytes per triangle at its peak (measured on a 1 M-triangle
-//! scan, sorts included), freed when the test ends (parry's
-//! `Bvh` keeps a 128-byte wide node, two 64-byte f64 nodes, per triangle, and its parallel self-traversal returns
-//! every overlapping pair, millions on a scan, as one vector). Exact filters come first: most
-//! pairs are neighbours on a smooth sheet, which floating-point separations with rounding
-//! bounds settle; only near-coplanar pairs reach the adaptive exact stages.
+//! rounded outward. It costs about 86 bytes per triangle at its peak (measured on a
+//! 1 M-triangle scan, sorts included), freed when the test ends; parry's `Bvh` keeps a
+//! 128-byte wide node (two 64-byte f64 nodes) per triangle, and its parallel self-traversal
+//! returns every overlapping pair, millions on a scan, as one vector. Floating-point filters
+//! with rounding bounds come first and only ever answer "apart": most pairs are neighbours on
+//! a smooth sheet, which they settle; only near-coplanar pairs reach the adaptive exact stages.
 
 use robust::{orient2d, orient3d, Coord, Coord3D};
 
