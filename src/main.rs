@@ -13,7 +13,7 @@ use orgmesh::io::npy::write_npy_to;
 use orgmesh::io::{parse_count, read_mesh_with, write_mesh_to, Encoding, Matrix, MatrixError, MeshFormat, MeshIoError, ReadLimits, WriteOptions};
 use orgmesh::scan::resample::{resample, Resample, ResampleMode};
 use orgmesh::scan::ClosureSpec;
-use orgmesh::{analyze, reconstruct, scan_mesh, synth, Axis, CapStyle, NoiseOptions, ScanOptions, MeshKind, Mode, ReconstructOptions, Sampling, Scan, VoidPolicy};
+use orgmesh::{reconstruct, scan_mesh, synth, Axis, CapStyle, NoiseOptions, ScanOptions, MeshKind, Mode, ReconstructOptions, Sampling, Scan, VoidPolicy};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -60,6 +60,11 @@ enum Command {
         json: bool,
         #[command(flatten)]
         limits: LimitArgs,
+        /// Faces thinner than this fraction of the bounding-box diagonal count as zero-area
+        /// (default: 4 f64 ulps, about 8.9e-16; try 1e-6 for coordinates rounded to six
+        /// decimals).
+        #[arg(long, value_name = "FRACTION")]
+        zero_area_tolerance: Option<f64>,
     },
 }
 
@@ -403,7 +408,7 @@ fn main() -> ExitCode {
         Command::Reconstruct(args) => run_reconstruct(&args),
         Command::Scan(args) => run_scan(&args),
         Command::Import(args) => run_import(&args),
-        Command::Check { file, json, limits } => return run_check(&file, json, &limits.limits()),
+        Command::Check { file, json, limits, zero_area_tolerance } => return run_check(&file, json, &limits.limits(), zero_area_tolerance),
         Command::Watermark(WatermarkCommand::Read { file, limits }) => run_watermark_read(&file, &limits.limits()),
     };
     match result {
@@ -1070,7 +1075,15 @@ fn run_watermark_read(file: &Path, limits: &ReadLimits) -> CliResult<()> {
     Ok(())
 }
 
-fn run_check(file: &Path, json: bool, limits: &ReadLimits) -> ExitCode {
+fn run_check(file: &Path, json: bool, limits: &ReadLimits, zero_area_tolerance: Option<f64>) -> ExitCode {
+    let mut opts = orgmesh::AnalyzeOptions::default();
+    if let Some(t) = zero_area_tolerance {
+        if !(t.is_finite() && t >= 0.0) {
+            eprintln!("error: --zero-area-tolerance {t}: expected a finite fraction ≥ 0 of the bounding-box diagonal");
+            return ExitCode::from(2);
+        }
+        opts.zero_area_tolerance = t;
+    }
     let mesh = match read_mesh_with(file, limits) {
         Ok(m) => m,
         Err(e) => {
@@ -1078,7 +1091,12 @@ fn run_check(file: &Path, json: bool, limits: &ReadLimits) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let r = analyze(&mesh);
+    let r = orgmesh::analyze_with(&mesh, &opts);
+    let intersections = match (r.self_intersections, r.first_self_intersection) {
+        (None, _) => "not checked".to_string(),
+        (Some(n), Some((f, g))) => format!("{n} (first: faces {f} and {g})"),
+        (Some(n), None) => n.to_string(),
+    };
     if json {
         let mut v = serde_json::to_value(&r).unwrap_or_default();
         v["closed"] = serde_json::json!(r.closed());
@@ -1089,7 +1107,7 @@ fn run_check(file: &Path, json: bool, limits: &ReadLimits) -> ExitCode {
         println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
     } else {
         println!(
-            "{}: {:?} — {} vertices, {} edges, {} faces, euler {}, genus {}, {} component(s), volume {}, area {}; {} boundary, {} non-manifold, {} misoriented edges, {} pinched vertices, {} degenerate faces",
+            "{}: {:?} — {} vertices, {} edges, {} faces, euler {}, genus {}, {} component(s), volume {}, area {}; {} boundary, {} non-manifold, {} misoriented edges, {} pinched vertices, {} degenerate faces ({} zero-area), self-intersecting face pairs: {}, misnested shells: {}",
             file.display(),
             r.condition,
             r.vertices,
@@ -1104,12 +1122,37 @@ fn run_check(file: &Path, json: bool, limits: &ReadLimits) -> ExitCode {
             r.non_manifold_edges,
             r.misoriented_edges,
             r.pinched_vertices,
-            r.degenerate_faces
+            r.degenerate_faces,
+            r.zero_area_faces,
+            intersections,
+            r.misnested_shells.map_or("not checked".to_string(), |n| n.to_string())
         );
     }
     if r.is_solid() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(3)
+        return ExitCode::SUCCESS;
     }
+    // Every defect found, not only the one that stopped the grade.
+    let mut why = Vec::new();
+    if r.condition == orgmesh::Condition::Empty {
+        why.push(format!("no faces (an empty mesh or a point cloud: {} vertices)", mesh.positions.len()));
+    }
+    if r.degenerate_faces > 0 {
+        why.push(format!("{} degenerate faces ({} zero-area, {} vertices not finite)", r.degenerate_faces, r.zero_area_faces, r.non_finite_vertices));
+    }
+    for (n, what) in [(r.non_manifold_edges, "non-manifold edges"), (r.misoriented_edges, "misoriented edges"), (r.boundary_edges, "boundary edges"), (r.pinched_vertices, "pinched vertices")] {
+        if n > 0 {
+            why.push(format!("{n} {what}"));
+        }
+    }
+    if r.condition == orgmesh::Condition::VertexManifold {
+        why.push(format!("volume {} is not positive (inside out?)", r.volume));
+    }
+    if r.self_intersections.unwrap_or(0) > 0 {
+        why.push(format!("self-intersections: {intersections} pairs of faces intersect, so the volume counts overlaps twice"));
+    }
+    if let Some(n @ 1..) = r.misnested_shells {
+        why.push(format!("{n} misnested shells (an outward shell inside another outward one, or an inward shell outside all): the volume counts them with the wrong sign"));
+    }
+    eprintln!("{}: not a solid ({}): {}", file.display(), r.condition.name(), why.join("; "));
+    ExitCode::from(3)
 }
