@@ -59,6 +59,15 @@ pub enum ReconstructError {
     /// The assembly failed (an internal error).
     #[error(transparent)]
     Assembly(#[from] AssemblyError),
+    /// Scene mode with a constant void radius at or beyond the cut-off: the filled samples would
+    /// have empty intervals `[r, R]`.
+    #[error("the constant void radius {radius} is not below the scene cut-off radius {cutoff}: filled samples need a radius inside the cut-off (use a smaller constant, a larger --cutoff, or --voids interpolate)")]
+    ConstantBeyondCutoff {
+        /// The constant given.
+        radius: f64,
+        /// The cut-off radius used.
+        cutoff: f64,
+    },
     /// `mixed` meshing without a region choice.
     #[error("mesh kind 'mixed' needs a region choice: a recorded map (--regions FILE.npy) or a rule (--hex-below CURVATURE)")]
     NoRegions,
@@ -297,6 +306,11 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
         VoidError::Scan(s) => ReconstructError::Scan(s),
         other => ReconstructError::Voids(other),
     })?;
+    if let (Some(r_cut), VoidPolicy::Constant(radius)) = (cutoff, opts.voids) {
+        if voids.filled > 0 && radius >= r_cut {
+            return Err(ReconstructError::ConstantBeyondCutoff { radius, cutoff: r_cut });
+        }
+    }
     let placement = scan.placement()?;
     let span = opts.kind.span_steps(placement.grid.sampling()) * placement.theta_step_deg;
     if span >= 180.0 {

@@ -226,14 +226,20 @@ fn bad_inputs_are_errors_not_panics() {
     assert!(matches!(scan_mesh(&PolyMesh::default(), &opts(4, 8)), Err(ScannerError::EmptyMesh)));
 }
 
+/// The bunny mesh, or `None` (after printing "skipped: PATH missing") when the data folder
+/// lacks it; with `ORGMESH_REQUIRE_DATA=1` a missing or unreadable mesh fails the test instead.
 fn bunny() -> Option<PolyMesh> {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/meshes/bunny.ply");
+    let required = std::env::var("ORGMESH_REQUIRE_DATA").is_ok_and(|v| v == "1");
+    if !p.exists() {
+        assert!(!required, "ORGMESH_REQUIRE_DATA=1 but {} is missing", p.display());
+        println!("skipped: {} missing", p.display());
+        eprintln!("skipped: {} missing", p.display());
+        return None;
+    }
     match read_mesh(&p) {
         Ok(m) => Some(m),
-        Err(e) => {
-            eprintln!("SKIPPED: {e}");
-            None
-        }
+        Err(e) => panic!("{} exists but does not read: {e}", p.display()),
     }
 }
 

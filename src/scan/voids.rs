@@ -5,7 +5,7 @@
 //! given radii rather than dropped.
 
 use super::{ClosureSpec, SampleStatus, Scan, ScanError};
-use crate::grid::Closure;
+use crate::grid::{Closure, Sampling};
 use serde::Serialize;
 use std::str::FromStr;
 
@@ -79,8 +79,9 @@ pub struct VoidStats {
     pub trimmed_right: usize,
 }
 
-/// Trims all-void border rows (and border columns of a sector, keeping two of each), then
-/// fills voids by `policy`.
+/// Trims all-void border rows (and border columns of a sector, keeping two of each; an even
+/// number of bottom rows on interlaced scans, so every row keeps its shift), then fills voids
+/// by `policy`.
 /// The result has no void sample; its metadata is adjusted (`z0`, `theta0`, closure fixed).
 pub fn fill_voids(scan: &Scan, policy: VoidPolicy) -> Result<(Scan, VoidStats), VoidError> {
     let placement = scan.placement()?;
@@ -95,6 +96,9 @@ pub fn fill_voids(scan: &Scan, policy: VoidPolicy) -> Result<(Scan, VoidStats), 
     // Trim, but keep at least two rows (and two sector columns) so that any scan with one
     // valid sample still forms cells; the kept void rows are filled like any void.
     let (bottom, top) = trim_counts(rows, row_empty);
+    // Interlaced rows alternate their half-step shift by row parity; trimming an odd number
+    // at the bottom would move every kept row by half a step. Keep one more void row instead.
+    let bottom = if placement.grid.sampling() == Sampling::Interlaced { bottom - bottom % 2 } else { bottom };
     let (left, right) = if placement.grid.closure() == Closure::Sector { trim_counts(cols, col_empty) } else { (0, 0) };
     let (nr, nc) = (rows - bottom - top, cols - left - right);
     let mut out = scan.cropped(bottom, top, left, right);
