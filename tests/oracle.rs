@@ -265,3 +265,194 @@ fn scan_frame_matches_its_definition() {
     }
     assert!(ScanFrame::new(&Axis { point: [f64::NAN, 0.0, 0.0], direction: [0.0, 0.0, 1.0] }).is_none());
 }
+
+/// `curvature_regions` by value: label 1 (hexagons) where `max(|Δ²_θ r| / (r Δθ)², |Δ²_z r| / Δz²)`
+/// is below the threshold, the row difference wrapping the seam on a full turn and absent on a
+/// sector's end columns, the column difference absent on the first and last rows.
+#[test]
+fn curvature_regions_follow_the_second_differences() {
+    use orgmesh::geometry::curvature_regions;
+    let (rows, cols, dz) = (6usize, 12usize, 0.5);
+    let place = |sector: bool, f: &dyn Fn(usize, usize) -> f64| {
+        let meta = ScanMeta {
+            theta_step_deg: Some(30.0),
+            closure: if sector { ClosureSpec::Sector } else { ClosureSpec::Full },
+            z_step: dz,
+            ..ScanMeta::default()
+        };
+        let s = Scan::from_fn(rows, cols, meta, f).unwrap();
+        (s.radii().to_vec(), s.placement().unwrap())
+    };
+    let dth = 30f64.to_radians();
+    // Quadratic in i with exact quarters: Δ²_z r = 0.5, so kz = 0.5 / 0.25 = 2 exactly inside.
+    let (r, p) = place(false, &|i, _| 20.0 + 0.25 * (i * i) as f64);
+    for (threshold, inner) in [(2.5, 1u8), (2.0, 0), (1.5, 0)] {
+        let m = curvature_regions(&r, &p, threshold);
+        for i in 0..rows {
+            for j in 0..cols {
+                let want = if i == 0 || i == rows - 1 { 1 } else { inner };
+                assert_eq!(m[i * cols + j], want, "quadratic in i, threshold {threshold}, ({i},{j})");
+            }
+        }
+    }
+    // One bump of +1 at (3, c): its row neighbours see |Δ²_θ r| = 1 at r = 20, itself 2 at 21
+    // and 8 along z; its column neighbours 1/dz² = 4 along z.
+    let kt_side = 1.0 / (20.0 * dth).powi(2);
+    let kt_top = 2.0 / (21.0 * dth).powi(2);
+    assert!(kt_side < kt_top && kt_top < 1.0);
+    for (sector, c) in [(false, 5usize), (false, 0), (false, cols - 1), (true, 0), (true, cols - 1), (true, 1)] {
+        let side = |i: usize, j: usize| i == 3 && j != c && (j == (c + 1) % cols || (j + 1) % cols == c);
+        let end = |j: usize| sector && (j == 0 || j == cols - 1);
+        // A point bump: 8 along z at the bump (the row's 2/(21Δθ)² is smaller), 4 above and
+        // below it, kt_side beside it.
+        let (r, p) = place(sector, &|i, j| if (i, j) == (3, c) { 21.0 } else { 20.0 });
+        let point_k = |i: usize, j: usize| match () {
+            _ if (i, j) == (3, c) => 8.0,
+            _ if (i == 2 || i == 4) && j == c => 4.0,
+            _ if side(i, j) && !end(j) => kt_side,
+            _ => 0.0,
+        };
+        // A column bump: flat along z, kt_top on the column, kt_side beside it.
+        let (rc, pc) = place(sector, &|_, j| if j == c { 21.0 } else { 20.0 });
+        let col_k = |_: usize, j: usize| match () {
+            _ if end(j) => 0.0,
+            _ if j == c => kt_top,
+            _ if j == (c + 1) % cols || (j + 1) % cols == c => kt_side,
+            _ => 0.0,
+        };
+        for (threshold, what) in [(0.5 * (kt_side + kt_top), "between the row values"), (0.5 * kt_side, "below both"), (1.1 * kt_top, "above the row values"), (5.0, "between 4 and 8"), (10.0, "above all")] {
+            for (radii, pl, k, field) in [(&r, &p, &point_k as &dyn Fn(usize, usize) -> f64, "point"), (&rc, &pc, &col_k, "column")] {
+                let m = curvature_regions(radii, pl, threshold);
+                for i in 0..rows {
+                    for j in 0..cols {
+                        let k = k(i, j);
+                        assert_eq!(m[i * cols + j], u8::from(k < threshold), "{field} bump at column {c}, sector {sector}, threshold {what}: ({i},{j}) k = {k}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// `CylFrame` accessors used by the assembly: heights by row and the axis points.
+#[test]
+fn cyl_frame_heights_are_z0_plus_i_dz() {
+    use orgmesh::geometry::CylFrame;
+    let l = Layout { rows: 5, cols: 6, sector_step: None, interlaced: true, theta0: -1000.0, z0: -3.5, dz: 0.25 };
+    let p = l.scan().placement().unwrap();
+    let f = CylFrame::new(&p);
+    for i in 0..5 {
+        assert_eq!(f.z(i), -3.5 + i as f64 * 0.25);
+        assert_eq!(f.axis_point(i), [0.0, 0.0, -3.5 + i as f64 * 0.25]);
+        for j in 0..6 {
+            assert!(close(f.point(i, j, radius(i, j)), l.expect(i, j, radius(i, j)), 30.0));
+        }
+    }
+    let radii: Vec<f64> = (0..30).map(|k| radius(k / 6, k % 6)).collect();
+    let pts = f.points(&radii);
+    assert_eq!(pts.len(), 30);
+    for (k, q) in pts.iter().enumerate() {
+        assert!(close(*q, l.expect(k / 6, k % 6, radii[k]), 30.0), "point {k}");
+    }
+}
+
+/// The grid's index arithmetic, checked against the row-major layout and the documented
+/// corner order `(i,j), (i,j+1), (i+1,j+1), (i+1,j)` with the seam wrap on a full turn.
+#[test]
+fn grid_indices_follow_the_row_major_layout() {
+    for (closure, cell_cols) in [(Closure::FullTurn, 7usize), (Closure::Sector, 6)] {
+        for sampling in [Sampling::Sequential, Sampling::Interlaced] {
+            let g = GridSpec::new(4, 7, closure, sampling).unwrap();
+            assert_eq!((g.rows(), g.cols(), g.closure(), g.sampling()), (4, 7, closure, sampling));
+            assert_eq!((g.samples(), g.cell_rows(), g.cell_cols(), g.cells()), (28, 3, cell_cols, 3 * cell_cols));
+            for i in 0..4 {
+                for j in 0..7 {
+                    assert_eq!(g.vertex(i, j), VertexId((i * 7 + j) as u32));
+                    assert_eq!(g.sample_of(VertexId((i * 7 + j) as u32)), (i, j));
+                }
+            }
+            let cells: Vec<CellIdx> = g.cell_iter().collect();
+            let want: Vec<CellIdx> = (0..3).flat_map(|i| (0..cell_cols).map(move |j| CellIdx { i, j: j as u32 })).collect();
+            assert_eq!(cells, want);
+            for c in cells {
+                let (i, j) = (c.i as usize, c.j as usize);
+                let j1 = if j + 1 == 7 { 0 } else { j + 1 };
+                let v = |i: usize, j: usize| VertexId((i * 7 + j) as u32);
+                assert_eq!(g.cell_corners(c), [v(i, j), v(i, j1), v(i + 1, j1), v(i + 1, j)], "{closure:?} cell ({i},{j})");
+            }
+        }
+    }
+    // Sizes: rows × cols + rows samples must fit the u32 budget of two vertices per sample
+    // plus axis points: (u32::MAX − 4) / 2 − 1.
+    let max = (u32::MAX as u64 - 4) / 2 - 1;
+    assert_eq!(GridSpec::MAX_SAMPLES, max);
+    let cols = ((max - 2) / 2) as usize;
+    assert!(GridSpec::new(2, cols, Closure::Sector, Sampling::Sequential).is_ok());
+    assert!(matches!(GridSpec::new(2, cols + 1, Closure::Sector, Sampling::Sequential), Err(orgmesh::grid::GridError::TooLarge { rows: 2, .. })));
+    for (rows, cols, closure, sampling, ok) in [
+        (1, 5, Closure::FullTurn, Sampling::Sequential, false),
+        (2, 3, Closure::FullTurn, Sampling::Sequential, true),
+        (2, 2, Closure::FullTurn, Sampling::Sequential, false),
+        (2, 4, Closure::FullTurn, Sampling::Interlaced, true),
+        (2, 3, Closure::FullTurn, Sampling::Interlaced, false),
+        (2, 2, Closure::Sector, Sampling::Interlaced, true),
+        (2, 1, Closure::Sector, Sampling::Sequential, false),
+    ] {
+        assert_eq!(GridSpec::new(rows, cols, closure, sampling).is_ok(), ok, "{rows}×{cols} {closure:?} {sampling:?}");
+    }
+}
+
+/// Placement resolution: the closure from `cols × step ≈ 360°` within the tolerance (a
+/// fraction of one step, inclusive), the full-turn step exactly `360/cols`, and every bad
+/// value refused with its own error.
+#[test]
+fn placement_resolves_the_closure_and_refuses_bad_metadata() {
+    use orgmesh::scan::ScanError;
+    let at = |cols: usize, meta: ScanMeta| Scan::from_fn(3, cols, meta, |_, _| 10.0).unwrap().placement();
+    let m = |step: f64| ScanMeta { theta_step_deg: Some(step), ..ScanMeta::default() };
+    // 12 columns: a full turn is 30°; the default tolerance is 5 % of a step.
+    let p = at(12, ScanMeta::default()).unwrap();
+    assert_eq!((p.grid.closure(), p.theta_step_deg), (Closure::FullTurn, 30.0));
+    let p = at(12, m(30.1)).unwrap();
+    assert_eq!((p.grid.closure(), p.theta_step_deg), (Closure::FullTurn, 30.0), "within tolerance: snapped to 360/cols");
+    assert_eq!(at(12, m(29.0)).unwrap().grid.closure(), Closure::Sector);
+    assert_eq!(at(12, m(29.0)).unwrap().theta_step_deg, 29.0);
+    // Exactly at the tolerance (inclusive): |4 × 96 − 360| = 24 = 0.25 × 96.
+    let tol = |t: f64| at(4, ScanMeta { theta_step_deg: Some(96.0), full_turn_tolerance: t, ..ScanMeta::default() }).unwrap();
+    assert_eq!((tol(0.25).grid.closure(), tol(0.25).theta_step_deg), (Closure::FullTurn, 90.0));
+    assert_eq!((tol(0.24).grid.closure(), tol(0.24).theta_step_deg), (Closure::Sector, 96.0));
+    // Forced closures.
+    let p = at(12, ScanMeta { closure: ClosureSpec::Full, theta_step_deg: Some(10.0), ..ScanMeta::default() }).unwrap();
+    assert_eq!((p.grid.closure(), p.theta_step_deg), (Closure::FullTurn, 30.0));
+    let p = at(12, ScanMeta { closure: ClosureSpec::Sector, ..ScanMeta::default() }).unwrap();
+    assert_eq!((p.grid.closure(), p.theta_step_deg), (Closure::Sector, 30.0));
+    // The metadata is carried into the placement.
+    let p = at(12, ScanMeta { theta0_deg: -1000.0, z0: 4.5, z_step: 0.25, sampling: Sampling::Interlaced, ..ScanMeta::default() }).unwrap();
+    assert_eq!((p.theta0_deg, p.z0, p.z_step, p.grid.sampling(), p.grid.rows(), p.grid.cols()), (-1000.0, 4.5, 0.25, Sampling::Interlaced, 3, 12));
+    // A sector spanning 360° or more overlaps; one spanning just under is fine.
+    assert!(matches!(at(5, ScanMeta { closure: ClosureSpec::Sector, theta_step_deg: Some(90.0), ..ScanMeta::default() }), Err(ScanError::Overlap { cols: 5, .. })));
+    assert!(at(5, ScanMeta { closure: ClosureSpec::Sector, theta_step_deg: Some(89.9), ..ScanMeta::default() }).is_ok());
+    // Cells must span under 180°: a sector step of 179.9° is one, 180° is not; interlaced
+    // cells span 1.5 steps, so 119.9° is the most there.
+    let sector = |step: f64, sampling: Sampling| at(2, ScanMeta { closure: ClosureSpec::Sector, theta_step_deg: Some(step), sampling, ..ScanMeta::default() });
+    assert!(sector(179.9, Sampling::Sequential).is_ok());
+    assert!(matches!(sector(180.0, Sampling::Sequential), Err(ScanError::WideCell { .. })));
+    assert!(sector(119.9, Sampling::Interlaced).is_ok());
+    assert!(matches!(sector(120.0, Sampling::Interlaced), Err(ScanError::WideCell { cell_span_deg, .. }) if cell_span_deg == 180.0));
+    // Bad numbers, each named.
+    let named = |r: Result<orgmesh::scan::Placement, ScanError>| match r {
+        Err(ScanError::NonPositive { name, .. }) | Err(ScanError::NonFinite { name, .. }) => name,
+        other => panic!("expected a named error, got {other:?}"),
+    };
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert_eq!(named(at(12, m(bad))), "theta step");
+        assert_eq!(named(at(12, ScanMeta { z_step: bad, ..ScanMeta::default() })), "z step");
+        assert_eq!(named(at(12, ScanMeta { full_turn_tolerance: bad, ..ScanMeta::default() })), "full-turn tolerance");
+        assert_eq!(named(at(12, ScanMeta { cutoff: Some(bad), ..ScanMeta::default() })), "cut-off radius");
+    }
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        assert_eq!(named(at(12, ScanMeta { theta0_deg: bad, ..ScanMeta::default() })), "theta0");
+        assert_eq!(named(at(12, ScanMeta { z0: bad, ..ScanMeta::default() })), "z0");
+    }
+    assert!(at(12, ScanMeta { cutoff: Some(1e-300), ..ScanMeta::default() }).is_ok());
+}

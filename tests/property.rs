@@ -119,7 +119,7 @@ static FOLDED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::
 proptest! {
     // A fixed seed keeps CI reproducible; PROPTEST_CASES / PROPTEST_RNG_SEED explore further.
     #![proptest_config(ProptestConfig {
-        cases: 2000,
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(2000),
         rng_seed: proptest::test_runner::RngSeed::Fixed(
             std::env::var("PROPTEST_RNG_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(20261213)),
         failure_persistence: None,
