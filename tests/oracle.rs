@@ -456,3 +456,121 @@ fn placement_resolves_the_closure_and_refuses_bad_metadata() {
     }
     assert!(at(12, ScanMeta { cutoff: Some(1e-300), ..ScanMeta::default() }).is_ok());
 }
+
+/// The assembly's interval check: every interval must be finite, non-empty and (but for the
+/// axis) strictly positive, and the arrays must match the grid; the error names the sample.
+#[test]
+fn assembly_checks_every_interval_and_names_the_sample() {
+    use orgmesh::geometry::CylFrame;
+    use orgmesh::solid::{assemble, AssemblyError, Inner, Intervals, SolidOptions};
+    let scan = Scan::from_fn(3, 4, ScanMeta::default(), |_, _| 10.0).unwrap();
+    let p = scan.placement().unwrap();
+    let topo = Topology::new(p.grid, MeshKind::Quad).unwrap();
+    let frame = CylFrame::new(&p);
+    let run = |inner: Option<&[f64]>, outer: &[f64]| {
+        let iv = Intervals { inner: inner.map_or(Inner::Axis, Inner::Radii), outer };
+        assemble(&topo, &frame, &iv, None, &SolidOptions::default())
+    };
+    let ok = vec![10.0; 12];
+    let half = vec![5.0; 12];
+    assert!(run(None, &ok).is_ok());
+    assert!(run(Some(&half), &ok).is_ok());
+    assert!(run(None, &vec![1e-300; 12]).is_ok(), "any positive outer radius over the axis");
+    assert_eq!(run(None, &ok[..11]).unwrap_err(), AssemblyError::Shape { what: "outer radii", len: 11, samples: 12 });
+    assert_eq!(run(Some(&half[..11]), &ok).unwrap_err(), AssemblyError::Shape { what: "inner radii", len: 11, samples: 12 });
+    let with = |v: &[f64], k: usize, x: f64| {
+        let mut v = v.to_vec();
+        v[k] = x;
+        v
+    };
+    // Sample 7 is row 1, column 3.
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        match run(None, &with(&ok, 7, bad)) {
+            Err(AssemblyError::EmptyInterval { i: 1, j: 3, inner, outer }) => assert_eq!((inner, outer.to_bits()), (0.0, bad.to_bits())),
+            other => panic!("axis, outer {bad}: {other:?}"),
+        }
+    }
+    for (inner, outer) in [(0.0, 10.0), (-1.0, 10.0), (10.0, 10.0), (11.0, 10.0), (f64::NAN, 10.0), (5.0, f64::INFINITY), (5.0, f64::NAN)] {
+        let e = run(Some(&with(&half, 7, inner)), &with(&ok, 7, outer));
+        assert!(matches!(e, Err(AssemblyError::EmptyInterval { i: 1, j: 3, .. })), "[{inner}, {outer}]: {e:?}");
+    }
+    assert!(run(Some(&with(&half, 7, 9.999)), &ok).is_ok());
+}
+
+/// Colours follow their samples; an axis point takes its row's mean colour, rounded to nearest.
+#[test]
+fn colours_follow_samples_and_axis_points_take_the_row_mean() {
+    let (rows, cols) = (3usize, 4usize);
+    // Row means: channel 0 is (1+2+2+2)/4 = 1.75 → 2 (floor would be 1), channel 1 is
+    // (10+10+10+11)/4 = 10.25 → 10, channel 2 is 255.
+    let rgb: Vec<[u8; 3]> = (0..rows * cols).map(|k| [if k % cols == 0 { 1 } else { 2 }, if k % cols == 3 { 11 } else { 10 }, 255]).collect();
+    for mode in [Mode::Object, Mode::Scene] {
+        for sector in [false, true] {
+            let meta = ScanMeta { closure: if sector { ClosureSpec::Sector } else { ClosureSpec::Full }, theta_step_deg: Some(if sector { 30.0 } else { 90.0 }), ..ScanMeta::default() };
+            let scan = Scan::from_fn(rows, cols, meta, |_, _| 10.0).unwrap().with_rgb(rows, cols, rgb.clone()).unwrap();
+            let rec = reconstruct(&scan, &ReconstructOptions { mode, ..Default::default() }).unwrap();
+            let c = rec.mesh.colors.as_ref().expect("colours kept");
+            assert_eq!(c.len(), rec.mesh.positions.len());
+            assert_eq!(&c[..rows * cols], &rgb[..], "{mode:?} sector {sector}: sample colours");
+            match mode {
+                Mode::Object => assert!(c[rows * cols..].iter().all(|&x| x == [2, 10, 255]), "{mode:?} sector {sector}: axis colours {:?}", &c[rows * cols..]),
+                Mode::Scene => assert_eq!(&c[rows * cols..], &rgb[..], "cut-off sheet colours"),
+            }
+        }
+    }
+    assert!(Scan::from_fn(rows, cols, ScanMeta::default(), |_, _| 10.0).unwrap().with_rgb(rows, cols + 1, rgb.clone()).is_err());
+    assert!(Scan::from_fn(rows, cols, ScanMeta::default(), |_, _| 10.0).unwrap().with_rgb(rows, cols, rgb[1..].to_vec()).is_err());
+    assert_eq!((Mode::Object.name(), Mode::Scene.name()), ("object", "scene"));
+}
+
+/// Element connectivity by its definition: per cell `(i, j)` with corners
+/// `a=(i,j), b=(i,j+1), c=(i+1,j+1), d=(i+1,j)`, a wedge `[axis_i, a, b, axis_{i+1}, d, c]`
+/// (object mode) or a hexahedron `[a, a', b', b, d, d', c', c]` with `'` the cut-off node
+/// (scene mode), and each element's volume positive (VTK node order).
+#[test]
+fn element_connectivity_follows_the_vtk_order() {
+    use orgmesh::solid::elements::ElementKind;
+    assert_eq!((ElementKind::Wedge.vtk_type(), ElementKind::Wedge.nodes()), (13, 6));
+    assert_eq!((ElementKind::Hexahedron.vtk_type(), ElementKind::Hexahedron.nodes()), (12, 8));
+    let tet = |p: [[f64; 3]; 4]| {
+        let u = [0, 1, 2].map(|k| p[1][k] - p[0][k]);
+        let v = [0, 1, 2].map(|k| p[2][k] - p[0][k]);
+        let w = [0, 1, 2].map(|k| p[3][k] - p[0][k]);
+        (u[0] * (v[1] * w[2] - v[2] * w[1]) - u[1] * (v[0] * w[2] - v[2] * w[0]) + u[2] * (v[0] * w[1] - v[1] * w[0])) / 6.0
+    };
+    for l in layouts() {
+        let mut scan = l.scan();
+        scan.meta.cutoff = Some(40.0);
+        let (rows, cols) = (l.rows, l.cols);
+        let n = rows * cols;
+        let v = |i: usize, j: usize| (i * cols + j % cols) as u32;
+        let cell_cols = if l.sector_step.is_some() { cols - 1 } else { cols };
+        for mode in [Mode::Object, Mode::Scene] {
+            let el = reconstruct(&scan, &ReconstructOptions { mode, ..Default::default() }).unwrap().elements();
+            assert_eq!((el.len(), el.is_empty()), ((rows - 1) * cell_cols, false));
+            assert_eq!(el.connectivity.len(), el.len() * el.kind.nodes());
+            assert_eq!(el.positions.len(), if mode == Mode::Object { n + rows } else { 2 * n });
+            for i in 0..rows - 1 {
+                for j in 0..cell_cols {
+                    let k = i * cell_cols + j;
+                    let (a, b, c, d) = (v(i, j), v(i, j + 1), v(i + 1, j + 1), v(i + 1, j));
+                    let (want, kind): (Vec<u32>, _) = match mode {
+                        Mode::Object => (vec![(n + i) as u32, a, b, (n + i + 1) as u32, d, c], ElementKind::Wedge),
+                        Mode::Scene => {
+                            let o = |x: u32| x + n as u32;
+                            (vec![a, o(a), o(b), b, d, o(d), o(c), c], ElementKind::Hexahedron)
+                        }
+                    };
+                    assert_eq!(el.kind, kind);
+                    assert_eq!(el.element(k), &want[..], "{l:?} {mode:?} cell ({i},{j})");
+                    // Positive volume: the first three nodes and the one above the first.
+                    let p = |x: u32| el.positions[x as usize];
+                    let e = el.element(k);
+                    let up = if mode == Mode::Object { 3 } else { 4 };
+                    let vol = tet([p(e[0]), p(e[1]), p(e[2]), p(e[up])]);
+                    assert!(vol > 0.0, "{l:?} {mode:?} cell ({i},{j}): base tetrahedron volume {vol}");
+                }
+            }
+        }
+    }
+}
