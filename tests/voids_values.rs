@@ -182,6 +182,53 @@ fn second_pass_fills_holes_with_empty_row_and_column() {
     check_fill(&scan, VoidPolicy::Interpolate, &expect, "empty row 3 and column 4");
 }
 
+/// A full-turn row with a single known sample: that sample is the neighbour on both sides, and
+/// the nearer way round the turn sets the gap (twice that distance), so a hole just across
+/// the seam from it weighs the row as much as one just before it.
+#[test]
+fn a_lone_sample_on_a_full_turn_row_is_as_near_as_the_shorter_way_round() {
+    let c = 8;
+    // Row 2 holds only (2, 0); every column is known above and below.
+    let holes: Vec<_> = (1..c).map(|j| (2, j)).collect();
+    let scan = holed(6, c, full(), linear, &holes);
+    let expect: Vec<_> = holes.iter().map(|&(i, j)| ((i, j), blend(linear(2, 0), 2.0 * j.min(c - j) as f64, linear(i, j), 2.0))).collect();
+    // (2,3): row 31 at gap 6, column 31.75 at gap 2 → (31 + 9·31.75)/10 = 31.675.
+    assert!((expect[2].1 - 31.675).abs() < 1e-12, "{}", expect[2].1);
+    check_fill(&scan, VoidPolicy::Interpolate, &expect, "lone sample in row 2");
+}
+
+/// The fill has no preferred direction: mirroring the columns (and, on a full turn, rotating
+/// them) before filling gives the mirrored (rotated) fill.
+#[test]
+fn the_fill_commutes_with_mirroring_and_rotating_columns() {
+    let (rows, cols) = (7usize, 10usize);
+    let f = |i: usize, j: usize| 25.0 + 0.3 * i as f64 + 2.0 * (j as f64 * 0.7).sin() + 0.05 * (i * j) as f64;
+    // A pattern with runs, a lone sample per row, border holes and a hole at the seam.
+    let void = |i: usize, j: usize| (i * 7 + j * 3) % 5 == 0 || (i == 3 && j != 6) || (j == 0 && i % 2 == 1) || (i == 0 && j < 3);
+    for meta in [full(), sector(12.0)] {
+        let is_full = meta.closure == ClosureSpec::Full;
+        let maps: Vec<(&str, Box<dyn Fn(usize) -> usize>)> = if is_full {
+            vec![("mirror", Box::new(move |j| (cols - j) % cols)), ("rotate 3", Box::new(move |j| (j + 3) % cols)), ("mirror about 4.5", Box::new(move |j| cols - 1 - j))]
+        } else {
+            vec![("mirror", Box::new(move |j| cols - 1 - j))]
+        };
+        let base = Scan::from_fn(rows, cols, meta.clone(), |i, j| if void(i, j) { f64::NAN } else { f(i, j) }).unwrap();
+        let (a, _) = fill_voids(&base, VoidPolicy::Interpolate).unwrap();
+        for (what, m) in &maps {
+            // Sample (i, j) of the mapped scan is sample (i, m(j)) of the base.
+            let mapped = Scan::from_fn(rows, cols, meta.clone(), |i, j| base.radii()[i * cols + m(j)]).unwrap();
+            let (b, _) = fill_voids(&mapped, VoidPolicy::Interpolate).unwrap();
+            assert_eq!((a.rows(), a.cols()), (b.rows(), b.cols()));
+            for i in 0..rows {
+                for j in 0..cols {
+                    let (x, y) = (b.r(i, j), a.r(i, m(j)));
+                    assert!((x - y).abs() <= 1e-12 * y, "full {is_full}, {what}: ({i},{j}) filled {x}, the base at ({i},{}) {y}", m(j));
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn trimming_drops_void_border_rows_and_sector_columns_and_moves_the_origin() {
     let meta = ScanMeta { theta0_deg: 5.0, z0: -2.0, ..sector(10.0) };
@@ -279,9 +326,9 @@ fn constant_policy_gives_every_remaining_void_its_radius() {
 
 #[test]
 fn error_policy_names_the_first_void_after_trimming() {
-    let scan = Scan::from_fn(6, 8, full(), |i, j| if i == 0 || (i, j) == (3, 2) || (i, j) == (4, 7) { f64::NAN } else { 30.0 }).unwrap();
+    let scan = Scan::from_fn(6, 8, full(), |i, j| if i == 0 || (i, j) == (3, 5) || (i, j) == (4, 7) { f64::NAN } else { 30.0 }).unwrap();
     match fill_voids(&scan, VoidPolicy::Error) {
-        Err(VoidError::VoidPresent { i, j, count }) => assert_eq!((i, j, count), (2, 2, 2), "indices are of the trimmed grid"),
+        Err(VoidError::VoidPresent { i, j, count }) => assert_eq!((i, j, count), (2, 5, 2), "indices are of the trimmed grid"),
         other => panic!("expected VoidPresent, got {other:?}"),
     }
     // Only trimmable voids: fine, and nothing filled.

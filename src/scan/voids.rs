@@ -202,7 +202,10 @@ fn line_estimates(values: &[f64], known: &[bool], periodic: bool, out: &mut [Opt
                 let t = dp / (dp + dq);
                 Some((values[p] * (1.0 - t) + values[q] * t, dp + dq))
             }
-            (Some(p), _) => Some((values[p], 2.0 * dist(p, k).max(1.0))),
+            // One known sample on a periodic line is the neighbour on both sides: the nearer
+            // way round counts, so the fill does not depend on the direction of the turn.
+            (Some(p), Some(q)) => Some((values[p], 2.0 * dist(p, k).min(dist(k, q)).max(1.0))),
+            (Some(p), None) => Some((values[p], 2.0 * dist(p, k).max(1.0))),
             (None, Some(q)) => Some((values[q], 2.0 * dist(k, q).max(1.0))),
             (None, None) => None,
         };
