@@ -155,7 +155,7 @@ fn border_holes_take_the_nearest_sample_across_the_border() {
     let expect: Vec<_> = holes.iter().map(|&(i, j)| ((i, j), g(i, j))).collect();
     check_fill(&scan, VoidPolicy::Interpolate, &expect, "end columns");
     // Linear in both: the border estimate is the nearest value, blended.
-    let holes = [(0, 6), (0, 0), (0, 1), (0, 2), (7, 9)];
+    let holes = [(0, 6), (0, 0), (0, 1), (0, 2), (7, 9), (0, 8), (0, 9), (6, 5), (7, 5)];
     let scan = holed(8, 10, sector(10.0), linear, &holes);
     let expect = [
         // Row exact (gap 2), column the sample above (gap 2): 31.5 and 32.0 → 31.75.
@@ -166,6 +166,12 @@ fn border_holes_take_the_nearest_sample_across_the_border() {
         ((0, 2), blend(linear(0, 3), 2.0, linear(1, 2), 2.0)),
         // The top right corner: row neighbour (7,8), column neighbour (6,9).
         ((7, 9), blend(linear(7, 8), 2.0, linear(6, 9), 2.0)),
+        // Runs to the end of the row and to the top of the column: the last known sample
+        // before them, at gap twice the distance.
+        ((0, 8), blend(linear(0, 7), 2.0, linear(1, 8), 2.0)),
+        ((0, 9), blend(linear(0, 7), 4.0, linear(1, 9), 2.0)),
+        ((6, 5), blend(linear(6, 5), 2.0, linear(5, 5), 2.0)),
+        ((7, 5), blend(linear(7, 5), 2.0, linear(5, 5), 4.0)),
     ];
     assert!((expect[0].1 - 31.75).abs() < 1e-12);
     check_fill(&scan, VoidPolicy::Interpolate, &expect, "borders of a linear field");
