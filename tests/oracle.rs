@@ -502,8 +502,8 @@ fn assembly_checks_every_interval_and_names_the_sample() {
 fn colours_follow_samples_and_axis_points_take_the_row_mean() {
     let (rows, cols) = (3usize, 4usize);
     // Row means: channel 0 is (1+2+2+2)/4 = 1.75 → 2 (floor would be 1), channel 1 is
-    // (10+10+10+11)/4 = 10.25 → 10, channel 2 is 255.
-    let rgb: Vec<[u8; 3]> = (0..rows * cols).map(|k| [if k % cols == 0 { 1 } else { 2 }, if k % cols == 3 { 11 } else { 10 }, 255]).collect();
+    // (10+10+10+11)/4 = 10.25 → 10, channel 2 is 100 + 10 i, one value per row.
+    let rgb: Vec<[u8; 3]> = (0..rows * cols).map(|k| [if k % cols == 0 { 1 } else { 2 }, if k % cols == 3 { 11 } else { 10 }, 100 + 10 * (k / cols) as u8]).collect();
     for mode in [Mode::Object, Mode::Scene] {
         for sector in [false, true] {
             let meta = ScanMeta { closure: if sector { ClosureSpec::Sector } else { ClosureSpec::Full }, theta_step_deg: Some(if sector { 30.0 } else { 90.0 }), ..ScanMeta::default() };
@@ -513,7 +513,12 @@ fn colours_follow_samples_and_axis_points_take_the_row_mean() {
             assert_eq!(c.len(), rec.mesh.positions.len());
             assert_eq!(&c[..rows * cols], &rgb[..], "{mode:?} sector {sector}: sample colours");
             match mode {
-                Mode::Object => assert!(c[rows * cols..].iter().all(|&x| x == [2, 10, 255]), "{mode:?} sector {sector}: axis colours {:?}", &c[rows * cols..]),
+                Mode::Object => {
+                    // Axis points kept: both cap rows on a full turn, every row on a sector.
+                    let kept: Vec<usize> = if sector { (0..rows).collect() } else { vec![0, rows - 1] };
+                    let want: Vec<[u8; 3]> = kept.iter().map(|&i| [2, 10, 100 + 10 * i as u8]).collect();
+                    assert_eq!(&c[rows * cols..], &want[..], "{mode:?} sector {sector}: axis colours");
+                }
                 Mode::Scene => assert_eq!(&c[rows * cols..], &rgb[..], "cut-off sheet colours"),
             }
         }
@@ -521,6 +526,35 @@ fn colours_follow_samples_and_axis_points_take_the_row_mean() {
     assert!(Scan::from_fn(rows, cols, ScanMeta::default(), |_, _| 10.0).unwrap().with_rgb(rows, cols + 1, rgb.clone()).is_err());
     assert!(Scan::from_fn(rows, cols, ScanMeta::default(), |_, _| 10.0).unwrap().with_rgb(rows, cols, rgb[1..].to_vec()).is_err());
     assert_eq!((Mode::Object.name(), Mode::Scene.name()), ("object", "scene"));
+}
+
+/// Face tags: caps in row planes are `Cap`; a sector's end-column faces are `Wall` (planar)
+/// on sequential rows and `Sheet` (not planar: the rows' angles alternate) on interlaced ones.
+#[test]
+fn end_column_faces_are_walls_only_when_planar() {
+    for sampling in [Sampling::Sequential, Sampling::Interlaced] {
+        for cap in [CapStyle::Fan, CapStyle::Polygon] {
+            for mode in [Mode::Object, Mode::Scene] {
+                let meta = ScanMeta { closure: ClosureSpec::Sector, theta_step_deg: Some(10.0), sampling, cutoff: Some(40.0), ..ScanMeta::default() };
+                let (rows, cols) = (5usize, 7usize);
+                let scan = Scan::from_fn(rows, cols, meta, |i, j| radius(i, j)).unwrap();
+                let rec = reconstruct(&scan, &ReconstructOptions { mode, cap, kind: MeshKind::Quad, ..Default::default() }).unwrap();
+                let count = |t: FaceTag| rec.mesh.tags.iter().filter(|&&x| x == t).count();
+                let sheets = (rows - 1) * (cols - 1) * if mode == Mode::Scene { 2 } else { 1 };
+                // Polygon caps merge a planar line into one face; fan caps give one per edge.
+                let per_wall = if cap == CapStyle::Polygon && sampling == Sampling::Sequential { 1 } else { rows - 1 };
+                let per_cap = if cap == CapStyle::Polygon { 1 } else { cols - 1 };
+                let (walls, extra_sheets) = match sampling {
+                    Sampling::Sequential => (2 * per_wall, 0),
+                    Sampling::Interlaced => (0, 2 * (rows - 1)),
+                };
+                let what = format!("{sampling:?} {cap:?} {mode:?}");
+                assert_eq!(count(FaceTag::Wall), walls, "{what}: walls");
+                assert_eq!(count(FaceTag::Sheet), sheets + extra_sheets, "{what}: sheet faces");
+                assert_eq!(count(FaceTag::Cap), 2 * per_cap, "{what}: caps");
+            }
+        }
+    }
 }
 
 /// Element connectivity by its definition: per cell `(i, j)` with corners
