@@ -475,7 +475,7 @@ fn assembly_checks_every_interval_and_names_the_sample() {
     let half = vec![5.0; 12];
     assert!(run(None, &ok).is_ok());
     assert!(run(Some(&half), &ok).is_ok());
-    assert!(run(None, &vec![1e-300; 12]).is_ok(), "any positive outer radius over the axis");
+    assert!(run(None, &[1e-300; 12]).is_ok(), "any positive outer radius over the axis");
     assert_eq!(run(None, &ok[..11]).unwrap_err(), AssemblyError::Shape { what: "outer radii", len: 11, samples: 12 });
     assert_eq!(run(Some(&half[..11]), &ok).unwrap_err(), AssemblyError::Shape { what: "inner radii", len: 11, samples: 12 });
     let with = |v: &[f64], k: usize, x: f64| {
@@ -537,7 +537,7 @@ fn end_column_faces_are_walls_only_when_planar() {
             for mode in [Mode::Object, Mode::Scene] {
                 let meta = ScanMeta { closure: ClosureSpec::Sector, theta_step_deg: Some(10.0), sampling, cutoff: Some(40.0), ..ScanMeta::default() };
                 let (rows, cols) = (5usize, 7usize);
-                let scan = Scan::from_fn(rows, cols, meta, |i, j| radius(i, j)).unwrap();
+                let scan = Scan::from_fn(rows, cols, meta, radius).unwrap();
                 let rec = reconstruct(&scan, &ReconstructOptions { mode, cap, kind: MeshKind::Quad, ..Default::default() }).unwrap();
                 let count = |t: FaceTag| rec.mesh.tags.iter().filter(|&&x| x == t).count();
                 let sheets = (rows - 1) * (cols - 1) * if mode == Mode::Scene { 2 } else { 1 };
@@ -566,6 +566,8 @@ fn element_connectivity_follows_the_vtk_order() {
     use orgmesh::solid::elements::ElementKind;
     assert_eq!((ElementKind::Wedge.vtk_type(), ElementKind::Wedge.nodes()), (13, 6));
     assert_eq!((ElementKind::Hexahedron.vtk_type(), ElementKind::Hexahedron.nodes()), (12, 8));
+    let none = orgmesh::solid::elements::ElementMesh { positions: Vec::new(), kind: ElementKind::Wedge, connectivity: Vec::new() };
+    assert_eq!((none.is_empty(), none.len()), (true, 0));
     let tet = |p: [[f64; 3]; 4]| {
         let u = [0, 1, 2].map(|k| p[1][k] - p[0][k]);
         let v = [0, 1, 2].map(|k| p[2][k] - p[0][k]);

@@ -203,6 +203,9 @@ fn a_lone_sample_on_a_full_turn_row_is_as_near_as_the_shorter_way_round() {
     check_fill(&scan, VoidPolicy::Interpolate, &expect, "lone sample in row 2");
 }
 
+/// A map of column indices (mirror, rotation).
+type ColumnMap = Box<dyn Fn(usize) -> usize>;
+
 /// The fill has no preferred direction: mirroring the columns (and, on a full turn, rotating
 /// them) before filling gives the mirrored (rotated) fill.
 #[test]
@@ -213,7 +216,7 @@ fn the_fill_commutes_with_mirroring_and_rotating_columns() {
     let void = |i: usize, j: usize| (i * 7 + j * 3) % 5 == 0 || (i == 3 && j != 6) || (j == 0 && i % 2 == 1) || (i == 0 && j < 3);
     for meta in [full(), sector(12.0)] {
         let is_full = meta.closure == ClosureSpec::Full;
-        let maps: Vec<(&str, Box<dyn Fn(usize) -> usize>)> = if is_full {
+        let maps: Vec<(&str, ColumnMap)> = if is_full {
             vec![("mirror", Box::new(move |j| (cols - j) % cols)), ("rotate 3", Box::new(move |j| (j + 3) % cols)), ("mirror about 4.5", Box::new(move |j| cols - 1 - j))]
         } else {
             vec![("mirror", Box::new(move |j| cols - 1 - j))]
