@@ -610,3 +610,86 @@ fn element_connectivity_follows_the_vtk_order() {
         }
     }
 }
+
+/// The quad and triangle listings by their definition, cell by cell in row-major order, with
+/// corners `a=(i,j), b=(i,j+1), c=(i+1,j+1), d=(i+1,j)`: `quad` is `[a,b,c,d]`, `tri` splits
+/// along `a–c`; on interlaced rows the even rows (whose upper neighbour is shifted forward)
+/// use the short diagonal `b–d` instead (`quad` then starts at `b`); `tri-alt` splits along
+/// `b–d` where `i + j` is odd.
+#[test]
+fn quad_and_triangle_listings_follow_their_definition() {
+    for closure in [Closure::FullTurn, Closure::Sector] {
+        for sampling in [Sampling::Sequential, Sampling::Interlaced] {
+            let g = GridSpec::new(5, 7, closure, sampling).unwrap();
+            for kind in [MeshKind::Quad, MeshKind::Tri, MeshKind::TriAlt] {
+                if kind == MeshKind::TriAlt && sampling == Sampling::Interlaced {
+                    assert!(Topology::new(g, kind).is_err());
+                    continue;
+                }
+                let t = Topology::new(g, kind).unwrap();
+                let mut want: Vec<Vec<u32>> = Vec::new();
+                for i in 0..4usize {
+                    for j in 0..g.cell_cols() {
+                        let v = |i: usize, j: usize| (i * 7 + j % 7) as u32;
+                        let (a, b, c, d) = (v(i, j), v(i, j + 1), v(i + 1, j + 1), v(i + 1, j));
+                        let short_bd = sampling == Sampling::Interlaced && i % 2 == 0;
+                        let bd = short_bd || (kind == MeshKind::TriAlt && (i + j) % 2 == 1);
+                        match kind {
+                            MeshKind::Quad if short_bd => want.push(vec![b, c, d, a]),
+                            MeshKind::Quad => want.push(vec![a, b, c, d]),
+                            _ if bd => want.extend([vec![a, b, d], vec![b, c, d]]),
+                            _ => want.extend([vec![a, b, c], vec![a, c, d]]),
+                        }
+                    }
+                }
+                let got: Vec<Vec<u32>> = t.faces().iter().map(|f| f.to_vec()).collect();
+                assert_eq!(got, want, "{closure:?} {sampling:?} {kind:?}");
+                assert_eq!(t.face_count(), want.len());
+            }
+        }
+    }
+}
+
+/// Names, the watermark flag and face counts of every kind: `face_count` is the number of
+/// faces the listing emits, for the hexagon family, `mixed` and watermarked listings too.
+#[test]
+fn every_kind_counts_the_faces_it_emits() {
+    let names = [
+        (MeshKind::Quad, "quad"),
+        (MeshKind::Tri, "tri"),
+        (MeshKind::TriAlt, "tri-alt"),
+        (MeshKind::Hex, "hex"),
+        (MeshKind::Trapezoid, "trapezoid"),
+        (MeshKind::Rhombus, "rhombus"),
+        (MeshKind::Mixed, "mixed"),
+    ];
+    for (k, name) in names {
+        assert_eq!(k.name(), name);
+        assert_eq!(serde_json::to_value(k).unwrap(), serde_json::json!(name), "the serde name is the CLI name");
+    }
+    for closure in [Closure::FullTurn, Closure::Sector] {
+        for sampling in [Sampling::Sequential, Sampling::Interlaced] {
+            let g = GridSpec::new(9, 12, closure, sampling).unwrap();
+            let mut listings: Vec<(String, Topology)> = Vec::new();
+            for (k, _) in names {
+                if k == MeshKind::Mixed || (k == MeshKind::TriAlt && sampling == Sampling::Interlaced) {
+                    continue;
+                }
+                listings.push((k.name().into(), Topology::new(g, k).unwrap()));
+            }
+            // A map with both labels in blocks, and one with a single hexagon region.
+            let map: Vec<u8> = (0..g.samples()).map(|s| u8::from((s / 12) % 4 < 2 && (s % 12) < 8)).collect();
+            listings.push(("mixed".into(), Topology::mixed(g, &map).unwrap()));
+            listings.push(("mixed, all hexagons".into(), Topology::mixed(g, &vec![1; g.samples()]).unwrap()));
+            // A watermark needs room: 48 bits of framed payload in as many hexagon slots.
+            listings.push(("watermarked".into(), Topology::watermarked(GridSpec::new(30, 30, closure, sampling).unwrap(), &[0xA5]).unwrap()));
+            for (what, t) in &listings {
+                let mut n = 0;
+                t.for_each_face(|_, _| n += 1);
+                assert_eq!(t.face_count(), n, "{closure:?} {sampling:?} {what}");
+                assert_eq!(t.faces().len(), n, "{closure:?} {sampling:?} {what}");
+                assert_eq!(t.is_watermarked(), what == "watermarked", "{what}");
+            }
+        }
+    }
+}
