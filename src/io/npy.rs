@@ -377,6 +377,14 @@ fn read_npy_file(mut input: Input, path: &Path, limits: &ReadLimits, channels: u
     input.read_at_most(end).map_err(fail)
 }
 
+/// A dtype string split into its byte-order marker and its type code (`'<f8'` → `('<', "f8")`).
+fn split_descr(d: &str) -> (Option<char>, &str) {
+    match d.chars().next() {
+        Some(c @ ('<' | '>' | '=' | '|')) => (Some(c), &d[1..]),
+        _ => (None, d),
+    }
+}
+
 /// Parses a 2-D float NPY file (`f4` or `f8`, any byte order; Fortran order is
 /// transposed to row-major). Trailing bytes after the data are ignored, as numpy does.
 pub fn read_npy_bytes(bytes: &[u8]) -> Result<Matrix, MatrixError> {
@@ -387,10 +395,7 @@ pub fn read_npy_bytes(bytes: &[u8]) -> Result<Matrix, MatrixError> {
 pub fn read_npy_bytes_with(bytes: &[u8], limits: &ReadLimits) -> Result<Matrix, MatrixError> {
     let npy = parse_npy(bytes)?;
     let d = npy.descr.as_str();
-    let (marker, code) = match d.chars().next() {
-        Some(c @ ('<' | '>' | '=' | '|')) => (Some(c), &d[1..]),
-        _ => (None, d),
-    };
+    let (marker, code) = split_descr(d);
     let itemsize = match code {
         "f4" => 4,
         "f8" => 8,
@@ -554,10 +559,7 @@ pub fn read_npy_labels_bytes(bytes: &[u8]) -> Result<Matrix, MatrixError> {
 pub fn read_npy_labels_bytes_with(bytes: &[u8], limits: &ReadLimits) -> Result<Matrix, MatrixError> {
     let npy = parse_npy(bytes)?;
     let d = npy.descr.as_str();
-    let (marker, code) = match d.chars().next() {
-        Some(c @ ('<' | '>' | '=' | '|')) => (Some(c), &d[1..]),
-        _ => (None, d),
-    };
+    let (marker, code) = split_descr(d);
     if matches!(code, "f4" | "f8") {
         return read_npy_bytes_with(bytes, limits);
     }
