@@ -693,3 +693,31 @@ fn every_kind_counts_the_faces_it_emits() {
         }
     }
 }
+
+/// The sheet's boundary by its definition: the bottom row left to right on `Row(0)`, the top
+/// row right to left on `Row(rows-1)`, and on a sector the first column downward on `Col(0)`
+/// and the last column upward on `Col(cols-1)`; the same for every kind.
+#[test]
+fn boundary_edges_run_along_the_grid_border() {
+    use orgmesh::topology::{BoundaryEdge, BoundaryLine};
+    let (rows, cols) = (5usize, 7usize);
+    let v = |i: usize, j: usize| VertexId((i * cols + j % cols) as u32);
+    for closure in [Closure::FullTurn, Closure::Sector] {
+        for sampling in [Sampling::Sequential, Sampling::Interlaced] {
+            let g = GridSpec::new(rows, cols, closure, sampling).unwrap();
+            let cc = g.cell_cols();
+            let mut want: Vec<BoundaryEdge> = (0..cc).map(|j| BoundaryEdge { from: v(0, j), to: v(0, j + 1), line: BoundaryLine::Row(0) }).collect();
+            want.extend((0..cc).map(|j| BoundaryEdge { from: v(rows - 1, j + 1), to: v(rows - 1, j), line: BoundaryLine::Row(rows as u32 - 1) }));
+            if closure == Closure::Sector {
+                for i in 0..rows - 1 {
+                    want.push(BoundaryEdge { from: v(i + 1, 0), to: v(i, 0), line: BoundaryLine::Col(0) });
+                    want.push(BoundaryEdge { from: v(i, cols - 1), to: v(i + 1, cols - 1), line: BoundaryLine::Col(cols as u32 - 1) });
+                }
+            }
+            for kind in [MeshKind::Quad, MeshKind::Tri, MeshKind::Hex, MeshKind::Rhombus] {
+                let t = Topology::new(g, kind).unwrap();
+                assert_eq!(t.boundary(), want, "{closure:?} {sampling:?} {kind:?}");
+            }
+        }
+    }
+}
