@@ -99,9 +99,10 @@ pub struct Reconstruction {
     pub placement: Placement,
     /// The face listing of the sheet.
     pub topology: Topology,
-    /// The boundary of the solid (polygons). Vertex `k < rows·cols` is sample `k`; hexagon
+    /// The boundary of the solid (polygons). Vertex `k < rows·cols` is sample `k`, but for
+    /// `trapezoid`, whose faces skip their centre samples and which drops them; hexagon
     /// centres are kept (unused by faces) for triangulation — write [`PolyMesh::compacted`]
-    /// to polygon files.
+    /// to polygon files. [`Reconstruction::elements`] always numbers node `k` as sample `k`.
     pub mesh: PolyMesh,
     /// Validity and measures of `mesh`.
     pub report: MeshReport,
