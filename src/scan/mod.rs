@@ -478,3 +478,25 @@ pub struct Placement {
     /// Height of row 0.
     pub z0: f64,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_read_plainly_in_everyday_magnitudes_and_scientific_beyond() {
+        let s = |x: f64| Num(x).to_string();
+        assert_eq!((s(0.0), s(1.5), s(-250.0), s(1e-4)), ("0".into(), "1.5".into(), "-250".into(), "0.0001".into()));
+        assert_eq!((s(1e9), s(1e38), s(-1e300), s(5e-324), s(1e-5)), ("1e9".into(), "1e38".into(), "-1e300".into(), "5e-324".into(), "1e-5".into()));
+        assert_eq!((s(f64::NAN), s(f64::INFINITY)), ("NaN".into(), "inf".into()));
+    }
+
+    #[test]
+    fn colour_must_match_the_radii_in_both_dimensions() {
+        let scan = || Scan::new(2, 3, vec![1.0; 6], ScanMeta::default()).unwrap();
+        assert!(scan().with_rgb(2, 3, vec![[0; 3]; 6]).is_ok());
+        for (r, c, n) in [(3, 3, 6), (2, 2, 6), (3, 2, 6), (2, 3, 5)] {
+            assert!(matches!(scan().with_rgb(r, c, vec![[0; 3]; n]), Err(ScanError::ColorShape { .. })), "{r}×{c} with {n}");
+        }
+    }
+}
