@@ -362,13 +362,7 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     let mut beyond_cutoff = 0;
     if opts.mode == Mode::Scene {
         let given = scan.meta.cutoff;
-        let max_r = scan
-            .radii()
-            .iter()
-            .zip(scan.status())
-            .filter(|(_, &s)| s != SampleStatus::Void)
-            .map(|(&r, _)| r)
-            .fold(0.0f64, f64::max);
+        let max_r = scan.max_radius();
         let factor = opts.cutoff_factor.unwrap_or(1.25);
         if !(factor.is_finite() && factor > 1.0) {
             return Err(ScanError::NonPositive { name: "cut-off factor minus one", value: factor - 1.0 }.into());

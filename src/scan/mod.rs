@@ -345,6 +345,10 @@ impl Scan {
     pub fn r(&self, i: usize, j: usize) -> f64 {
         self.radii[i * self.cols + j]
     }
+    /// The largest radius of a sample that is not void (0 when every sample is).
+    pub fn max_radius(&self) -> f64 {
+        self.radii.iter().zip(&self.status).filter(|(_, &s)| s != SampleStatus::Void).map(|(&r, _)| r).fold(0.0f64, f64::max)
+    }
     /// Number of samples with the given status.
     pub fn count(&self, s: SampleStatus) -> usize {
         self.status.iter().filter(|&&x| x == s).count()
@@ -408,7 +412,7 @@ impl Scan {
             positive("cut-off radius", c)?;
             lim.length("cut-off radius", c, u)?;
         }
-        let r_max = self.radii.iter().zip(&self.status).filter(|(_, &s)| s != SampleStatus::Void).map(|(&r, _)| r).fold(0.0f64, f64::max);
+        let r_max = self.max_radius();
         if r_max > 0.0 {
             lim.length("largest radius", r_max, u)?;
         }
