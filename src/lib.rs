@@ -7,7 +7,7 @@
 //!
 //! Modules, in their one-way dependency order:
 //! [`grid`], [`scan`] (data model) → [`topology`] (face listings) → [`geometry`] (`(r, θ, z)`
-//! to points) → [`mesh`], [`solid`] (assembly and validity) → [`pipeline`] → [`io`] → CLI.
+//! to points) → [`mesh`], [`solid`] (assembly and validity) → [`ops`] (matrix operators) → [`pipeline`] → [`io`] → CLI.
 //! [`synth`] makes analytic test scans (the demo uses one); [`scanner`] (an operator) ray-casts
 //! a mesh into a scan.
 
@@ -15,6 +15,7 @@ pub mod geometry;
 pub mod grid;
 pub mod io;
 pub mod mesh;
+pub mod ops;
 pub mod pipeline;
 pub mod scan;
 pub mod scanner;
