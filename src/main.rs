@@ -9,11 +9,11 @@ use orgmesh::io::cyberware::CyberwareOptions;
 use orgmesh::io::scan_file::{read_meta, read_scan_with, sidecar_of, sidecar_path, MetaPatch, FRAME_KEY, REPORT_KEY};
 use orgmesh::io::atomic::Batch;
 use orgmesh::io::outputs::OutputSet;
-use orgmesh::io::npy::write_npy_to;
+use orgmesh::io::npy::{write_npy_to, write_npy_u8_to};
 use orgmesh::io::{parse_count, read_mesh_with, write_mesh_to, Encoding, Matrix, MatrixError, MeshFormat, MeshIoError, ReadLimits, WriteOptions};
 use orgmesh::scan::resample::{resample, Resample, ResampleMode};
 use orgmesh::scan::ClosureSpec;
-use orgmesh::{reconstruct, scan_mesh, synth, Axis, CapStyle, NoiseOptions, ScanOptions, MeshKind, Mode, ReconstructOptions, Sampling, Scan, VoidPolicy};
+use orgmesh::{reconstruct, scan_mesh, synth, Axis, CapStyle, NoiseOptions, ScanOptions, MeshKind, Mode, ReconstructOptions, SampleStatus, Sampling, Scan, VoidPolicy};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -584,8 +584,12 @@ fn scan_inputs(files: &mut OutputSet, scan: &Path, meta: Option<&Path>, rgb: Opt
             files.input("--meta", &m);
         }
         // A broken metadata file is reported when the scan is read.
-        if let Some(named) = read_meta(&m).ok().and_then(|p| p.rgb) {
-            files.input(format!("the colour file named in {}", m.display()), &named);
+        if let Ok(patch) = read_meta(&m) {
+            for (what, named) in [("colour", patch.rgb), ("status", patch.status)] {
+                if let Some(named) = named {
+                    files.input(format!("the {what} file named in {}", m.display()), &named);
+                }
+            }
         }
     }
     if let Some(p) = rgb {
@@ -774,71 +778,116 @@ fn empty_bins_warning(path: &Path, imp: &Imported, fitted: bool) -> Option<Strin
 }
 
 fn run_import(a: &ImportArgs) -> CliResult<()> {
-    let out = &a.output;
-    let ext = out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
-    if !matches!(ext.as_str(), "npy" | "txt" | "png") {
-        return Err(format!("{}: unknown scan output format (use .npy, .txt or .png)", out.display()));
-    }
-    let sidecar = out.with_extension("json");
-    let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("scan").to_string();
-    let (rgb_path, counts_path) = (out.with_file_name(format!("{stem}.rgb.npy")), out.with_file_name(format!("{stem}.counts.npy")));
+    let out = ScanOut::new(&a.output)?;
     let mut files = OutputSet::new();
     scan_inputs(&mut files, &a.input, a.meta.as_deref(), None);
-    files.output("-o", out).output("the sidecar", &sidecar);
+    out.register(&mut files);
     files.check().map_err(|e| e.to_string())?;
     let overrides = MetaPatch { theta_step_deg: a.theta_step, z_step: a.z_step, ..MetaPatch::default() };
     let (scan, imported) = read_scan_with(&a.input, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(|e| e.to_string())?;
-    let placement = scan.placement().map_err(|e| format!("{}: {e}", a.input.display()))?;
-    // Voids are written as NaN whatever the reader stored.
-    let data = scan.radii().iter().zip(scan.status()).map(|(&r, s)| if *s == orgmesh::SampleStatus::Void { f64::NAN } else { r }).collect();
-    let m = Matrix { rows: scan.rows(), cols: scan.cols(), data };
-    let counts = imported.as_ref().and_then(|i| i.counts.as_ref());
-    // What is written is known now; check the full set again before writing anything.
-    if scan.rgb().is_some() {
-        files.output("the colour file", &rgb_path);
-    }
-    if counts.is_some() {
-        files.output("the counts file", &counts_path);
-    }
-    files.check().map_err(|e| e.to_string())?;
-    let companions: Vec<&Path> = files.outputs().filter(|p| *p != out.as_path() && *p != sidecar.as_path()).collect();
-    announce_companions(out, &sidecar, &companions)?;
-    for (stale, has) in [(&rgb_path, scan.rgb().is_some()), (&counts_path, counts.is_some())] {
-        if !has && stale.exists() {
-            eprintln!("warning: {} is left from an earlier run; it does not belong to the new {}", stale.display(), out.display());
-        }
-    }
-    let mut side = MetaPatch::describing(&scan.meta, &placement);
-    let mut batch = Batch::new();
-    match ext.as_str() {
-        "npy" => batch.write(out, |w| write_npy_to(w, &m)).map_err(|e: MatrixError| e.in_file(out, "write").to_string())?,
-        "txt" => batch.write(out, |w| write_text_to(w, &m)).map_err(|e: MatrixError| e.in_file(out, "write").to_string())?,
-        _ => {
-            let d = auto_scale(&m).map_err(|e| format!("{}: {e}", out.display()))?;
-            batch.write(out, |w| write_png16_to(w, &m, &d)).map_err(|e| format!("{}: {e}", out.display()))?;
-            side.depth_scale = Some(d.scale);
-            side.depth_offset = Some(d.offset);
-        }
-    }
-    if let Some(rgb) = scan.rgb() {
-        batch.write(&rgb_path, |w| write_npy_rgb_to(w, m.rows, m.cols, rgb)).map_err(|e: MatrixError| e.in_file(&rgb_path, "write").to_string())?;
-        side.rgb = rgb_path.file_name().map(PathBuf::from);
-    }
-    if let Some(counts) = counts {
-        let c = Matrix { rows: m.rows, cols: m.cols, data: counts.iter().map(|&c| c as f64).collect() };
-        batch.write(&counts_path, |w| write_npy_to(w, &c)).map_err(|e: MatrixError| e.in_file(&counts_path, "write").to_string())?;
-    }
-    let text = side.to_json();
-    batch.write(&sidecar, |w| w.write_all(text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", sidecar.display()))?;
-    batch.commit().map_err(|e| e.to_string())?;
+    let counts = imported.as_ref().and_then(|i| i.counts.as_deref());
+    let line = out.write(files, &scan, counts, &a.input)?;
     if let Some(imp) = &imported {
         eprintln!("{}", import_note(&a.input, imp));
         if let Some(w) = empty_bins_warning(&a.input, imp, a.input_args.axis_fit) {
             eprintln!("warning: {w}");
         }
     }
-    println!("{} → {} ({}×{}, {} void) + {}", a.input.display(), out.display(), m.rows, m.cols, m.data.iter().filter(|v| v.is_nan()).count(), sidecar.display());
+    println!("{} → {line}", a.input.display());
     Ok(())
+}
+
+/// The files a scan is written to by `import`, `filter`, `modify` and `fuse`: the matrix
+/// (`.npy`, `.txt` or a 16-bit `.png`), its sidecar `NAME.json`, and the companions that
+/// apply: colour `NAME.rgb.npy`, status mask `NAME.status.npy` (when samples were filled or
+/// replaced, so the record of what was measured survives), bin counts `NAME.counts.npy`.
+struct ScanOut {
+    out: PathBuf,
+    ext: String,
+    sidecar: PathBuf,
+    rgb: PathBuf,
+    status: PathBuf,
+    counts: PathBuf,
+}
+
+impl ScanOut {
+    fn new(out: &Path) -> CliResult<ScanOut> {
+        let ext = out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
+        if !matches!(ext.as_str(), "npy" | "txt" | "png") {
+            return Err(format!("{}: unknown scan output format (use .npy, .txt or .png)", out.display()));
+        }
+        let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("scan").to_string();
+        let companion = |what: &str| out.with_file_name(format!("{stem}.{what}.npy"));
+        Ok(ScanOut { out: out.into(), ext, sidecar: out.with_extension("json"), rgb: companion("rgb"), status: companion("status"), counts: companion("counts") })
+    }
+
+    /// Registers the matrix and the sidecar (the companions join when known).
+    fn register(&self, files: &mut OutputSet) {
+        files.output("-o", &self.out).output("the sidecar", &self.sidecar);
+    }
+
+    /// Writes every file of `scan` (all or none), returning a line that says what was written.
+    fn write(&self, mut files: OutputSet, scan: &Scan, counts: Option<&[u32]>, source: &Path) -> CliResult<String> {
+        let out = &self.out;
+        let placement = scan.placement().map_err(|e| format!("{}: {e}", source.display()))?;
+        // Voids are written as NaN whatever the reader stored.
+        let data = scan.radii().iter().zip(scan.status()).map(|(&r, s)| if *s == SampleStatus::Void { f64::NAN } else { r }).collect();
+        let m = Matrix { rows: scan.rows(), cols: scan.cols(), data };
+        let recorded = scan.status().iter().any(|s| matches!(s, SampleStatus::Filled | SampleStatus::Replaced));
+        let has = [(&self.rgb, scan.rgb().is_some(), "the colour file"), (&self.status, recorded, "the status file"), (&self.counts, counts.is_some(), "the counts file")];
+        // What is written is known now; check the full set again before writing anything.
+        for (p, on, what) in has {
+            if on {
+                files.output(what, p);
+            }
+        }
+        files.check().map_err(|e| e.to_string())?;
+        let companions: Vec<&Path> = files.outputs().filter(|p| *p != out.as_path() && *p != self.sidecar.as_path()).collect();
+        announce_companions(out, &self.sidecar, &companions)?;
+        for (stale, on, _) in has {
+            if !on && stale.exists() {
+                eprintln!("warning: {} is left from an earlier run; it does not belong to the new {}", stale.display(), out.display());
+            }
+        }
+        let mut side = MetaPatch::describing(&scan.meta, &placement);
+        let mut batch = Batch::new();
+        match self.ext.as_str() {
+            "npy" => batch.write(out, |w| write_npy_to(w, &m)).map_err(|e: MatrixError| e.in_file(out, "write").to_string())?,
+            "txt" => batch.write(out, |w| write_text_to(w, &m)).map_err(|e: MatrixError| e.in_file(out, "write").to_string())?,
+            _ => {
+                let d = auto_scale(&m).map_err(|e| format!("{}: {e}", out.display()))?;
+                batch.write(out, |w| write_png16_to(w, &m, &d)).map_err(|e| format!("{}: {e}", out.display()))?;
+                side.depth_scale = Some(d.scale);
+                side.depth_offset = Some(d.offset);
+            }
+        }
+        let name = |p: &Path| p.file_name().map(PathBuf::from);
+        if let Some(rgb) = scan.rgb() {
+            batch.write(&self.rgb, |w| write_npy_rgb_to(w, m.rows, m.cols, rgb)).map_err(|e: MatrixError| e.in_file(&self.rgb, "write").to_string())?;
+            side.rgb = name(&self.rgb);
+        }
+        if recorded {
+            let codes: Vec<u8> = scan.status().iter().map(|s| s.code()).collect();
+            batch.write(&self.status, |w| write_npy_u8_to(w, m.rows, m.cols, &codes)).map_err(|e: MatrixError| e.in_file(&self.status, "write").to_string())?;
+            side.status = name(&self.status);
+        }
+        if let Some(counts) = counts {
+            let c = Matrix { rows: m.rows, cols: m.cols, data: counts.iter().map(|&c| c as f64).collect() };
+            batch.write(&self.counts, |w| write_npy_to(w, &c)).map_err(|e: MatrixError| e.in_file(&self.counts, "write").to_string())?;
+        }
+        let text = side.to_json();
+        batch.write(&self.sidecar, |w| w.write_all(text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", self.sidecar.display()))?;
+        batch.commit().map_err(|e| e.to_string())?;
+        let n = |s| scan.count(s);
+        let mut line = format!("{} ({}×{}, {} void", out.display(), m.rows, m.cols, n(SampleStatus::Void));
+        for s in [SampleStatus::Filled, SampleStatus::Replaced] {
+            if n(s) > 0 {
+                line.push_str(&format!(", {} {}", n(s), s.name()));
+            }
+        }
+        line.push_str(&format!(") + {}", self.sidecar.display()));
+        Ok(line)
+    }
 }
 
 fn run_job(job: Job<'_>) -> CliResult<()> {

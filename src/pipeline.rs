@@ -224,6 +224,8 @@ impl Reconstruction {
             components: r.components,
             voids_in: self.voids.voids_in,
             voids_filled: self.voids.filled,
+            filled: self.scan.count(SampleStatus::Filled),
+            replaced: self.scan.count(SampleStatus::Replaced),
             trimmed_rows: self.voids.trimmed_bottom + self.voids.trimmed_top,
             trimmed_cols: self.voids.trimmed_left + self.voids.trimmed_right,
             warnings: self.warnings.iter().map(|w| w.to_string()).collect(),
@@ -303,6 +305,11 @@ pub struct Summary {
     pub voids_in: usize,
     /// Voids filled.
     pub voids_filled: usize,
+    /// Samples of the reconstructed scan marked filled: this run's fills and those recorded
+    /// in the input's status mask (an earlier `filter --inpaint`).
+    pub filled: usize,
+    /// Samples of the reconstructed scan marked replaced by an operator (spike removal).
+    pub replaced: usize,
     /// All-void rows trimmed.
     pub trimmed_rows: usize,
     /// Warnings, as sentences.

@@ -532,6 +532,16 @@ pub fn write_npy_to(w: &mut dyn Write, m: &Matrix) -> Result<(), MatrixError> {
     Ok(())
 }
 
+/// Writes a `(rows, cols)` uint8 NPY matrix (status masks, label maps) to a stream.
+pub fn write_npy_u8_to(w: &mut dyn Write, rows: usize, cols: usize, data: &[u8]) -> Result<(), MatrixError> {
+    if data.len() != rows.saturating_mul(cols) || rows == 0 || cols == 0 {
+        return Err(MatrixError::InvalidMatrix { reason: format!("{} values for shape {rows}×{cols}", data.len()) });
+    }
+    write_header(w, "|u1", &format!("({rows}, {cols})"))?;
+    w.write_all(data)?;
+    Ok(())
+}
+
 /// Writes `m` as NPY atomically (no file is left on error).
 pub fn write_npy(path: &Path, m: &Matrix) -> Result<(), MatrixError> {
     write_atomic(path, |w| write_npy_to(w, m)).map_err(|e| e.in_file(path, "write"))

@@ -6,11 +6,11 @@
 use super::depth::DepthOptions;
 use super::import::{import_input, ImportError, ImportOptions, Imported, InputFormat};
 use super::limits::{strip_bom, Input, InputError, ReadLimits};
-use super::npy::{read_npy_input, read_npy_rgb_with};
+use super::npy::{read_npy_input, read_npy_labels_with, read_npy_rgb_with};
 use super::text::read_text_input;
 use super::MatrixError;
 use crate::grid::{Closure, Sampling};
-use crate::scan::{ClosureSpec, Mode, Placement, Scan, ScanError, ScanMeta};
+use crate::scan::{ClosureSpec, Mode, Placement, SampleStatus, Scan, ScanError, ScanMeta};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -44,6 +44,10 @@ pub struct MetaPatch {
     pub full_turn_tolerance: Option<f64>,
     /// Colour matrix (NPY, rows × cols × 3, uint8); relative to the sidecar's folder.
     pub rgb: Option<PathBuf>,
+    /// Status mask (NPY, rows × cols, integer codes of [`crate::scan::SampleStatus`]: 0 valid,
+    /// 1 void, 2 filled, 3 replaced); relative to the sidecar's folder. Written by the
+    /// commands that fill or replace samples, so the record of what was measured survives.
+    pub status: Option<PathBuf>,
     /// Depth images only: radius per pixel unit (`r = depth_offset + depth_scale · v`).
     pub depth_scale: Option<f64>,
     /// Depth images only: radius of pixel value 0 (which itself is a void).
@@ -70,8 +74,8 @@ impl MetaPatch {
 
     /// Everything `meta` and `placement` say about a scan, as a sidecar: the resolved angle
     /// step and closure (so reading it back cannot detect another one), the mode when
-    /// recorded, and every other field of [`ScanMeta`] that a sidecar holds. `rgb` and the
-    /// depth fields are the writer's to add.
+    /// recorded, and every other field of [`ScanMeta`] that a sidecar holds. `rgb`, `status` and
+    /// the depth fields are the writer's to add.
     pub fn describing(meta: &ScanMeta, placement: &Placement) -> MetaPatch {
         MetaPatch {
             mode: meta.mode,
@@ -89,6 +93,7 @@ impl MetaPatch {
             max_range: Some(meta.max_range),
             full_turn_tolerance: Some(meta.full_turn_tolerance),
             rgb: None,
+            status: None,
             depth_scale: None,
             depth_offset: None,
         }
@@ -160,6 +165,14 @@ pub enum ScanFileError {
     /// A Cyberware file, point cloud or depth image is malformed.
     #[error(transparent)]
     Import(#[from] ImportError),
+    /// The status file holds something other than status codes.
+    #[error("{path}: not a status mask: {reason}")]
+    Status {
+        /// Status file path.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
     /// The matrix and metadata do not form a scan.
     #[error("{path}: {source}")]
     Scan {
@@ -211,9 +224,10 @@ pub fn read_meta_with(path: &Path, limits: &ReadLimits) -> Result<MetaPatch, Sca
             message: e.to_string().split(" at line ").next().unwrap_or_default().to_string(),
         },
     })?;
-    if let Some(rgb) = &patch.rgb {
-        if rgb.is_relative() {
-            patch.rgb = Some(path.parent().unwrap_or(Path::new(".")).join(rgb));
+    let dir = path.parent().unwrap_or(Path::new("."));
+    for file in [&mut patch.rgb, &mut patch.status].into_iter().flatten() {
+        if file.is_relative() {
+            *file = dir.join(&*file);
         }
     }
     Ok(patch)
@@ -272,5 +286,28 @@ pub fn read_scan_with(path: &Path, meta: Option<&Path>, overrides: &MetaPatch, o
     } else if let Some(px) = imported.as_ref().and_then(|i| i.rgb.clone()) {
         scan = scan.with_rgb(m.rows, m.cols, px).map_err(scan_err)?;
     }
+    if let Some(sp) = &patch.status {
+        let status = read_status_with(sp, m.rows, m.cols, limits)?;
+        scan = scan.with_status(status).map_err(|source| ScanFileError::Scan { path: sp.clone(), source })?;
+    }
     Ok((scan, imported))
+}
+
+/// Reads a status file (`NAME.status.npy`: a rows × cols integer NPY of status codes) for a
+/// scan of the given shape.
+pub fn read_status_with(path: &Path, rows: usize, cols: usize, limits: &ReadLimits) -> Result<Vec<SampleStatus>, ScanFileError> {
+    let m = read_npy_labels_with(path, limits)?;
+    let bad = |reason: String| ScanFileError::Status { path: path.into(), reason };
+    if (m.rows, m.cols) != (rows, cols) {
+        return Err(bad(format!("it is {}×{}, the scan {rows}×{cols}", m.rows, m.cols)));
+    }
+    m.data
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| {
+            let code = (v.fract() == 0.0 && (0.0..=255.0).contains(&v)).then_some(v as u8);
+            code.and_then(SampleStatus::from_code)
+                .ok_or_else(|| bad(format!("value {v} at (row {}, column {}) is not a status code (0 valid, 1 void, 2 filled, 3 replaced)", k / cols, k % cols)))
+        })
+        .collect()
 }

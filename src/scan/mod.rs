@@ -27,6 +27,29 @@ pub enum SampleStatus {
     Replaced = 3,
 }
 
+impl SampleStatus {
+    /// Every status, by code.
+    pub const ALL: [SampleStatus; 4] = [SampleStatus::Valid, SampleStatus::Void, SampleStatus::Filled, SampleStatus::Replaced];
+    /// The code stored in a status file (`NAME.status.npy`, uint8): 0 valid, 1 void,
+    /// 2 filled, 3 replaced.
+    pub fn code(self) -> u8 {
+        self as u8
+    }
+    /// The status of a code, if it is one.
+    pub fn from_code(code: u8) -> Option<SampleStatus> {
+        SampleStatus::ALL.get(code as usize).copied()
+    }
+    /// Name used by reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            SampleStatus::Valid => "valid",
+            SampleStatus::Void => "void",
+            SampleStatus::Filled => "filled",
+            SampleStatus::Replaced => "replaced",
+        }
+    }
+}
+
 /// Where the scanner sat. Recorded in [`ScanMeta::mode`] by scanners and sidecars; the
 /// reconstruction itself takes it from its options.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -259,6 +282,28 @@ pub enum ScanError {
         /// Sample count.
         samples: usize,
     },
+    /// A status mask of another shape.
+    #[error("the status mask has {len} entries; the scan is {rows}×{cols}")]
+    StatusShape {
+        /// Entries given.
+        len: usize,
+        /// Scan rows.
+        rows: usize,
+        /// Scan columns.
+        cols: usize,
+    },
+    /// A status mask that calls an unusable radius measured.
+    #[error("sample (row {i}, column {j}) is {status} in the status mask but its radius {} is unusable", Num(*radius))]
+    StatusConflict {
+        /// Row.
+        i: usize,
+        /// Column.
+        j: usize,
+        /// The status given.
+        status: &'static str,
+        /// The radius.
+        radius: f64,
+    },
     /// The grid is unusable.
     #[error(transparent)]
     Grid(#[from] GridError),
@@ -320,6 +365,23 @@ impl Scan {
             return Err(ScanError::ColorShape { rows, cols, scan_rows: self.rows, scan_cols: self.cols });
         }
         self.rgb = Some(rgb);
+        Ok(self)
+    }
+    /// Restores a recorded status mask (row-major, same shape), e.g. from a status file
+    /// written with the scan: which samples an operator replaced or a fill policy filled.
+    /// A sample may be declared void whatever its radius; a sample whose radius is unusable
+    /// (what [`Scan::new`] marks void) cannot be declared measured, filled or replaced.
+    pub fn with_status(mut self, status: Vec<SampleStatus>) -> Result<Self, ScanError> {
+        if status.len() != self.status.len() {
+            return Err(ScanError::StatusShape { len: status.len(), rows: self.rows, cols: self.cols });
+        }
+        for (k, (&s, &now)) in status.iter().zip(&self.status).enumerate() {
+            if now == SampleStatus::Void && s != SampleStatus::Void {
+                let (i, j) = (k / self.cols, k % self.cols);
+                return Err(ScanError::StatusConflict { i, j, status: s.name(), radius: self.radii[k] });
+            }
+        }
+        self.status = status;
         Ok(self)
     }
     /// Rows.
