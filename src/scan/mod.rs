@@ -566,4 +566,28 @@ mod tests {
             assert!(matches!(scan().with_rgb(r, c, vec![[0; 3]; n]), Err(ScanError::ColorShape { .. })), "{r}×{c} with {n}");
         }
     }
+
+    #[test]
+    fn status_codes_round_trip_and_unknown_codes_are_none() {
+        for s in SampleStatus::ALL {
+            assert_eq!(SampleStatus::from_code(s.code()), Some(s));
+        }
+        assert_eq!((SampleStatus::Valid.code(), SampleStatus::Void.code(), SampleStatus::Filled.code(), SampleStatus::Replaced.code()), (0, 1, 2, 3));
+        assert_eq!(SampleStatus::from_code(4), None);
+        let names: Vec<_> = SampleStatus::ALL.iter().map(|s| s.name()).collect();
+        assert_eq!(names, ["valid", "void", "filled", "replaced"]);
+    }
+
+    #[test]
+    fn a_recorded_status_mask_is_restored_but_cannot_call_an_unusable_radius_measured() {
+        let scan = || Scan::new(1, 4, vec![1.0, f64::NAN, 2.0, 3.0], ScanMeta::default()).unwrap();
+        use SampleStatus::*;
+        let s = scan().with_status(vec![Replaced, Void, Filled, Void]).unwrap();
+        assert_eq!(s.status(), &[Replaced, Void, Filled, Void]);
+        assert_eq!((s.count(Void), s.count(Replaced), s.count(Filled)), (2, 1, 1));
+        let e = scan().with_status(vec![Valid, Filled, Valid, Valid]).unwrap_err();
+        assert!(matches!(e, ScanError::StatusConflict { i: 0, j: 1, status: "filled", radius } if radius.is_nan()), "{e}");
+        assert!(scan().with_status(vec![Valid, Void, Valid, Valid]).is_ok());
+        assert!(matches!(scan().with_status(vec![Valid; 3]), Err(ScanError::StatusShape { len: 3, rows: 1, cols: 4 })));
+    }
 }
