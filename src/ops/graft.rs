@@ -287,11 +287,12 @@ fn same_step(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol * b
 }
 
-fn same_units(a: &Scan, b: &Scan, what: &str) -> Result<(), OpError> {
+/// `a` (named `a_name`) and `b` (`b_name`) must share units: none is converted.
+fn same_units(a: &Scan, b: &Scan, a_name: &str, b_name: &str) -> Result<(), OpError> {
     if a.meta.units == b.meta.units {
         Ok(())
     } else {
-        Err(OpError::Incompatible { reason: format!("{what} is in '{}' and the target in '{}' (no unit is converted)", b.meta.units, a.meta.units) })
+        Err(OpError::Incompatible { reason: format!("{b_name} is in '{}' and {a_name} in '{}' (no unit is converted)", b.meta.units, a.meta.units) })
     }
 }
 
@@ -324,7 +325,7 @@ pub fn patch_size(target: &Scan, donor: &Scan, window: &Window, opts: &GraftOpti
 /// The donor's `window` as a patch on the target's grid, anchored so that its element
 /// `(⌊R/2⌋, ⌊C/2⌋)` falls on the target sample `at` (see [`PatchSampling`]).
 pub fn patch(target: &Scan, donor: &Scan, window: &Window, at: Target, opts: &GraftOptions) -> Result<Patch, OpError> {
-    same_units(target, donor, "the donor")?;
+    same_units(target, donor, "the target", "the donor")?;
     let (rows, cols) = patch_size(target, donor, window, opts)?;
     let (lt, ld) = (Lattice::of(target)?, Lattice::of(donor)?);
     let (ti, _) = at.sample(&lt)?;
@@ -458,7 +459,7 @@ pub fn graft(target: &Scan, donor: &Scan, window: &Window, mask: &ModifySpec, at
 /// statuses (void where `src` has no data or does not reach) and colour.
 pub fn resample_onto(src: &Scan, onto: &Scan, grid_tolerance: f64) -> Result<Scan, OpError> {
     check_tolerance(grid_tolerance)?;
-    same_units(onto, src, "the scan to resample")?;
+    same_units(onto, src, "the grid", "the scan to resample")?;
     let lo = Lattice::of(onto)?;
     let values = sample_onto(src, &lo, grid_tolerance)?;
     let radii = values.iter().map(|v| v.map_or(f64::NAN, |v| v.r)).collect();
@@ -610,7 +611,7 @@ fn feather(lat: &Lattice, covered: &[bool], sigma: f64) -> Vec<f64> {
 /// sampling and (when both record it) mode, and overlapping height and angle ranges.
 fn compatible(a: &Scan, b: &Scan, la: &Lattice, lb: &Lattice) -> Result<(), OpError> {
     let no = |reason: String| Err(OpError::Incompatible { reason });
-    same_units(a, b, "scan b")?;
+    same_units(a, b, "scan a", "scan b")?;
     if la.full_turn != lb.full_turn {
         let name = |l: &Lattice| if l.full_turn { "a full turn" } else { "a sector" };
         return no(format!("scan a is {} and scan b {}", name(la), name(lb)));

@@ -68,6 +68,9 @@ pub enum Profile {
 
 /// Default σ of [`Profile::Gauss`] as a fraction of the half-size: 1/3, the usual 3σ truncation.
 pub const GAUSS_SIGMA: f64 = 1.0 / 3.0;
+/// Above this `k = 1/(2S²)` the Gaussian's shift `e^(−k)` is negligible (below 1e-304) and
+/// `e^k` would overflow: the plain Gaussian is used.
+const GAUSS_PLAIN_K: f64 = 700.0;
 /// Default feathered fraction of [`Profile::FlatTop`]: 0.25, a core of three quarters of each
 /// half-size, wide enough for a feature and a feather several samples wide on usual sizes.
 pub const FLAT_EDGE: f64 = 0.25;
@@ -89,13 +92,13 @@ impl Profile {
                     return 0.0;
                 }
                 let k = 0.5 / (sigma * sigma);
-                let e1 = (-k).exp();
-                if e1 == 0.0 {
-                    // The shift is below the smallest double: the plain Gaussian.
+                if k > GAUSS_PLAIN_K {
+                    // The shift e^(−k) is below 1e-304 of the peak: the plain Gaussian.
                     (-k * rho2).exp()
                 } else {
-                    // e^(−kρ²) − e^(−k) = e^(−k)·(e^(k(1−ρ²)) − 1), without cancellation for wide σ.
-                    e1 * (k * (1.0 - rho2)).exp_m1() / -(-k).exp_m1()
+                    // The formula divided through by e^(−k): exactly 1 at the centre and free
+                    // of cancellation for wide σ.
+                    (k * (1.0 - rho2)).exp_m1() / k.exp_m1()
                 }
             }
             Profile::RaisedCosine => {
@@ -506,6 +509,20 @@ mod tests {
         }
         let p: ModifySpec = "raised-cos:2X3:20%".parse().unwrap();
         assert_eq!(p, ModifySpec { profile: Profile::RaisedCosine, rows: 2, cols: 3, amount: Amount::Relative(0.2) });
+    }
+
+    #[test]
+    fn gaussians_stay_finite_and_exact_at_the_centre_for_any_sigma() {
+        for sigma in [1e-3, 0.02, 0.0267, 1.0 / 3.0, 5.0, 1e6] {
+            let g = Profile::Gauss { sigma };
+            assert_eq!(g.eval(0.0, 0.0), 1.0, "{sigma}");
+            for rho in [0.1, 0.5, 0.9, 0.999] {
+                let w = g.eval(rho, 0.0);
+                assert!(w.is_finite() && (0.0..1.0).contains(&w), "{sigma} {rho}: {w}");
+            }
+        }
+        // Wide σ tends to the parabola 1 − ρ².
+        assert!((Profile::Gauss { sigma: 1e6 }.eval(0.5, 0.0) - 0.75).abs() < 1e-9);
     }
 
     #[test]
