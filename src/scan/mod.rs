@@ -5,6 +5,7 @@
 //! later stage (void filling now, spike replacement and Booleans later) records what it did to
 //! a sample there, so any sample stays addressable and explainable by `(i, j)`.
 
+pub mod inpaint;
 pub mod lattice;
 pub mod resample;
 pub mod voids;

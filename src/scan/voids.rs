@@ -4,24 +4,38 @@
 //! Object-mode wedges all share the axis, so a solid needs every cell present: voids are
 //! given radii rather than dropped.
 
+use super::inpaint::{inpaint, InpaintError, InpaintOptions};
+use super::lattice::Lattice;
 use super::{ClosureSpec, SampleStatus, Scan, ScanError};
 use crate::grid::{Closure, Sampling};
 use serde::Serialize;
 use std::str::FromStr;
 
 /// What to do with void samples that remain after trimming.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum VoidPolicy {
     /// Blend linear interpolations along the row (wrapping the seam on a full turn) and along
     /// the column, each weighted by the inverse square of its gap. Exact for radii linear in
     /// `i` or in `j`; a second pass covers voids whose row and column are both empty.
-    #[default]
     Interpolate,
+    /// Thin-plate inpainting in physical spacing with the seam wrapped (see
+    /// [`super::inpaint`]): smooth, exact for radii cubic in arc length and height away from the
+    /// borders (at zero tension), bounded by the surrounding radii. Parsed from `inpaint` or
+    /// `inpaint:KEY=VALUE,...` with the keys of [`InpaintOptions::set`].
+    Inpaint(InpaintOptions),
     /// Give every void this radius (> 0).
     Constant(f64),
     /// Refuse scans that still have voids after trimming.
     Error,
+}
+
+/// Inpainting with its default options: on holes punched into measured regions of real scans it
+/// errs less than `Interpolate` on every pattern (`docs/ops/inpaint.md`).
+impl Default for VoidPolicy {
+    fn default() -> Self {
+        VoidPolicy::Inpaint(InpaintOptions::default())
+    }
 }
 
 impl FromStr for VoidPolicy {
@@ -34,13 +48,25 @@ impl FromStr for VoidPolicy {
         if s.eq_ignore_ascii_case("error") {
             return Ok(VoidPolicy::Error);
         }
+        if s.eq_ignore_ascii_case("inpaint") {
+            return Ok(VoidPolicy::Inpaint(InpaintOptions::default()));
+        }
+        if let Some(rest) = s.strip_prefix("inpaint:") {
+            let mut o = InpaintOptions::default();
+            for kv in rest.split(',').filter(|kv| !kv.trim().is_empty()) {
+                let (k, v) = kv.split_once('=').ok_or_else(|| format!("inpaint option '{kv}' is not KEY=VALUE"))?;
+                o.set(k, v)?;
+            }
+            o.validate().map_err(|e| e.to_string())?;
+            return Ok(VoidPolicy::Inpaint(o));
+        }
         if let Some(v) = s.strip_prefix("constant:").or_else(|| s.strip_prefix("constant=")) {
             return match v.trim().parse::<f64>() {
                 Ok(r) if r.is_finite() && r > 0.0 => Ok(VoidPolicy::Constant(r)),
                 _ => Err(format!("constant void radius must be a positive number, got '{v}'")),
             };
         }
-        Err(format!("unknown void policy '{s}' (expected interpolate, constant:RADIUS or error)"))
+        Err(format!("unknown void policy '{s}' (expected inpaint, inpaint:KEY=VALUE,..., interpolate, constant:RADIUS or error)"))
     }
 }
 
@@ -60,6 +86,9 @@ pub enum VoidError {
     /// Trimming left too little.
     #[error(transparent)]
     Scan(#[from] ScanError),
+    /// The inpaint policy's options are out of range.
+    #[error(transparent)]
+    Inpaint(#[from] InpaintError),
 }
 
 /// What the void stage did.
@@ -133,6 +162,11 @@ pub fn fill_voids(scan: &Scan, policy: VoidPolicy) -> Result<(Scan, VoidStats), 
         VoidPolicy::Interpolate => {
             let (radii, status) = out.samples_mut();
             interpolate(radii, status, nr, nc, full_turn);
+        }
+        VoidPolicy::Inpaint(o) => {
+            let lattice = Lattice::of(&out)?;
+            let (radii, status) = out.samples_mut();
+            inpaint(radii, status, &lattice, &o)?;
         }
     }
     let stats = VoidStats {
