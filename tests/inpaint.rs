@@ -211,8 +211,7 @@ fn compare(label: &str, scan: &Scan, pats: &[Pattern]) -> (serde_json::Value, Ve
         let holed = Scan::new(rows, cols, masked.clone(), scan.meta.clone()).unwrap();
         assert_eq!(holed.count(SampleStatus::Void), scan.count(SampleStatus::Void) + idx.len());
         let (interp, t_i) = fill(&holed, VoidPolicy::Interpolate);
-        let pol = std::env::var("SCRATCH_INPAINT").map(|v| format!("inpaint:{v}").parse::<VoidPolicy>().unwrap()).unwrap_or(VoidPolicy::Inpaint(InpaintOptions::default()));
-        let (ours, t_o) = fill(&holed, pol);
+        let (ours, t_o) = fill(&holed, VoidPolicy::Inpaint(InpaintOptions::default()));
         let (ei, eo) = (errors(&interp, &truth, &idx), errors(&ours, &truth, &idx));
         let stem = format!("{label}-{n}");
         npy(&dir, &format!("{stem}-masked.npy"), rows, cols, masked);

@@ -51,7 +51,8 @@ pub struct InpaintOptions {
     /// the normal system definite and long extrapolations level.
     pub tension: f64,
     /// How far (a factor, `>= 1`) the spacing ratio taken from the data may differ from the
-    /// physical one; 1 keeps the physical spacing. Default 4.
+    /// physical one; 1 keeps the physical spacing. Default 1: adapting it (4) helped on the
+    /// hair's column-resampled regions but cost more on skin and the bunny.
     pub anisotropy_limit: f64,
     /// Width in samples (`>= 2`) of the ring of measured samples around a void that gives its
     /// radius `r̄`, anisotropy and bounds. Default 4.
@@ -71,11 +72,23 @@ pub struct InpaintOptions {
     /// removes first. Default 100: on the largest voids of the real scans the residual then
     /// is ~1e-5 and the fill differs from a 2000-iteration one by well under the data's noise.
     pub coarse_iterations: usize,
+    /// Weight of the measured samples within `smoothing_band` of a void relative to the
+    /// thin-plate energy, divided by the ring's noise-to-curvature ratio (see `noise_ratio`):
+    /// a noise-free ring is interpolated, a noisy one smoothed before its slopes are carried into
+    /// the hole (the ring itself keeps its measured values). `> 0`; infinite: never smooth.
+    /// Default 50: the smallest error on the noisy hair that keeps its RMS below the
+    /// interpolate policy's (10 smooths skin too much, 100 leaves the hair's RMS at parity).
+    pub smoothing: f64,
+    /// Width in samples of the smoothed ring (`<= band`). Default 2.
+    pub smoothing_band: usize,
+    /// Tension added per unit of the ring's noise-to-curvature ratio (`>= 0`). Default 0:
+    /// measured, it lowered the hair's RMS less than `smoothing` for more loss on skin.
+    pub rough_tension: f64,
 }
 
 impl Default for InpaintOptions {
     fn default() -> Self {
-        InpaintOptions { tension: 1e-4, anisotropy_limit: 4.0, band: 4, overshoot: 0.5, tolerance: 1e-9, max_iterations: 2000, coarse_above: 2048, coarse_iterations: 100 }
+        InpaintOptions { tension: 1e-4, anisotropy_limit: 1.0, band: 4, overshoot: 0.5, tolerance: 1e-9, max_iterations: 2000, coarse_above: 2048, coarse_iterations: 100, smoothing: 50.0, smoothing_band: 2, rough_tension: 0.0 }
     }
 }
 
@@ -122,6 +135,15 @@ impl InpaintOptions {
         if self.coarse_above < 16 {
             return bad("coarse", self.coarse_above as f64, ">= 16");
         }
+        if !(self.rough_tension.is_finite() && self.rough_tension >= 0.0) {
+            return bad("rough_tension", self.rough_tension, "finite, >= 0");
+        }
+        if self.smoothing.is_nan() || self.smoothing <= 0.0 {
+            return bad("smoothing", self.smoothing, "> 0 (inf allowed)");
+        }
+        if self.smoothing_band > self.band {
+            return bad("smoothing_band", self.smoothing_band as f64, "<= band");
+        }
         if self.coarse_iterations == 0 {
             return bad("coarse_iterations", 0.0, ">= 1");
         }
@@ -129,7 +151,8 @@ impl InpaintOptions {
     }
 
     /// Sets one option from its `FromStr` name (`tension`, `anisotropy`, `band`, `overshoot`,
-    /// `tolerance`, `iterations`, `coarse`, `coarse_iterations`) and text value.
+    /// `tolerance`, `iterations`, `coarse`, `coarse_iterations`, `smoothing`, `smoothing_band`,
+    /// `rough_tension`) and text value.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
         let f = || value.trim().parse::<f64>().map_err(|_| format!("inpaint option {key}: '{value}' is not a number"));
         let n = || value.trim().parse::<usize>().map_err(|_| format!("inpaint option {key}: '{value}' is not a whole number"));
@@ -142,7 +165,10 @@ impl InpaintOptions {
             "iterations" => self.max_iterations = n()?,
             "coarse" => self.coarse_above = n()?,
             "coarse_iterations" => self.coarse_iterations = n()?,
-            other => return Err(format!("unknown inpaint option '{other}' (expected tension, anisotropy, band, overshoot, tolerance, iterations, coarse or coarse_iterations)")),
+            "smoothing" => self.smoothing = f()?,
+            "smoothing_band" => self.smoothing_band = n()?,
+            "rough_tension" => self.rough_tension = f()?,
+            other => return Err(format!("unknown inpaint option '{other}' (expected tension, anisotropy, band, overshoot, tolerance, iterations, coarse, coarse_iterations, smoothing, smoothing_band or rough_tension)")),
         }
         Ok(())
     }
@@ -435,7 +461,7 @@ fn solve_component(level: &Level, comp: &[usize], opts: &InpaintOptions, (gmin, 
         unknowns.push(k);
         pos.push((wi, wj));
     }
-    let loc = Local { win, cells, values, unknowns, pos };
+    let mut loc = Local { win, cells, values, unknowns, pos };
     let n = loc.unknowns.len();
     let mut stats = InpaintStats { components: 1, unknowns: n, largest: n, ..Default::default() };
 
@@ -463,9 +489,7 @@ fn solve_component(level: &Level, comp: &[usize], opts: &InpaintOptions, (gmin, 
     let (lo, hi) = (ring_r[0], ring_r[ring_r.len() - 1]);
     let rho_phys = (r_bar * level.dtheta / level.hz).max(f64::MIN_POSITIVE);
     let rho = aspect(&loc, &ring, rho_phys, opts.anisotropy_limit);
-
-    // Energy terms touching an unknown, assembled into the normal equations.
-    let (a, rhs) = assemble(&loc, rho, opts.tension);
+    let noise = noise_ratio(&loc, &ring);
 
     // Initial guess: a coarse solve for large components, else the ring median.
     let mut x = vec![r_bar; n];
@@ -481,6 +505,35 @@ fn solve_component(level: &Level, comp: &[usize], opts: &InpaintOptions, (gmin, 
             max_it = max_it.min(opts.coarse_iterations);
         }
     }
+    // Smoothing: the measured samples next to the void become unknowns tied to their data.
+    let mut data = Vec::new();
+    let mu = opts.smoothing / noise;
+    if mu.is_finite() && opts.smoothing_band > 0 {
+        let sb = opts.smoothing_band as isize;
+        for u in 0..n {
+            let (wi, wj) = loc.pos[u];
+            for di in -sb..=sb {
+                for dj in -sb..=sb {
+                    if let Some(w) = loc.idx(wi as isize + di, wj as isize + dj) {
+                        if loc.cells[w] == Cell::Known {
+                            loc.cells[w] = Cell::Unknown(loc.unknowns.len());
+                            loc.unknowns.push(usize::MAX);
+                            loc.pos.push((w / loc.win.cols, w % loc.win.cols));
+                            data.push(loc.values[w]);
+                            x.push(loc.values[w]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // Energy terms touching an unknown, assembled into the normal equations.
+    let tau = opts.tension + if opts.rough_tension > 0.0 { (opts.rough_tension * noise).min(1e6) } else { 0.0 };
+    let (mut a, mut rhs) = assemble(&loc, rho, tau);
+    for (t, &d) in data.iter().enumerate() {
+        a.val[a.diag[n + t]] += mu;
+        rhs[n + t] += mu * d;
+    }
     let (iters, residual) = pcg(&a, &rhs, &mut x, opts.tolerance, max_it);
     stats.iterations = iters;
     stats.worst_residual = residual;
@@ -492,7 +545,7 @@ fn solve_component(level: &Level, comp: &[usize], opts: &InpaintOptions, (gmin, 
     let (blo, bhi) = if opts.overshoot.is_finite() { ((lo.ln() - opts.overshoot * lr).exp(), (hi.ln() + opts.overshoot * lr).exp()) } else { (gmin, gmax) };
     let (blo, bhi) = (blo.max(gmin), bhi.min(gmax));
     let mut fills = Vec::with_capacity(n);
-    for (u, &k) in loc.unknowns.iter().enumerate() {
+    for (u, &k) in loc.unknowns[..n].iter().enumerate() {
         let v = if x[u].is_finite() { x[u] } else { r_bar };
         let c = v.clamp(blo, bhi);
         if c != v {
@@ -501,6 +554,54 @@ fn solve_component(level: &Level, comp: &[usize], opts: &InpaintOptions, (gmin, 
         fills.push((k, c));
     }
     (fills, stats)
+}
+
+/// The ring's noise-to-curvature ratio `6σ²/c`, from mean square second differences at steps
+/// 1 (`A = c + 6σ²`) and 2 (`B = 16c + 6σ²`) along rows and columns: a smooth surface's second
+/// differences grow fourfold with the step, white noise's do not. 0 for a noise-free ring.
+fn noise_ratio(loc: &Local, ring: &[bool]) -> f64 {
+    let known = |w: Option<usize>| w.filter(|&w| loc.cells[w] == Cell::Known).map(|w| loc.values[w]);
+    let (mut a, mut na, mut b, mut nb) = (0.0, 0usize, 0.0, 0usize);
+    for wi in 0..loc.win.rows {
+        for wj in 0..loc.win.cols {
+            let c = wi * loc.win.cols + wj;
+            if !ring[c] {
+                continue;
+            }
+            let (i, j) = (wi as isize, wj as isize);
+            let v = loc.values[c];
+            // Along the row at steps 1 and 2; along the column at step 2 (rows of one parity,
+            // so also on interlaced scans) and at step 1 where the rows are not shifted.
+            for (d, step2) in [((0, 1), false), ((0, 2), true), ((2, 0), true), ((1, 0), false)] {
+                if d == (1, 0) && loc.win.interlaced {
+                    continue;
+                }
+                if let (Some(p), Some(q)) = (known(loc.idx(i - d.0, j - d.1)), known(loc.idx(i + d.0, j + d.1))) {
+                    let e = (p - 2.0 * v + q).powi(2);
+                    if step2 {
+                        b += e;
+                        nb += 1;
+                    } else {
+                        a += e;
+                        na += 1;
+                    }
+                }
+            }
+        }
+    }
+    if na == 0 || nb == 0 {
+        return 0.0;
+    }
+    let (a, b) = (a / na as f64, b / nb as f64);
+    let noise6 = ((16.0 * a - b) / 15.0).max(0.0);
+    let curv = ((b - a) / 15.0).max(0.0);
+    if noise6 == 0.0 {
+        0.0
+    } else if curv == 0.0 {
+        f64::INFINITY
+    } else {
+        noise6 / curv
+    }
 }
 
 /// The column-to-row spacing ratio: the physical one, or the one that equalises the ring's
@@ -820,4 +921,138 @@ fn coarse_guess(level: &Level, loc: &Local, opts: &InpaintOptions, bounds: (f64,
         })
         .collect();
     Some((guess, stats))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::Sampling;
+    use crate::scan::{ClosureSpec, Scan, ScanMeta};
+
+    fn scan(rows: usize, cols: usize, step: f64, closure: ClosureSpec, sampling: Sampling, f: impl Fn(f64, f64) -> f64) -> Scan {
+        let meta = ScanMeta { theta_step_deg: Some(step), closure, sampling, z_step: 0.8, ..ScanMeta::default() };
+        let shift = |i: usize| if sampling == Sampling::Interlaced && i % 2 == 1 { 0.5 } else { 0.0 };
+        Scan::from_fn(rows, cols, meta, |i, j| f(i as f64, j as f64 + shift(i))).unwrap()
+    }
+
+    /// Punches `holes` (row, col, radius) and inpaints; returns (filled radii, truth, hole cells, stats).
+    fn punch(s: &Scan, holes: &[(usize, usize, usize)], o: &InpaintOptions) -> (Vec<f64>, Vec<usize>, InpaintStats) {
+        let l = Lattice::of(s).unwrap();
+        let mut r = s.radii().to_vec();
+        let mut st = s.status().to_vec();
+        let mut cells = Vec::new();
+        for &(ci, cj, rad) in holes {
+            let rad = rad as isize;
+            for di in -rad..=rad {
+                for dj in -rad..=rad {
+                    if di * di + dj * dj <= rad * rad {
+                        let k = l.index((ci as isize + di) as usize, l.col(cj, dj).unwrap());
+                        st[k] = SampleStatus::Void;
+                        r[k] = f64::NAN;
+                        cells.push(k);
+                    }
+                }
+            }
+        }
+        let stats = inpaint(&mut r, &mut st, &l, o).unwrap();
+        assert!(st.iter().all(|&x| x != SampleStatus::Void));
+        for &k in &cells {
+            assert_eq!(st[k], SampleStatus::Filled);
+        }
+        (r, cells, stats)
+    }
+
+    fn max_err(r: &[f64], s: &Scan, cells: &[usize]) -> f64 {
+        cells.iter().map(|&k| (r[k] - s.radii()[k]).abs()).fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn pure_thin_plate_is_exact_for_radii_cubic_in_arc_length_and_height() {
+        // r̄ of the ring is not the field's radius at every sample, but a cubic in (j, i) is a
+        // cubic in (s, z) for any spacing: exact whatever r̄ is.
+        let o = InpaintOptions { tension: 0.0, smoothing: f64::INFINITY, anisotropy_limit: 1.0, tolerance: 1e-13, ..Default::default() };
+        let cubic = |i: f64, j: f64| 50.0 + 0.3 * i - 0.2 * j + 0.01 * i * j + 0.002 * j * j - 0.0004 * i * i * j + 1e-4 * j * j * j;
+        for (closure, step) in [(ClosureSpec::Sector, 0.5), (ClosureSpec::Full, 360.0 / 64.0)] {
+            let s = scan(40, 64, step, closure, Sampling::Sequential, cubic);
+            let (r, cells, st) = punch(&s, &[(20, 30, 8), (8, 50, 3)], &o);
+            assert_eq!((st.components, st.unconverged), (2, 0));
+            let e = max_err(&r, &s, &cells);
+            assert!(e < 1e-7, "{closure:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn defaults_are_exact_for_linear_radii_on_sequential_and_interlaced_rows_and_across_the_seam() {
+        let lin = |i: f64, j: f64| 80.0 + 0.5 * i - 0.25 * j;
+        let o = InpaintOptions { tolerance: 1e-13, ..Default::default() };
+        for sampling in [Sampling::Sequential, Sampling::Interlaced] {
+            let s = scan(40, 64, 0.5, ClosureSpec::Sector, sampling, lin);
+            let (r, cells, _) = punch(&s, &[(20, 30, 10), (4, 6, 3)], &o);
+            assert!(max_err(&r, &s, &cells) < 1e-7, "{sampling:?}");
+        }
+        // Periodic in j: a hole across the seam of a full turn, radii varying round the turn.
+        let per = |i: f64, j: f64| 80.0 + 0.5 * i + 3.0 * (j * std::f64::consts::PI / 32.0).cos();
+        let s = scan(40, 64, 360.0 / 64.0, ClosureSpec::Full, Sampling::Sequential, per);
+        let (r, cells, _) = punch(&s, &[(20, 0, 6)], &o);
+        let e = max_err(&r, &s, &cells);
+        assert!(e < 0.02, "seam {e}");
+        // The same hole away from the seam errs the same (the seam is no border).
+        let (r2, cells2, _) = punch(&s, &[(20, 32, 6)], &o);
+        let e2 = max_err(&r2, &s, &cells2);
+        assert!((e - e2).abs() < 1e-6, "seam {e} vs middle {e2}");
+    }
+
+    #[test]
+    fn fills_stay_within_the_bounds_at_a_depth_step() {
+        // A 40 mm step along a row (an ear rim in front of the head): the fill may not ring
+        // beyond the ring's range widened by `overshoot` in ln r, nor the scan's range.
+        let step = |_: f64, j: f64| if j < 30.0 { 60.0 } else { 100.0 };
+        let s = scan(40, 64, 0.5, ClosureSpec::Sector, Sampling::Sequential, step);
+        for overshoot in [0.0, 0.5, f64::INFINITY] {
+            let o = InpaintOptions { overshoot, smoothing: f64::INFINITY, ..Default::default() };
+            let (r, cells, _) = punch(&s, &[(20, 30, 8)], &o);
+            let (lo, hi) = cells.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &k| (a.min(r[k]), b.max(r[k])));
+            let (blo, bhi) = if overshoot.is_finite() { (60.0 * (60.0f64 / 100.0).powf(overshoot), 100.0 * (100.0f64 / 60.0).powf(overshoot)) } else { (60.0, 100.0) };
+            assert!(lo >= blo.max(60.0) - 1e-9 && hi <= bhi.min(100.0) + 1e-9, "overshoot {overshoot}: fills {lo}..{hi}");
+        }
+    }
+
+    #[test]
+    fn a_grid_that_is_almost_all_void_fills_in_bounded_time() {
+        // One measured row of 1024 × 400: one component of ~409k unknowns.
+        let meta = ScanMeta { theta_step_deg: Some(360.0 / 1024.0), closure: ClosureSpec::Full, z_step: 0.5, ..ScanMeta::default() };
+        let s = Scan::from_fn(400, 1024, meta, |i, j| if i == 200 { 50.0 + (j as f64 * 0.05).sin() } else { f64::NAN }).unwrap();
+        let l = Lattice::of(&s).unwrap();
+        let (mut r, mut st) = (s.radii().to_vec(), s.status().to_vec());
+        let t = std::time::Instant::now();
+        let stats = inpaint(&mut r, &mut st, &l, &InpaintOptions::default()).unwrap();
+        let secs = t.elapsed().as_secs_f64();
+        assert_eq!((stats.components, stats.unknowns), (1, 399 * 1024));
+        assert!(stats.coarse_solves >= 1);
+        assert!(r.iter().all(|&x| (49.0..=51.0).contains(&x)), "fills leave the measured range");
+        assert!(secs < 60.0, "{secs} s");
+    }
+
+    #[test]
+    fn options_out_of_range_are_refused_by_name() {
+        let d = InpaintOptions::default();
+        assert_eq!(d.validate(), Ok(()));
+        for (o, name) in [
+            (InpaintOptions { tension: -1.0, ..d }, "tension"),
+            (InpaintOptions { anisotropy_limit: 0.5, ..d }, "anisotropy"),
+            (InpaintOptions { band: 1, ..d }, "band"),
+            (InpaintOptions { overshoot: f64::NAN, ..d }, "overshoot"),
+            (InpaintOptions { tolerance: 0.0, ..d }, "tolerance"),
+            (InpaintOptions { max_iterations: 0, ..d }, "iterations"),
+            (InpaintOptions { coarse_above: 3, ..d }, "coarse"),
+            (InpaintOptions { smoothing: 0.0, ..d }, "smoothing"),
+            (InpaintOptions { smoothing_band: 9, ..d }, "smoothing_band"),
+        ] {
+            assert!(matches!(o.validate(), Err(InpaintError::Option { name: n, .. }) if n == name), "{name}");
+        }
+        let mut o = d;
+        assert!(o.set("tension", "0.5").is_ok() && o.tension == 0.5);
+        assert!(o.set("nope", "1").unwrap_err().contains("unknown inpaint option"));
+        assert!(o.set("band", "x").unwrap_err().contains("not a whole number"));
+    }
 }
