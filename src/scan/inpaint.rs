@@ -214,7 +214,7 @@ pub fn inpaint(radii: &mut [f64], status: &mut [SampleStatus], lattice: &Lattice
     opts.validate()?;
     let known: Vec<bool> = status.iter().map(|&s| s != SampleStatus::Void).collect();
     let (gmin, gmax) = radii.iter().zip(&known).filter(|(_, &k)| k).fold((f64::INFINITY, 0.0f64), |(a, b), (&r, _)| (a.min(r), b.max(r)));
-    if known.iter().all(|&k| k) || !(gmin <= gmax) {
+    if known.iter().all(|&k| k) || gmin.partial_cmp(&gmax).is_none_or(|o| o == std::cmp::Ordering::Greater) {
         return Ok(InpaintStats::default());
     }
     let level = Level {
@@ -537,7 +537,7 @@ fn solve_component(level: &Level, comp: &[usize], opts: &InpaintOptions, (gmin, 
     let (iters, residual) = pcg(&a, &rhs, &mut x, opts.tolerance, max_it);
     stats.iterations = iters;
     stats.worst_residual = residual;
-    if !(residual <= opts.tolerance) {
+    if residual.is_nan() || residual > opts.tolerance {
         stats.unconverged = 1;
     }
     // Bounds: the ring's range widened in ln r, within the scan's range.
@@ -835,7 +835,7 @@ fn pcg(a: &Csr, b: &[f64], x: &mut [f64], tol: f64, max_it: usize) -> (usize, f6
         return (0, 0.0);
     }
     // A row without a diagonal has no term: it keeps its guess.
-    if a.diag.iter().any(|&d| d == usize::MAX || !(a.val[d] > 0.0)) {
+    if a.diag.iter().any(|&d| d == usize::MAX || a.val[d].is_nan() || a.val[d] <= 0.0) {
         return (0, f64::INFINITY);
     }
     let bnorm = b.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -916,8 +916,7 @@ fn coarse_guess(level: &Level, loc: &Local, opts: &InpaintOptions, bounds: (f64,
             let (i0, j0) = (fi.floor() as usize, fj.floor() as isize);
             let (ti, tj) = (fi - i0 as f64, fj - j0 as f64);
             let i1 = (i0 + 1).min(crows - 1);
-            let v = (1.0 - ti) * ((1.0 - tj) * at(i0, j0) + tj * at(i0, j0 + 1)) + ti * ((1.0 - tj) * at(i1, j0) + tj * at(i1, j0 + 1));
-            v
+            (1.0 - ti) * ((1.0 - tj) * at(i0, j0) + tj * at(i0, j0 + 1)) + ti * ((1.0 - tj) * at(i1, j0) + tj * at(i1, j0 + 1))
         })
         .collect();
     Some((guess, stats))
