@@ -294,8 +294,10 @@ struct ReconstructArgs {
     /// Face kind of the surface sheet.
     #[arg(long = "mesh", value_enum, default_value = "quad")]
     mesh: MeshArg,
-    /// Void policy: interpolate, constant:RADIUS or error.
-    #[arg(long, default_value = "interpolate")]
+    /// Void policy: inpaint (thin-plate fill in physical spacing, seam wrapped; options as
+    /// inpaint:KEY=VALUE,..., docs/OPERATORS.md), interpolate (row/column blend), constant:RADIUS
+    /// or error.
+    #[arg(long, default_value = "inpaint")]
     voids: String,
     /// Cap faceting: fan (default: triangles to the axis point, read correctly everywhere) or
     /// polygon (one planar n-gon per cap or wall, for tools that keep n-gons).

@@ -51,7 +51,7 @@ fn place() -> impl Strategy<Value = Place> {
         prop_oneof![Just(0.0), -1e3f64..1e3],
         prop_oneof![Just(0.7), (-2.0f64..2.0).prop_map(|e| 10f64.powf(e))],
         prop_oneof![Just(Cutoff::Default), (1.01f64..3.0).prop_map(Cutoff::Factor), (0.3f64..1.5).prop_map(Cutoff::Radius)],
-        prop_oneof![3 => Just(VoidPolicy::Interpolate), 1 => (0.5f64..60.0).prop_map(VoidPolicy::Constant)],
+        prop_oneof![2 => Just(VoidPolicy::Interpolate), 2 => Just(VoidPolicy::default()), 1 => (0.5f64..60.0).prop_map(VoidPolicy::Constant)],
     )
         .prop_map(|(theta0, z0, z_step, cutoff, voids)| Place { theta0, z0, z_step, cutoff, voids })
 }

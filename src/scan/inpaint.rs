@@ -544,10 +544,13 @@ fn solve_component(level: &Level, comp: &[usize], opts: &InpaintOptions, (gmin, 
     let lr = (hi / lo).ln();
     let (blo, bhi) = if opts.overshoot.is_finite() { ((lo.ln() - opts.overshoot * lr).exp(), (hi.ln() + opts.overshoot * lr).exp()) } else { (gmin, gmax) };
     let (blo, bhi) = (blo.max(gmin), bhi.min(gmax));
+    // `exp(ln r)` can land an ulp beyond the scan's range on a constant ring: never let the
+    // bounds cross (f64::clamp would panic on user data).
+    let blo = blo.min(bhi);
     let mut fills = Vec::with_capacity(n);
     for (u, &k) in loc.unknowns[..n].iter().enumerate() {
         let v = if x[u].is_finite() { x[u] } else { r_bar };
-        let c = v.clamp(blo, bhi);
+        let c = v.max(blo).min(bhi);
         if c != v {
             stats.clamped += 1;
         }
@@ -640,7 +643,7 @@ fn aspect(loc: &Local, ring: &[bool], rho_phys: f64, limit: f64) -> f64 {
     let (ms, mz) = (ss / ns as f64, sz / nz as f64);
     let rho = (ms / mz).powf(0.25);
     if rho.is_finite() && rho > 0.0 {
-        rho.clamp(rho_phys / limit, rho_phys * limit)
+        rho.max(rho_phys / limit).min(rho_phys * limit)
     } else if ms > 0.0 {
         // The columns are exactly linear: as anisotropic as allowed.
         rho_phys * limit
