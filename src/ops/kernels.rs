@@ -1,1 +1,604 @@
-//! (being written)
+//! Neighbourhood kernels on the radius matrix: mean, Gaussian, median, bilateral and user
+//! matrices, each a pure `Scan → Scan` that moves radii and nothing else (statuses, colour and
+//! metadata are carried over; voids keep their radius).
+//!
+//! How the support meets the grid, decided once for every kernel here:
+//! - **Seam**: on a full turn the support wraps (`j = cols-1` is next to `j = 0`), so a feature
+//!   across the seam is filtered exactly as elsewhere; the column half-width never exceeds
+//!   `(cols-1)/2`, so no sample is counted twice.
+//! - **Sector ends, first and last rows: clamp.** A tap beyond the grid reads the nearest edge
+//!   sample (the index is clamped, as image filters clamp to the edge). Cutting the support
+//!   instead biases an edge sample on a slope by the one-sided mean offset (≈1.2 σ × slope for a
+//!   Gaussian); clamping halves that bias, and keeps user kernels with negative weights whole.
+//! - **Voids** are left out of the support and the weights renormalised over what remains.
+//! - **Interlaced rows** sit at their own angles: every weight is a function of the physical
+//!   offset `dcol` (half steps to the shifted rows), and a window is the set of samples whose
+//!   centres lie within it (`2h` samples of a shifted row against `2h+1` of the sample's own).
+//!   A user matrix, defined on the regular lattice, reads a shifted row at the matrix's own
+//!   angle by linear interpolation of its two samples there (half the weight on each).
+//! - **Lengths** (`gauss:0.8mm`) convert at every sample, by its own radius: `r·Δθ` across and
+//!   `Δz` along the axis, so a kernel in millimetres keeps its physical size where the radius
+//!   varies. A length must be given in the scan's own units (`ScanMeta::units`; never converted).
+
+use super::{Lattice, OpError};
+use crate::scan::{Num, SampleStatus, Scan};
+use rayon::prelude::*;
+use std::fmt;
+use std::str::FromStr;
+
+/// Largest kernel half-width in samples, in either direction. A wider window is no longer a
+/// local operator, and its cost per sample grows with the square: 1001² taps on a 6 M-sample
+/// scan would run for hours. Sizes given in samples above it are refused; sizes given as
+/// lengths are clipped to it (near the axis `r·Δθ → 0` and a length spans ever more columns).
+pub const MAX_HALF_WIDTH: usize = 500;
+
+/// Gaussian supports end at this many standard deviations (weights there are `e^-4.5 ≈ 1.1 %`
+/// of the peak; the renormalisation absorbs the rest).
+pub const GAUSS_TRUNCATION: f64 = 3.0;
+
+/// Default range sigma of a bilateral kernel as a multiple of the scan's estimated ranging
+/// noise ([`noise_sigma`]): 3 (measured, docs/ops/filter.md: 2 keeps visibly more noise, 4
+/// starts to blur 0.3 mm features at 0.05 mm noise; a 5 mm step is untouched by all three).
+pub const BILATERAL_NOISE_FACTOR: f64 = 3.0;
+
+/// A kernel size: in samples, or as a length in the scan's units.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Size {
+    /// Samples (angle steps across, rows along the axis).
+    Samples(f64),
+    /// A length, converted at each sample by `r·Δθ` and `Δz`.
+    Length {
+        /// The length.
+        value: f64,
+        /// Its unit as written (`mm`); must equal the scan's `units`.
+        units: String,
+    },
+}
+
+impl Size {
+    /// The size in (angle steps, rows) at a sample of radius `r`.
+    fn steps(&self, lat: &Lattice, r: f64) -> (f64, f64) {
+        match self {
+            Size::Samples(n) => (*n, *n),
+            Size::Length { value, .. } => (value / lat.arc(r), value / lat.z_step),
+        }
+    }
+}
+
+impl fmt::Display for Size {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Size::Samples(n) => write!(f, "{}", Num(*n)),
+            Size::Length { value, units } => write!(f, "{}{units}", Num(*value)),
+        }
+    }
+}
+
+/// The range sigma of a bilateral kernel.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RangeSigma {
+    /// In the scan's units.
+    Units(f64),
+    /// This multiple of the scan's estimated ranging noise ([`noise_sigma`]); a noise-free
+    /// scan (estimate 0) is left unchanged.
+    Noise(f64),
+}
+
+/// A neighbourhood kernel. Build one from a spec with [`str::parse`] (syntax in
+/// docs/ops/filter.md) or directly; [`apply`] checks the parameters either way.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Kernel {
+    /// Unweighted mean over a window; the size is its side (odd, in samples) or a length.
+    Mean(Size),
+    /// Median over a window; the size is its side (odd, in samples) or a length.
+    Median(Size),
+    /// Gaussian of the given standard deviation, truncated at [`GAUSS_TRUNCATION`] σ.
+    Gauss(Size),
+    /// Edge-preserving: a Gaussian in position times a Gaussian in radius difference from the
+    /// sample's own radius.
+    Bilateral {
+        /// Spatial standard deviation.
+        sigma: Size,
+        /// Standard deviation of the radius difference.
+        range: RangeSigma,
+    },
+    /// A user matrix.
+    User(UserKernel),
+}
+
+/// A user kernel: an odd-sized matrix of weights, row `a` at `a - rows/2` rows from the sample,
+/// column `b` at `b - cols/2` angle steps. The weights are normalised to sum 1, so the kernel
+/// is a weighted mean; with negative weights (sharpening) it is applied only where the weights
+/// of the samples present (not void) sum to at least [`UserKernel::min_support`], since a
+/// renormalised sum near zero would amplify instead of average.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UserKernel {
+    rows: usize,
+    cols: usize,
+    weights: Vec<f64>,
+    /// Smallest fraction of the kernel's weight that must fall on present samples for a sample
+    /// to be filtered (else it keeps its radius). Default 0.5 when a weight is negative (half
+    /// the kernel must be there to stay a local average), 0 otherwise (a non-negative kernel
+    /// renormalised over any support is a convex combination, always safe).
+    pub min_support: f64,
+}
+
+impl UserKernel {
+    /// A kernel of `rows × cols` row-major weights: odd sizes up to `2·MAX_HALF_WIDTH + 1`,
+    /// finite weights, a sum that is not zero (nor negligible against the weights' magnitudes).
+    pub fn new(rows: usize, cols: usize, weights: Vec<f64>) -> Result<UserKernel, OpError> {
+        for (name, n) in [("user kernel rows", rows), ("user kernel columns", cols)] {
+            if n % 2 == 0 || n > 2 * MAX_HALF_WIDTH + 1 {
+                return Err(OpError::Parameter { name, value: n as f64, range: format!("odd sizes 1 ..= {}", 2 * MAX_HALF_WIDTH + 1) });
+            }
+        }
+        if weights.len() != rows * cols {
+            return Err(OpError::Spec { spec: format!("{rows}×{cols} user kernel"), reason: format!("{} weights given, {} expected", weights.len(), rows * cols) });
+        }
+        if let Some(&w) = weights.iter().find(|w| !w.is_finite()) {
+            return Err(OpError::Parameter { name: "user kernel weight", value: w, range: "finite numbers".into() });
+        }
+        let sum: f64 = weights.iter().sum();
+        let mag: f64 = weights.iter().map(|w| w.abs()).sum();
+        // A sum lost in the rounding of its terms is zero for every purpose here.
+        if sum == 0.0 || sum.abs() <= mag * f64::EPSILON * weights.len() as f64 {
+            return Err(OpError::Parameter { name: "user kernel weight sum", value: sum, range: "a sum that is not zero".into() });
+        }
+        let negative = weights.iter().any(|&w| w / sum < 0.0);
+        let weights = weights.into_iter().map(|w| w / sum).collect();
+        Ok(UserKernel { rows, cols, weights, min_support: if negative { 0.5 } else { 0.0 } })
+    }
+    /// Matrix rows.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+    /// Matrix columns.
+    pub fn cols(&self) -> usize {
+        self.cols
+    }
+    /// The normalised weights (sum 1), row-major.
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+}
+
+impl fmt::Display for Kernel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Kernel::Mean(s) => write!(f, "mean:{s}"),
+            Kernel::Median(s) => write!(f, "median:{s}"),
+            Kernel::Gauss(s) => write!(f, "gauss:{s}"),
+            Kernel::Bilateral { sigma, range: RangeSigma::Units(r) } => write!(f, "bilateral:{sigma},{}", Num(*r)),
+            Kernel::Bilateral { sigma, range: RangeSigma::Noise(k) } => write!(f, "bilateral:{sigma},{}sigma", Num(*k)),
+            Kernel::User(u) => write!(f, "user kernel {}×{}", u.rows, u.cols),
+        }
+    }
+}
+
+/// Splits `0.8mm` into `(0.8, "mm")` (an empty unit for samples).
+fn number_and_unit(spec: &str, text: &str) -> Result<(f64, String), OpError> {
+    let text = text.trim();
+    let cut = text.trim_end_matches(|c: char| c.is_alphabetic()).len();
+    let (num, unit) = text.split_at(cut);
+    let value = num.trim().parse::<f64>().map_err(|_| OpError::Spec { spec: spec.into(), reason: format!("'{text}' is not a number (optionally followed by a unit such as mm)") })?;
+    Ok((value, unit.to_string()))
+}
+
+fn size(spec: &str, text: &str, name: &'static str, window: bool) -> Result<Size, OpError> {
+    let (value, unit) = number_and_unit(spec, text)?;
+    let size = if unit.is_empty() { Size::Samples(value) } else { Size::Length { value, units: unit } };
+    check_size(&size, name, window)?;
+    Ok(size)
+}
+
+/// Checks a size: a window side in samples is an odd integer, a sigma in samples positive;
+/// lengths positive; samples within [`MAX_HALF_WIDTH`].
+fn check_size(size: &Size, name: &'static str, window: bool) -> Result<(), OpError> {
+    let max = 2 * MAX_HALF_WIDTH + 1;
+    match *size {
+        Size::Samples(n) if window => {
+            if !(n >= 1.0 && n <= max as f64 && n.fract() == 0.0 && n % 2.0 == 1.0) {
+                return Err(OpError::Parameter { name, value: n, range: format!("odd window sides 1 ..= {max} samples") });
+            }
+        }
+        Size::Samples(s) => {
+            let most = MAX_HALF_WIDTH as f64 / GAUSS_TRUNCATION;
+            if !(s > 0.0 && s <= most) {
+                return Err(OpError::Parameter { name, value: s, range: format!("(0, {}] samples", Num(most)) });
+            }
+        }
+        Size::Length { value, .. } => {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(OpError::Parameter { name, value, range: "positive lengths".into() });
+            }
+        }
+    }
+    Ok(())
+}
+
+impl Kernel {
+    /// Checks the parameters (the parser does; a kernel built directly is checked by [`apply`]).
+    pub fn validate(&self) -> Result<(), OpError> {
+        match self {
+            Kernel::Mean(s) => check_size(s, "mean window", true),
+            Kernel::Median(s) => check_size(s, "median window", true),
+            Kernel::Gauss(s) => check_size(s, "gauss sigma", false),
+            Kernel::Bilateral { sigma, range } => {
+                check_size(sigma, "bilateral sigma", false)?;
+                match *range {
+                    RangeSigma::Units(r) if !(r.is_finite() && r > 0.0) => Err(OpError::Parameter { name: "bilateral range sigma", value: r, range: "positive lengths in the scan's units".into() }),
+                    RangeSigma::Noise(k) if !(k.is_finite() && k > 0.0) => Err(OpError::Parameter { name: "bilateral range factor", value: k, range: "positive multiples of the noise".into() }),
+                    _ => Ok(()),
+                }
+            }
+            Kernel::User(u) => {
+                if u.min_support.is_finite() && (0.0..=1.0).contains(&u.min_support) {
+                    Ok(())
+                } else {
+                    Err(OpError::Parameter { name: "user kernel min_support", value: u.min_support, range: "[0, 1]".into() })
+                }
+            }
+        }
+    }
+
+    fn sizes(&self) -> Vec<&Size> {
+        match self {
+            Kernel::Mean(s) | Kernel::Median(s) | Kernel::Gauss(s) | Kernel::Bilateral { sigma: s, .. } => vec![s],
+            Kernel::User(_) => vec![],
+        }
+    }
+}
+
+impl FromStr for Kernel {
+    type Err = OpError;
+    /// `mean:N`, `median:N` (odd window side in samples) or `mean:L`/`median:L` with a length
+    /// (`median:2mm`: the odd window nearest to 2 mm at each sample); `gauss:S` / `gauss:Smm`;
+    /// `bilateral:S[mm]` (range sigma [`BILATERAL_NOISE_FACTOR`] × the estimated noise),
+    /// `bilateral:S[mm],R` (R in the scan's units) or `bilateral:S[mm],Ksigma` (K × the noise).
+    fn from_str(spec: &str) -> Result<Kernel, OpError> {
+        let s = spec.trim();
+        let bad = |reason: String| OpError::Spec { spec: spec.into(), reason };
+        let (name, arg) = s.split_once(':').ok_or_else(|| bad("expected NAME:SIZE (mean:5, median:5, gauss:1.5, gauss:0.8mm, bilateral:1.5,0.2)".into()))?;
+        match name.trim().to_ascii_lowercase().as_str() {
+            "mean" => Ok(Kernel::Mean(size(spec, arg, "mean window", true)?)),
+            "median" => Ok(Kernel::Median(size(spec, arg, "median window", true)?)),
+            "gauss" | "gaussian" => Ok(Kernel::Gauss(size(spec, arg, "gauss sigma", false)?)),
+            "bilateral" => {
+                let (sig, range) = match arg.split_once(',') {
+                    Some((a, b)) => (a, Some(b.trim())),
+                    None => (arg, None),
+                };
+                let sigma = size(spec, sig, "bilateral sigma", false)?;
+                let range = match range {
+                    None => RangeSigma::Noise(BILATERAL_NOISE_FACTOR),
+                    Some(r) => {
+                        let (v, unit) = number_and_unit(spec, r)?;
+                        match unit.to_ascii_lowercase().as_str() {
+                            "" => RangeSigma::Units(v),
+                            "sigma" | "σ" => RangeSigma::Noise(v),
+                            u => return Err(bad(format!("range sigma '{r}': a number in the scan's units, or Ksigma (K × the estimated noise), not '{u}'"))),
+                        }
+                    }
+                };
+                let k = Kernel::Bilateral { sigma, range };
+                k.validate()?;
+                Ok(k)
+            }
+            "kernel" | "user" => Err(bad("user kernels are matrices read from a file (text or NPY); build them with UserKernel::new".into())),
+            other => Err(bad(format!("unknown kernel '{other}' (expected mean, median, gauss or bilateral)"))),
+        }
+    }
+}
+
+/// The scan as kernels read it: placement, radii and mask, with clamped and wrapped addressing.
+struct Grid<'a> {
+    lat: Lattice,
+    radii: &'a [f64],
+    status: &'a [SampleStatus],
+    /// Largest usable column half-width: `(cols-1)/2` on a full turn (no sample twice).
+    max_hx: usize,
+    /// Largest usable row half-width.
+    max_hy: usize,
+}
+
+impl<'a> Grid<'a> {
+    fn new(scan: &'a Scan, lat: Lattice) -> Grid<'a> {
+        let max_hx = if lat.full_turn { (lat.cols - 1) / 2 } else { lat.cols - 1 }.min(MAX_HALF_WIDTH);
+        let max_hy = (lat.rows - 1).min(MAX_HALF_WIDTH);
+        Grid { lat, radii: scan.radii(), status: scan.status(), max_hx, max_hy }
+    }
+    /// Row `i + di`, clamped to the grid.
+    #[inline]
+    fn row_clamped(&self, i: usize, di: isize) -> usize {
+        (i as isize + di).clamp(0, self.lat.rows as isize - 1) as usize
+    }
+    /// Column `j + dj`: wrapped on a full turn, clamped at sector ends.
+    #[inline]
+    fn col(&self, j: usize, dj: isize) -> usize {
+        let c = j as isize + dj;
+        let n = self.lat.cols as isize;
+        if (0..n).contains(&c) {
+            c as usize
+        } else if self.lat.full_turn {
+            c.rem_euclid(n) as usize
+        } else {
+            c.clamp(0, n - 1) as usize
+        }
+    }
+    /// Radius of sample `k`, `None` for a void.
+    #[inline]
+    fn get(&self, k: usize) -> Option<f64> {
+        (self.status[k] != SampleStatus::Void).then(|| self.radii[k])
+    }
+    /// Half-widths in (columns, rows) of a window of side `side` steps, clipped.
+    fn window_half(&self, (sx, sy): (f64, f64)) -> (usize, usize) {
+        let h = |s: f64, max: usize| if s.is_finite() { ((s - 1.0) / 2.0).round().clamp(0.0, max as f64) as usize } else { max };
+        (h(sx, self.max_hx), h(sy, self.max_hy))
+    }
+    /// Half-widths of a Gaussian support of sigmas `(sx, sy)` steps, clipped.
+    fn gauss_half(&self, (sx, sy): (f64, f64)) -> (usize, usize) {
+        let h = |s: f64, max: usize| if s.is_finite() { (GAUSS_TRUNCATION * s).ceil().clamp(0.0, max as f64) as usize } else { max };
+        (h(sx, self.max_hx), h(sy, self.max_hy))
+    }
+}
+
+/// Applies a kernel to every non-void sample. Statuses, colour and metadata are carried over.
+pub fn apply(scan: &Scan, kernel: &Kernel) -> Result<Scan, OpError> {
+    kernel.validate()?;
+    let lat = Lattice::of(scan)?;
+    for s in kernel.sizes() {
+        if let Size::Length { units, .. } = s {
+            if *units != scan.meta.units {
+                return Err(OpError::Units { spec: kernel.to_string(), units: units.clone(), scan_units: scan.meta.units.clone() });
+            }
+        }
+    }
+    let grid = Grid::new(scan, lat);
+    let mut out = scan.clone();
+    let (radii, _) = out.samples_mut();
+    let cols = lat.cols;
+    match kernel {
+        Kernel::Median(size) => radii.par_chunks_mut(cols).enumerate().for_each_init(Vec::new, |buf, (i, row)| {
+            for (j, r) in row.iter_mut().enumerate() {
+                if let Some(rc) = grid.get(lat.index(i, j)) {
+                    let (hx, hy) = grid.window_half(size.steps(&lat, rc));
+                    buf.clear();
+                    gather_box(&grid, i, j, hx, hy, buf);
+                    *r = median(buf);
+                }
+            }
+        }),
+        Kernel::Mean(size) => radii.par_chunks_mut(cols).enumerate().for_each(|(i, row)| {
+            for (j, r) in row.iter_mut().enumerate() {
+                if let Some(rc) = grid.get(lat.index(i, j)) {
+                    let (hx, hy) = grid.window_half(size.steps(&lat, rc));
+                    let (mut sum, mut n) = (0.0, 0usize);
+                    for_box(&grid, i, j, hx, hy, |_, _, v| {
+                        sum += v;
+                        n += 1;
+                    });
+                    *r = sum / n as f64;
+                }
+            }
+        }),
+        Kernel::Gauss(sigma) => gaussian(&grid, radii, sigma, None),
+        Kernel::Bilateral { sigma, range } => {
+            let sr = match *range {
+                RangeSigma::Units(r) => r,
+                RangeSigma::Noise(k) => k * noise_sigma(scan)?.unwrap_or(0.0),
+            };
+            gaussian(&grid, radii, sigma, Some(sr))
+        }
+        Kernel::User(u) => user(&grid, radii, u),
+    }
+    Ok(out)
+}
+
+/// Calls `f(dcol, di, radius)` for every present sample of the window of half-widths
+/// `(hx, hy)` around `(i, j)`: rows clamped, columns wrapped or clamped, each row's samples
+/// whose centres lie within `hx` angle steps.
+#[inline]
+fn for_box(g: &Grid, i: usize, j: usize, hx: usize, hy: usize, mut f: impl FnMut(f64, isize, f64)) {
+    let cols = g.lat.cols;
+    for di in -(hy as isize)..=hy as isize {
+        let i2 = g.row_clamped(i, di);
+        let s = g.lat.shift(i2) - g.lat.shift(i);
+        let base = i2 * cols;
+        for dj in g.lat.col_offsets(i, i2, hx as f64) {
+            if let Some(v) = g.get(base + g.col(j, dj)) {
+                f(dj as f64 + s, di, v);
+            }
+        }
+    }
+}
+
+fn gather_box(g: &Grid, i: usize, j: usize, hx: usize, hy: usize, buf: &mut Vec<f64>) {
+    for_box(g, i, j, hx, hy, |_, _, v| buf.push(v));
+}
+
+/// Median of a non-empty buffer (the mean of the two middle values of an even count), by
+/// selection, reordering the buffer.
+pub(crate) fn median(buf: &mut [f64]) -> f64 {
+    let n = buf.len();
+    let (lo, mid, _) = buf.select_nth_unstable_by(n / 2, f64::total_cmp);
+    let upper = *mid;
+    if n % 2 == 1 {
+        upper
+    } else {
+        let lower = lo.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        0.5 * (lower + upper)
+    }
+}
+
+/// Gaussian (`range = None`) or bilateral (`Some(range sigma)`) filtering into `out`.
+fn gaussian(g: &Grid, out: &mut [f64], sigma: &Size, range: Option<f64>) {
+    let lat = g.lat;
+    // Rows are a constant distance apart in every unit, so the row weights are one table.
+    let sy = sigma.steps(&lat, 1.0).1;
+    let (_, hy) = g.gauss_half((0.0, sy));
+    let gy: Vec<f64> = (-(hy as isize)..=hy as isize).map(|d| (-(d * d) as f64 / (2.0 * sy * sy)).exp()).collect();
+    // Range weight exp(-Δ²·inv); a zero range sigma keeps equal radii only.
+    let inv_range = range.map(|s| if s > 0.0 { 1.0 / (2.0 * s * s) } else { f64::INFINITY });
+    out.par_chunks_mut(lat.cols).enumerate().for_each_init(
+        || (f64::NAN, 0usize, Vec::new(), Vec::new()),
+        |(cached_sx, hx, g0, gs), (i, row)| {
+            // Column weights for offsets dj on same-shift rows (g0) and on shifted rows (gs),
+            // recomputed only when the column sigma changes (per sample for lengths).
+            *cached_sx = f64::NAN;
+            let s_odd = if lat.interlaced { lat.shift(i ^ 1) - lat.shift(i) } else { 0.0 };
+            for (j, r) in row.iter_mut().enumerate() {
+                let k = lat.index(i, j);
+                let Some(rc) = g.get(k) else { continue };
+                let sx = sigma.steps(&lat, rc).0;
+                if sx.to_bits() != cached_sx.to_bits() {
+                    *cached_sx = sx;
+                    *hx = g.gauss_half((sx, 0.0)).0;
+                    let w = |d: f64| (-d * d / (2.0 * sx * sx)).exp();
+                    let h = *hx as isize;
+                    g0.clear();
+                    g0.extend((-h..=h).map(|d| w(d as f64)));
+                    gs.clear();
+                    // Shifted rows: offsets from col_offsets(.., hx), starting at its low end.
+                    let lo = (-(*hx as f64) - s_odd).ceil() as isize;
+                    gs.extend((lo..=lo + 2 * h + 1).map(|d| w(d as f64 + s_odd)));
+                }
+                let h = *hx as isize;
+                let (mut sw, mut swr) = (0.0, 0.0);
+                for (a, di) in (-(hy as isize)..=hy as isize).enumerate() {
+                    let i2 = g.row_clamped(i, di);
+                    let shifted = lat.shift(i2) != lat.shift(i);
+                    let offs = lat.col_offsets(i, i2, *hx as f64);
+                    let (tab, lo) = if shifted { (&*gs, *offs.start()) } else { (&*g0, -h) };
+                    let base = i2 * lat.cols;
+                    for dj in offs {
+                        let Some(v) = g.get(base + g.col(j, dj)) else { continue };
+                        let mut w = gy[a] * tab[(dj - lo) as usize];
+                        if let Some(inv) = inv_range {
+                            let d = v - rc;
+                            w *= if inv.is_finite() { (-d * d * inv).exp() } else { (d == 0.0) as u8 as f64 };
+                        }
+                        sw += w;
+                        swr += w * v;
+                    }
+                }
+                // The sample itself is present with weight 1, so sw >= 1.
+                *r = swr / sw;
+            }
+        },
+    );
+}
+
+/// A user matrix into `out`.
+fn user(g: &Grid, out: &mut [f64], u: &UserKernel) {
+    let lat = g.lat;
+    let (hy, hx) = ((u.rows / 2) as isize, (u.cols / 2) as isize);
+    out.par_chunks_mut(lat.cols).enumerate().for_each(|(i, row)| {
+        for (j, r) in row.iter_mut().enumerate() {
+            if g.get(lat.index(i, j)).is_none() {
+                continue;
+            }
+            let (mut sw, mut swr) = (0.0, 0.0);
+            let mut tap = |k: usize, w: f64| {
+                if let Some(v) = g.get(k) {
+                    sw += w;
+                    swr += w * v;
+                }
+            };
+            for a in 0..u.rows {
+                let i2 = g.row_clamped(i, a as isize - hy);
+                let s = lat.shift(i2) - lat.shift(i);
+                let base = i2 * lat.cols;
+                for b in 0..u.cols {
+                    let w = u.weights[a * u.cols + b];
+                    let dt = b as isize - hx;
+                    if s == 0.0 {
+                        tap(base + g.col(j, dt), w);
+                    } else {
+                        // The matrix's angle lies halfway between two samples of this row.
+                        let d0 = (dt as f64 - s - 0.5) as isize;
+                        tap(base + g.col(j, d0), 0.5 * w);
+                        tap(base + g.col(j, d0 + 1), 0.5 * w);
+                    }
+                }
+            }
+            if sw > 0.0 && sw >= u.min_support {
+                *r = swr / sw;
+            }
+        }
+    });
+}
+
+/// The scan's ranging noise σ, estimated robustly from second differences along the rows:
+/// `d = r[j] - (r[j-1] + r[j+1]) / 2` has variance `1.5 σ²` for independent noise on a surface
+/// flat at the scale of a step, and `1.4826 × median |d|` estimates its standard deviation
+/// however many spikes or edges (below half the triples) there are. `None` when no three
+/// consecutive samples of a row are present.
+pub fn noise_sigma(scan: &Scan) -> Result<Option<f64>, OpError> {
+    let lat = Lattice::of(scan)?;
+    let grid = Grid::new(scan, lat);
+    let mut d: Vec<f64> = (0..lat.rows)
+        .into_par_iter()
+        .flat_map_iter(|i| {
+            let g = &grid;
+            (0..lat.cols).filter_map(move |j| {
+                let (l, r) = (lat.col(j, -1)?, lat.col(j, 1)?);
+                let at = |c| g.get(lat.index(i, c));
+                Some((at(j)? - 0.5 * (at(l)? + at(r)?)).abs())
+            })
+        })
+        .collect();
+    if d.is_empty() {
+        return Ok(None);
+    }
+    Ok(Some(1.4826 * median(&mut d) / 1.5f64.sqrt()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scan::ScanMeta;
+
+    #[test]
+    fn specs_parse_and_print_back() {
+        for s in ["mean:5", "median:3", "median:2mm", "gauss:1.5", "gauss:0.8mm", "bilateral:1.5,0.2", "bilateral:0.6mm,3sigma"] {
+            let k: Kernel = s.parse().unwrap();
+            assert_eq!(k.to_string(), s);
+            assert_eq!(k.to_string().parse::<Kernel>().unwrap(), k);
+        }
+        assert_eq!("bilateral:1.5".parse::<Kernel>().unwrap(), Kernel::Bilateral { sigma: Size::Samples(1.5), range: RangeSigma::Noise(BILATERAL_NOISE_FACTOR) });
+        assert_eq!("gauss:0.8mm".parse::<Kernel>().unwrap(), Kernel::Gauss(Size::Length { value: 0.8, units: "mm".into() }));
+    }
+
+    #[test]
+    fn bad_specs_name_the_problem() {
+        for s in ["median", "median:4", "median:2.5", "mean:0", "mean:-3", "gauss:0", "gauss:-1mm", "gauss:abc", "sobel:3", "bilateral:1.5,-1", "bilateral:1.5,0.2in", "median:2001", "gauss:1e9", "kernel:k.txt", "gauss:nanmm"] {
+            let e = s.parse::<Kernel>().unwrap_err();
+            assert!(matches!(e, OpError::Spec { .. } | OpError::Parameter { .. }), "{s}: {e:?}");
+        }
+    }
+
+    #[test]
+    fn user_kernels_need_odd_sizes_finite_weights_and_a_sum() {
+        assert!(UserKernel::new(3, 3, vec![1.0; 9]).is_ok());
+        assert!(matches!(UserKernel::new(2, 3, vec![1.0; 6]), Err(OpError::Parameter { .. })));
+        assert!(matches!(UserKernel::new(3, 3, vec![1.0; 8]), Err(OpError::Spec { .. })));
+        assert!(matches!(UserKernel::new(1, 3, vec![1.0, f64::NAN, 1.0]), Err(OpError::Parameter { .. })));
+        assert!(matches!(UserKernel::new(1, 3, vec![1.0, -2.0, 1.0]), Err(OpError::Parameter { .. })));
+        let sharpen = UserKernel::new(1, 3, vec![-1.0, 4.0, -1.0]).unwrap();
+        assert_eq!((sharpen.weights(), sharpen.min_support), (&[-0.5, 2.0, -0.5][..], 0.5));
+    }
+
+    #[test]
+    fn median_of_odd_and_even_counts() {
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&mut [4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert_eq!(median(&mut [7.0]), 7.0);
+    }
+
+    #[test]
+    fn lengths_in_other_units_than_the_scan_are_refused() {
+        let scan = Scan::new(4, 8, vec![1.0; 32], ScanMeta { units: "in".into(), ..ScanMeta::default() }).unwrap();
+        assert!(matches!(apply(&scan, &"gauss:0.8mm".parse().unwrap()), Err(OpError::Units { .. })));
+        assert!(apply(&scan, &"gauss:0.8in".parse().unwrap()).is_ok());
+    }
+}

@@ -63,6 +63,16 @@ pub enum OpError {
         /// Why.
         reason: String,
     },
+    /// A kernel sized as a length in other units than the scan's (units are never converted).
+    #[error("operator '{spec}' is sized in '{units}' but the scan's lengths are in '{scan_units}' (units are never converted)")]
+    Units {
+        /// The operator, as a spec.
+        spec: String,
+        /// The unit the size was given in.
+        units: String,
+        /// The scan's unit (`ScanMeta::units`).
+        scan_units: String,
+    },
     /// The scan's placement is unusable.
     #[error(transparent)]
     Scan(#[from] ScanError),

@@ -1,1 +1,236 @@
-//! (being written)
+//! Isolated range spikes: found, replaced from their neighbourhood and recorded in the status
+//! mask as [`SampleStatus::Replaced`]; and the default denoise pipeline (spikes, then an
+//! edge-preserving smoothing).
+//!
+//! The paper's observation (Doi & Sato, Fig. 8): "each noise is standing alone and isolated",
+//! the surrounding points unaffected. A spike is therefore a sample that (1) lies farther from
+//! the median of its neighbours than `k` robust standard deviations of those neighbours
+//! (`1.4826 × MAD`, the standard deviation for Gaussian noise) and farther than an absolute
+//! floor, and (2) stands alone: at most a few neighbours lie near its own radius. The second
+//! test keeps corners of raised features, thin ridges and steps, whose samples deviate from a
+//! median but have many neighbours at their level. Each spike is replaced by the median of its
+//! neighbours that are not spikes.
+//!
+//! The neighbourhood is the window's distinct samples other than the sample itself: it wraps
+//! across the seam of a full turn and is cut (not clamped) at sector ends and the first and
+//! last rows, since a clamped edge sample would vote for itself; voids are left out. On
+//! interlaced grids it is the samples whose centres lie within the window (each row's angles).
+
+use super::kernels::{self, median, Kernel, RangeSigma, Size};
+use super::{Lattice, OpError};
+use crate::scan::{SampleStatus, Scan};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Scale from the median absolute deviation to the standard deviation of Gaussian noise.
+const MAD_TO_SIGMA: f64 = 1.4826;
+
+/// How spikes are detected. Defaults measured on the synthetic truth of docs/ops/filter.md
+/// (256×512, σ = 0.05, 1 % spikes of ±5).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SpikeOptions {
+    /// A sample deviating from its neighbours' median by more than `k × 1.4826 × MAD` of
+    /// those neighbours is a candidate. Default 6: at 4 the local MAD of 24 noisy neighbours
+    /// (itself uncertain by ~15 %) flags ~0.1 % of pure-noise samples; at 6, none in 131 072,
+    /// while a spike of 20 noise σ is still found.
+    pub k: f64,
+    /// Absolute floor of the threshold, in the scan's units: a deviation below it is never a
+    /// spike, so flat or quantised regions (MAD ≈ 0) do not flag their last digit. Default
+    /// 0.02 (20 µm in mm scans: below the ranging noise of turntable laser scanners, above
+    /// f64 and 16-bit range quantisation of such scans).
+    pub floor: f64,
+    /// Side of the (odd) neighbourhood window in samples. Default 5: 24 neighbours make a
+    /// median and MAD that two adjacent spikes barely move; 3 (8 neighbours) lets a pair of
+    /// spikes shift the MAD enough to hide one another, and 7 costs twice as much for nothing.
+    pub window: usize,
+    /// A candidate stands alone when at most this many neighbours lie within the threshold of
+    /// its own radius. Default 2: pairs and triples of spikes are still spikes, while a corner
+    /// of a raised patch (8 companions in a 5×5 window), a one-sample ridge (4) or a step
+    /// (10) are features.
+    pub max_companions: usize,
+    /// Fewest present neighbours for a sample to be judged. Default 3, the smallest count
+    /// whose median one outlier cannot drag outside the range of the others.
+    pub min_neighbours: usize,
+}
+
+impl Default for SpikeOptions {
+    fn default() -> Self {
+        SpikeOptions { k: 6.0, floor: 0.02, window: 5, max_companions: 2, min_neighbours: 3 }
+    }
+}
+
+impl SpikeOptions {
+    /// Checks the options.
+    pub fn validate(&self) -> Result<(), OpError> {
+        if !(self.k.is_finite() && self.k > 0.0) {
+            return Err(OpError::Parameter { name: "spike k", value: self.k, range: "positive numbers".into() });
+        }
+        if !(self.floor.is_finite() && self.floor >= 0.0) {
+            return Err(OpError::Parameter { name: "spike floor", value: self.floor, range: "non-negative lengths in the scan's units".into() });
+        }
+        let max = 2 * kernels::MAX_HALF_WIDTH + 1;
+        if self.window < 3 || self.window % 2 == 0 || self.window > max {
+            return Err(OpError::Parameter { name: "spike window", value: self.window as f64, range: format!("odd sides 3 ..= {max}") });
+        }
+        let neighbours = self.window * self.window - 1;
+        if self.min_neighbours == 0 || self.min_neighbours > neighbours {
+            return Err(OpError::Parameter { name: "spike min_neighbours", value: self.min_neighbours as f64, range: format!("1 ..= {neighbours}") });
+        }
+        Ok(())
+    }
+}
+
+/// What spike removal did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SpikeStats {
+    /// Spikes found and replaced (now [`SampleStatus::Replaced`]).
+    pub detected: usize,
+    /// Of those, above the surface (radius larger than the neighbours').
+    pub raised: usize,
+    /// Of those, below it.
+    pub lowered: usize,
+    /// Valid samples judged (enough present neighbours).
+    pub examined: usize,
+    /// Valid samples with too few present neighbours to judge.
+    pub unjudged: usize,
+    /// Largest deviation of a spike from its neighbours' median, in the scan's units.
+    pub largest: f64,
+}
+
+/// Finds isolated spikes among the valid samples and replaces each by the median of its
+/// neighbours that are not spikes. Filled and already replaced samples serve as neighbours
+/// but are not judged (they are not measurements).
+pub fn remove_spikes(scan: &Scan, opts: &SpikeOptions) -> Result<(Scan, SpikeStats), OpError> {
+    opts.validate()?;
+    let lat = Lattice::of(scan)?;
+    let (radii, status) = (scan.radii(), scan.status());
+    let h = (opts.window / 2).min(if lat.full_turn { (lat.cols - 1) / 2 } else { lat.cols - 1 });
+    let hy = (opts.window / 2) as isize;
+    // Calls f(k) for every present distinct neighbour k of (i, j).
+    let neighbours = |i: usize, j: usize, f: &mut dyn FnMut(usize)| {
+        for di in -hy..=hy {
+            let Some(i2) = lat.row(i, di) else { continue };
+            for dj in lat.col_offsets(i, i2, h as f64) {
+                let Some(j2) = lat.col(j, dj) else { continue };
+                let k = lat.index(i2, j2);
+                if (i2, j2) != (i, j) && status[k] != SampleStatus::Void {
+                    f(k);
+                }
+            }
+        }
+    };
+    // Pass 1: candidates judged against all neighbours. Per row: (index, deviation) of spikes,
+    // examined and unjudged counts.
+    let found: Vec<(Vec<(usize, f64)>, usize, usize)> = (0..lat.rows)
+        .into_par_iter()
+        .map_init(
+            || (Vec::new(), Vec::new()),
+            |(vals, devs): &mut (Vec<f64>, Vec<f64>), i| {
+                let (mut spikes, mut examined, mut unjudged) = (Vec::new(), 0, 0);
+                for j in 0..lat.cols {
+                    let k = lat.index(i, j);
+                    if status[k] != SampleStatus::Valid {
+                        continue;
+                    }
+                    vals.clear();
+                    neighbours(i, j, &mut |n| vals.push(radii[n]));
+                    if vals.len() < opts.min_neighbours {
+                        unjudged += 1;
+                        continue;
+                    }
+                    examined += 1;
+                    let rc = radii[k];
+                    devs.clear();
+                    devs.extend_from_slice(vals);
+                    let m = median(devs);
+                    let dev = rc - m;
+                    // Cheap rejection first: most samples are within the floor of the median.
+                    if dev.abs() <= opts.floor {
+                        continue;
+                    }
+                    devs.clear();
+                    devs.extend(vals.iter().map(|v| (v - m).abs()));
+                    let thr = (opts.k * MAD_TO_SIGMA * median(devs)).max(opts.floor);
+                    if dev.abs() > thr && vals.iter().filter(|&&v| (v - rc).abs() <= thr).count() <= opts.max_companions {
+                        spikes.push((k, dev));
+                    }
+                }
+                (spikes, examined, unjudged)
+            },
+        )
+        .collect();
+    let mut is_spike = vec![false; radii.len()];
+    let mut stats = SpikeStats::default();
+    for (spikes, examined, unjudged) in &found {
+        stats.examined += examined;
+        stats.unjudged += unjudged;
+        for &(k, dev) in spikes {
+            is_spike[k] = true;
+            stats.detected += 1;
+            if dev > 0.0 {
+                stats.raised += 1;
+            } else {
+                stats.lowered += 1;
+            }
+            stats.largest = stats.largest.max(dev.abs());
+        }
+    }
+    // Pass 2: each spike from its neighbours that are not spikes (all of them if every one is).
+    let spikes: Vec<usize> = found.iter().flat_map(|(s, _, _)| s.iter().map(|&(k, _)| k)).collect();
+    let replacement: Vec<f64> = spikes
+        .par_iter()
+        .map_init(Vec::new, |vals: &mut Vec<f64>, &k| {
+            let (i, j) = (k / lat.cols, k % lat.cols);
+            vals.clear();
+            neighbours(i, j, &mut |n| {
+                if !is_spike[n] {
+                    vals.push(radii[n]);
+                }
+            });
+            if vals.is_empty() {
+                neighbours(i, j, &mut |n| vals.push(radii[n]));
+            }
+            median(vals)
+        })
+        .collect();
+    let mut out = scan.clone();
+    let (r_out, s_out) = out.samples_mut();
+    for (&k, &r) in spikes.iter().zip(&replacement) {
+        r_out[k] = r;
+        s_out[k] = SampleStatus::Replaced;
+    }
+    Ok((out, stats))
+}
+
+/// The denoise pipeline: spike removal, then a smoothing kernel; either may be left out.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DenoiseOptions {
+    /// Spike removal first. Default [`SpikeOptions::default`].
+    pub spikes: Option<SpikeOptions>,
+    /// Smoothing after it. Default `bilateral:1.5,3sigma`: a spatial σ of 1.5 samples and a
+    /// range σ of 3 × the estimated noise — the candidate of docs/ops/filter.md that beat a
+    /// 5×5 median then `gauss:1.5` on noise (RMS) while keeping a 5 mm step sharp.
+    pub smoothing: Option<Kernel>,
+}
+
+impl Default for DenoiseOptions {
+    fn default() -> Self {
+        DenoiseOptions {
+            spikes: Some(SpikeOptions::default()),
+            smoothing: Some(Kernel::Bilateral { sigma: Size::Samples(1.5), range: RangeSigma::Noise(kernels::BILATERAL_NOISE_FACTOR) }),
+        }
+    }
+}
+
+/// Runs the denoise pipeline; the statistics are those of the spike stage (zero without it).
+pub fn denoise(scan: &Scan, opts: &DenoiseOptions) -> Result<(Scan, SpikeStats), OpError> {
+    let (despiked, stats) = match &opts.spikes {
+        Some(o) => remove_spikes(scan, o)?,
+        None => (scan.clone(), SpikeStats::default()),
+    };
+    let out = match &opts.smoothing {
+        Some(k) => kernels::apply(&despiked, k)?,
+        None => despiked,
+    };
+    Ok((out, stats))
+}
