@@ -37,9 +37,19 @@ pub const MAX_HALF_WIDTH: usize = 500;
 pub const GAUSS_TRUNCATION: f64 = 3.0;
 
 /// Default range sigma of a bilateral kernel as a multiple of the scan's estimated ranging
-/// noise ([`noise_sigma`]): 3 (measured, docs/ops/filter.md: 2 keeps visibly more noise, 4
-/// starts to blur 0.3 mm features at 0.05 mm noise; a 5 mm step is untouched by all three).
-pub const BILATERAL_NOISE_FACTOR: f64 = 3.0;
+/// noise ([`noise_sigma`]): 2.5. Measured (docs/ops/filter.md, 0.05 mm noise, two steps): 2
+/// leaves 0.240 of the noise against 0.221, 3 removes a little more (0.213) but blurs a step
+/// of 6 noise σ over 2.1 cells instead of 1.0; a 5 mm step stays sharp at any of them.
+pub const BILATERAL_NOISE_FACTOR: f64 = 2.5;
+
+/// Default number of bilateral steps: 2. The first weighs neighbours against the sample's own
+/// noisy radius, which pulls the result towards it (by `σ²/(σ² + σ_r²)` of its noise); the
+/// second weighs them against the first estimate. Measured: 0.295 → 0.221 of the noise at
+/// 2.5 σ; a third step gains under 0.01 at the cost of another pass.
+pub const BILATERAL_STEPS: usize = 2;
+
+/// Most bilateral steps: by then the estimate has settled (each step costs a full pass).
+pub const MAX_BILATERAL_STEPS: usize = 8;
 
 /// A kernel size: in samples, or as a length in the scan's units.
 #[derive(Clone, Debug, PartialEq)]
@@ -80,7 +90,7 @@ pub enum RangeSigma {
     /// In the scan's units.
     Units(f64),
     /// This multiple of the scan's estimated ranging noise ([`noise_sigma`]); a noise-free
-    /// scan (estimate 0) is left unchanged.
+    /// scan (estimate 0) is left unchanged (a zero range sigma admits only equal radii).
     Noise(f64),
 }
 
@@ -94,13 +104,25 @@ pub enum Kernel {
     Median(Size),
     /// Gaussian of the given standard deviation, truncated at [`GAUSS_TRUNCATION`] σ.
     Gauss(Size),
-    /// Edge-preserving: a Gaussian in position times a Gaussian in radius difference from the
-    /// sample's own radius.
+    /// Edge-preserving: a Gaussian in position times a Gaussian in radius difference, taken
+    /// `steps` times (each later step weighs the neighbours against the previous estimate of
+    /// the sample instead of its noisy radius: steps of the robust M-smoother). With
+    /// `tangent` (the default) the difference is taken from the sample's tangent plane and
+    /// each neighbour enters as its value moved onto the sample along that plane: a slope
+    /// steeper than the noise (a surface seen obliquely) is then smoothed like a flat region,
+    /// where the classic filter (`tangent: false`, spec `,flat`) would see every neighbour
+    /// as an edge and hardly smooth at all. The plane's slopes are one-sided differences
+    /// combined by a minmod limiter (the smaller of the two when they agree in sign, else
+    /// zero), so next to a step the slope is the flat side's and the step stays an edge.
     Bilateral {
         /// Spatial standard deviation.
         sigma: Size,
         /// Standard deviation of the radius difference.
         range: RangeSigma,
+        /// Differences from the tangent plane (true) or from the sample's radius (false).
+        tangent: bool,
+        /// Steps, 1 ..= [`MAX_BILATERAL_STEPS`] (1 is the classic filter).
+        steps: usize,
     },
     /// A user matrix.
     User(UserKernel),
@@ -168,8 +190,19 @@ impl fmt::Display for Kernel {
             Kernel::Mean(s) => write!(f, "mean:{s}"),
             Kernel::Median(s) => write!(f, "median:{s}"),
             Kernel::Gauss(s) => write!(f, "gauss:{s}"),
-            Kernel::Bilateral { sigma, range: RangeSigma::Units(r) } => write!(f, "bilateral:{sigma},{}", Num(*r)),
-            Kernel::Bilateral { sigma, range: RangeSigma::Noise(k) } => write!(f, "bilateral:{sigma},{}sigma", Num(*k)),
+            Kernel::Bilateral { sigma, range, tangent, steps } => {
+                match range {
+                    RangeSigma::Units(r) => write!(f, "bilateral:{sigma},{}", Num(*r))?,
+                    RangeSigma::Noise(k) => write!(f, "bilateral:{sigma},{}sigma", Num(*k))?,
+                }
+                if !tangent {
+                    write!(f, ",flat")?;
+                }
+                if *steps != BILATERAL_STEPS {
+                    write!(f, ",steps={steps}")?;
+                }
+                Ok(())
+            }
             Kernel::User(u) => write!(f, "user kernel {}×{}", u.rows, u.cols),
         }
     }
@@ -223,8 +256,11 @@ impl Kernel {
             Kernel::Mean(s) => check_size(s, "mean window", true),
             Kernel::Median(s) => check_size(s, "median window", true),
             Kernel::Gauss(s) => check_size(s, "gauss sigma", false),
-            Kernel::Bilateral { sigma, range } => {
+            Kernel::Bilateral { sigma, range, steps, .. } => {
                 check_size(sigma, "bilateral sigma", false)?;
+                if !(1..=MAX_BILATERAL_STEPS).contains(steps) {
+                    return Err(OpError::Parameter { name: "bilateral steps", value: *steps as f64, range: format!("1 ..= {MAX_BILATERAL_STEPS}") });
+                }
                 match *range {
                     RangeSigma::Units(r) if !(r.is_finite() && r > 0.0) => Err(OpError::Parameter { name: "bilateral range sigma", value: r, range: "positive lengths in the scan's units".into() }),
                     RangeSigma::Noise(k) if !(k.is_finite() && k > 0.0) => Err(OpError::Parameter { name: "bilateral range factor", value: k, range: "positive multiples of the noise".into() }),
@@ -254,7 +290,9 @@ impl FromStr for Kernel {
     /// `mean:N`, `median:N` (odd window side in samples) or `mean:L`/`median:L` with a length
     /// (`median:2mm`: the odd window nearest to 2 mm at each sample); `gauss:S` / `gauss:Smm`;
     /// `bilateral:S[mm]` (range sigma [`BILATERAL_NOISE_FACTOR`] × the estimated noise),
-    /// `bilateral:S[mm],R` (R in the scan's units) or `bilateral:S[mm],Ksigma` (K × the noise).
+    /// `bilateral:S[mm],R` (R in the scan's units) or `bilateral:S[mm],Ksigma` (K × the noise),
+    /// each optionally followed by `,flat` (differences from the radius, no tangent plane) and
+    /// `,steps=N` (default [`BILATERAL_STEPS`]); `bilateral:S,R,flat,steps=1` is the classic.
     fn from_str(spec: &str) -> Result<Kernel, OpError> {
         let s = spec.trim();
         let bad = |reason: String| OpError::Spec { spec: spec.into(), reason };
@@ -264,14 +302,23 @@ impl FromStr for Kernel {
             "median" => Ok(Kernel::Median(size(spec, arg, "median window", true)?)),
             "gauss" | "gaussian" => Ok(Kernel::Gauss(size(spec, arg, "gauss sigma", false)?)),
             "bilateral" => {
-                let (sig, range) = match arg.split_once(',') {
-                    Some((a, b)) => (a, Some(b.trim())),
-                    None => (arg, None),
-                };
-                let sigma = size(spec, sig, "bilateral sigma", false)?;
-                let range = match range {
-                    None => RangeSigma::Noise(BILATERAL_NOISE_FACTOR),
-                    Some(r) => {
+                let mut parts = arg.split(',').map(str::trim);
+                let sigma = size(spec, parts.next().unwrap_or(""), "bilateral sigma", false)?;
+                let (mut tangent, mut steps, mut rest) = (true, BILATERAL_STEPS, Vec::new());
+                for p in parts {
+                    if p.eq_ignore_ascii_case("flat") {
+                        tangent = false;
+                    } else if let Some(n) = p.strip_prefix("steps=") {
+                        steps = n.trim().parse().map_err(|_| bad(format!("steps '{n}' is not a whole number")))?;
+                    } else if !tangent || steps != BILATERAL_STEPS {
+                        return Err(bad("expected bilateral:SIGMA[,RANGE][,flat][,steps=N]".into()));
+                    } else {
+                        rest.push(p);
+                    }
+                }
+                let range = match rest[..] {
+                    [] => RangeSigma::Noise(BILATERAL_NOISE_FACTOR),
+                    [r] => {
                         let (v, unit) = number_and_unit(spec, r)?;
                         match unit.to_ascii_lowercase().as_str() {
                             "" => RangeSigma::Units(v),
@@ -279,8 +326,9 @@ impl FromStr for Kernel {
                             u => return Err(bad(format!("range sigma '{r}': a number in the scan's units, or Ksigma (K × the estimated noise), not '{u}'"))),
                         }
                     }
+                    _ => return Err(bad("expected bilateral:SIGMA[,RANGE][,flat][,steps=N]".into())),
                 };
-                let k = Kernel::Bilateral { sigma, range };
+                let k = Kernel::Bilateral { sigma, range, tangent, steps };
                 k.validate()?;
                 Ok(k)
             }
@@ -382,12 +430,12 @@ pub fn apply(scan: &Scan, kernel: &Kernel) -> Result<Scan, OpError> {
             }
         }),
         Kernel::Gauss(sigma) => gaussian(&grid, radii, sigma, None),
-        Kernel::Bilateral { sigma, range } => {
+        Kernel::Bilateral { sigma, range, tangent, steps } => {
             let sr = match *range {
                 RangeSigma::Units(r) => r,
                 RangeSigma::Noise(k) => k * noise_sigma(scan)?.unwrap_or(0.0),
             };
-            gaussian(&grid, radii, sigma, Some(sr))
+            gaussian(&grid, radii, sigma, Some(Range { sigma: sr, tangent: *tangent, steps: *steps }))
         }
         Kernel::User(u) => user(&grid, radii, u),
     }
@@ -430,18 +478,89 @@ pub(crate) fn median(buf: &mut [f64]) -> f64 {
     }
 }
 
-/// Gaussian (`range = None`) or bilateral (`Some(range sigma)`) filtering into `out`.
-fn gaussian(g: &Grid, out: &mut [f64], sigma: &Size, range: Option<f64>) {
+/// Slopes of the tangent plane at `(i, j)`: radius per angle step and per row, by the
+/// monotonised-central limiter of TVD schemes — the central difference `(r[+2] - r[-2]) / 4`
+/// where it agrees in sign with, and is smaller than, twice each one-sided difference
+/// `(r[+3] - r[+1]) / 2` and `(r[-1] - r[-3]) / 2`, else the smallest of them, or zero where
+/// they disagree in sign. In smooth regions that is the central difference (unbiased, the
+/// least noisy); within three samples of a step one side is flat and the slope is zero, so
+/// the step stays an edge. The one-sided differences leave the sample itself out (its noise
+/// would bias the choice). Each difference is averaged over the three neighbouring rows (or
+/// columns); terms beyond the grid or with a void are left out; without a central difference
+/// (the first and last two rows, sector ends) the one-sided ones are the estimates. Rows an
+/// even number apart share their interlacing shift, so every difference is a pure slope.
+fn tangent_slopes(g: &Grid, i: usize, j: usize) -> (f64, f64) {
+    let lat = &g.lat;
+    let at = |i2: usize, j2: usize| g.get(lat.index(i2, j2));
+    let mean = |terms: &mut dyn Iterator<Item = Option<f64>>| {
+        let (mut sum, mut n) = (0.0, 0usize);
+        for t in terms.flatten() {
+            sum += t;
+            n += 1;
+        }
+        (n > 0).then(|| sum / n as f64)
+    };
+    // Difference r(a) - r(b) over `span` steps along θ, averaged over rows i-1..=i+1.
+    let theta = |a: isize, b: isize, span: f64| {
+        mean(&mut (-1..=1).map(|di| {
+            let i2 = lat.row(i, di)?;
+            Some((at(i2, lat.col(j, a)?)? - at(i2, lat.col(j, b)?)?) / span)
+        }))
+    };
+    let z = |a: isize, b: isize, span: f64| {
+        mean(&mut (-1..=1).map(|dj| {
+            let j2 = lat.col(j, dj)?;
+            Some((at(lat.row(i, a)?, j2)? - at(lat.row(i, b)?, j2)?) / span)
+        }))
+    };
+    (limited(theta(2, -2, 4.0), theta(-1, -3, 2.0), theta(3, 1, 2.0)), limited(z(2, -2, 4.0), z(-1, -3, 2.0), z(3, 1, 2.0)))
+}
+
+/// The monotonised-central slope from a central and two one-sided estimates (any missing):
+/// the smallest in magnitude of `central, 2·left, 2·right` when all agree in sign, else zero;
+/// without a central estimate, the same of `left, right`.
+fn limited(central: Option<f64>, left: Option<f64>, right: Option<f64>) -> f64 {
+    let candidates = match central {
+        Some(c) => [Some(c), left.map(|l| 2.0 * l), right.map(|r| 2.0 * r)],
+        None => [left, right, None],
+    };
+    let mut best: Option<f64> = None;
+    for x in candidates.into_iter().flatten() {
+        match best {
+            Some(b) if b * x <= 0.0 => return 0.0,
+            Some(b) if b.abs() <= x.abs() => {}
+            _ => best = Some(x),
+        }
+    }
+    best.unwrap_or(0.0)
+}
+
+/// The range part of a bilateral kernel, resolved.
+struct Range {
+    sigma: f64,
+    tangent: bool,
+    steps: usize,
+}
+
+/// Gaussian (`range = None`) or bilateral filtering into `out`.
+fn gaussian(g: &Grid, out: &mut [f64], sigma: &Size, range: Option<Range>) {
     let lat = g.lat;
     // Rows are a constant distance apart in every unit, so the row weights are one table.
     let sy = sigma.steps(&lat, 1.0).1;
     let (_, hy) = g.gauss_half((0.0, sy));
     let gy: Vec<f64> = (-(hy as isize)..=hy as isize).map(|d| (-(d * d) as f64 / (2.0 * sy * sy)).exp()).collect();
     // Range weight exp(-Δ²·inv); a zero range sigma keeps equal radii only.
-    let inv_range = range.map(|s| if s > 0.0 { 1.0 / (2.0 * s * s) } else { f64::INFINITY });
+    // A zero range sigma (`Ksigma` on a noise-free scan) admits only neighbours equal to the
+    // sample: the filter is the identity.
+    if range.as_ref().is_some_and(|r| r.sigma == 0.0) {
+        return;
+    }
+    let inv_range = range.as_ref().map(|r| 1.0 / (2.0 * r.sigma * r.sigma));
+    let tangent = range.as_ref().is_some_and(|r| r.tangent);
+    let steps = range.as_ref().map_or(1, |r| r.steps);
     out.par_chunks_mut(lat.cols).enumerate().for_each_init(
-        || (f64::NAN, 0usize, Vec::new(), Vec::new()),
-        |(cached_sx, hx, g0, gs), (i, row)| {
+        || (f64::NAN, 0usize, Vec::new(), Vec::new(), Vec::new()),
+        |(cached_sx, hx, g0, gs, taps), (i, row)| {
             // Column weights for offsets dj on same-shift rows (g0) and on shifted rows (gs),
             // recomputed only when the column sigma changes (per sample for lengths).
             *cached_sx = f64::NAN;
@@ -463,26 +582,51 @@ fn gaussian(g: &Grid, out: &mut [f64], sigma: &Size, range: Option<f64>) {
                     gs.extend((lo..=lo + 2 * h + 1).map(|d| w(d as f64 + s_odd)));
                 }
                 let h = *hx as isize;
-                let (mut sw, mut swr) = (0.0, 0.0);
+                let (gt, gz) = if tangent { tangent_slopes(g, i, j) } else { (0.0, 0.0) };
+                taps.clear();
                 for (a, di) in (-(hy as isize)..=hy as isize).enumerate() {
                     let i2 = g.row_clamped(i, di);
-                    let shifted = lat.shift(i2) != lat.shift(i);
+                    let s = lat.shift(i2) - lat.shift(i);
                     let offs = lat.col_offsets(i, i2, *hx as f64);
-                    let (tab, lo) = if shifted { (&*gs, *offs.start()) } else { (&*g0, -h) };
+                    let (tab, lo) = if s != 0.0 { (&*gs, *offs.start()) } else { (&*g0, -h) };
                     let base = i2 * lat.cols;
+                    // The plane's rise to row i2 (where a clamped tap really is).
+                    let rise_z = gz * (i2 as f64 - i as f64);
                     for dj in offs {
-                        let Some(v) = g.get(base + g.col(j, dj)) else { continue };
-                        let mut w = gy[a] * tab[(dj - lo) as usize];
-                        if let Some(inv) = inv_range {
-                            let d = v - rc;
-                            w *= if inv.is_finite() { (-d * d * inv).exp() } else { (d == 0.0) as u8 as f64 };
+                        let j2 = g.col(j, dj);
+                        let Some(mut v) = g.get(base + j2) else { continue };
+                        if tangent {
+                            // The neighbour moved onto the sample along the plane, from
+                            // where it really is (a clamped tap sits at the sector end).
+                            let dx = if lat.full_turn { dj as f64 } else { j2 as f64 - j as f64 } + s;
+                            v -= gt * dx + rise_z;
                         }
+                        taps.push((gy[a] * tab[(dj - lo) as usize], v));
+                    }
+                }
+                let weighted = |reference: f64| {
+                    let (mut sw, mut swr) = (0.0, 0.0);
+                    for &(ws, v) in taps.iter() {
+                        let w = match inv_range {
+                            None => ws,
+                            Some(inv) => {
+                                let d = v - reference;
+                                ws * (-d * d * inv).exp()
+                            }
+                        };
                         sw += w;
                         swr += w * v;
                     }
+                    // On the first step the sample itself is a tap of weight 1, so sw > 0;
+                    // a later reference far from every tap (range weights underflowing)
+                    // keeps the estimate it has.
+                    (sw > 0.0).then(|| swr / sw)
+                };
+                let mut est = rc;
+                for _ in 0..steps {
+                    est = weighted(est).unwrap_or(est);
                 }
-                // The sample itself is present with weight 1, so sw >= 1.
-                *r = swr / sw;
+                *r = est;
             }
         },
     );
@@ -560,18 +704,21 @@ mod tests {
 
     #[test]
     fn specs_parse_and_print_back() {
-        for s in ["mean:5", "median:3", "median:2mm", "gauss:1.5", "gauss:0.8mm", "bilateral:1.5,0.2", "bilateral:0.6mm,3sigma"] {
+        for s in ["mean:5", "median:3", "median:2mm", "gauss:1.5", "gauss:0.8mm", "bilateral:1.5,0.2", "bilateral:0.6mm,3sigma", "bilateral:1,2sigma,flat", "bilateral:1,2sigma,flat,steps=1", "bilateral:1,0.1,steps=3"] {
             let k: Kernel = s.parse().unwrap();
             assert_eq!(k.to_string(), s);
             assert_eq!(k.to_string().parse::<Kernel>().unwrap(), k);
         }
-        assert_eq!("bilateral:1.5".parse::<Kernel>().unwrap(), Kernel::Bilateral { sigma: Size::Samples(1.5), range: RangeSigma::Noise(BILATERAL_NOISE_FACTOR) });
+        let b = |tangent, steps| Kernel::Bilateral { sigma: Size::Samples(1.5), range: RangeSigma::Noise(BILATERAL_NOISE_FACTOR), tangent, steps };
+        assert_eq!("bilateral:1.5".parse::<Kernel>().unwrap(), b(true, BILATERAL_STEPS));
+        assert_eq!("bilateral:1.5,flat".parse::<Kernel>().unwrap(), b(false, BILATERAL_STEPS));
+        assert_eq!("bilateral:1.5,steps=1,flat".parse::<Kernel>().unwrap(), b(false, 1));
         assert_eq!("gauss:0.8mm".parse::<Kernel>().unwrap(), Kernel::Gauss(Size::Length { value: 0.8, units: "mm".into() }));
     }
 
     #[test]
     fn bad_specs_name_the_problem() {
-        for s in ["median", "median:4", "median:2.5", "mean:0", "mean:-3", "gauss:0", "gauss:-1mm", "gauss:abc", "sobel:3", "bilateral:1.5,-1", "bilateral:1.5,0.2in", "median:2001", "gauss:1e9", "kernel:k.txt", "gauss:nanmm"] {
+        for s in ["median", "median:4", "median:2.5", "mean:0", "mean:-3", "gauss:0", "gauss:-1mm", "gauss:abc", "sobel:3", "bilateral:1.5,-1", "bilateral:1.5,0.2in", "bilateral:1.5,0.2,0.3", "bilateral:1.5,flat,0.2", "bilateral:1.5,0.2,steps=0", "bilateral:1.5,0.2,steps=9", "bilateral:1.5,steps=x", "median:2001", "gauss:1e9", "kernel:k.txt", "gauss:nanmm"] {
             let e = s.parse::<Kernel>().unwrap_err();
             assert!(matches!(e, OpError::Spec { .. } | OpError::Parameter { .. }), "{s}: {e:?}");
         }

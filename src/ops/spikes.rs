@@ -6,9 +6,11 @@
 //! the surrounding points unaffected. A spike is therefore a sample that (1) lies farther from
 //! the median of its neighbours than `k` robust standard deviations of those neighbours
 //! (`1.4826 × MAD`, the standard deviation for Gaussian noise) and farther than an absolute
-//! floor, and (2) stands alone: at most a few neighbours lie near its own radius. The second
-//! test keeps corners of raised features, thin ridges and steps, whose samples deviate from a
-//! median but have many neighbours at their level. Each spike is replaced by the median of its
+//! floor, and (2) stands alone: its cluster (the 8-connected candidates deviating the same
+//! way) is small, and no sample of it has a neighbour outside it within its threshold of its
+//! own radius. The second test keeps thin ridges (long clusters) and the corners of raised
+//! patches (small clusters touching the patch's other samples); a step's samples are not even
+//! candidates, the median sides with them. Each spike is replaced by the median of its
 //! neighbours that are not spikes.
 //!
 //! The neighbourhood is the window's distinct samples other than the sample itself: it wraps
@@ -43,11 +45,12 @@ pub struct SpikeOptions {
     /// median and MAD that two adjacent spikes barely move; 3 (8 neighbours) lets a pair of
     /// spikes shift the MAD enough to hide one another, and 7 costs twice as much for nothing.
     pub window: usize,
-    /// A candidate stands alone when at most this many neighbours lie within the threshold of
-    /// its own radius. Default 2: pairs and triples of spikes are still spikes, while a corner
-    /// of a raised patch (8 companions in a 5×5 window), a one-sample ridge (4) or a step
-    /// (10) are features.
-    pub max_companions: usize,
+    /// Largest cluster of candidates (8-connected, deviating the same way, touching no sample
+    /// at their level) taken for spikes. Default 3: at 1 % density 8 % of the spikes touch
+    /// another, and the 256×512 truth holds a triple (missed with 2, leaving a 5 mm error);
+    /// a one-sample ridge (one long cluster) or a raised 2×2 bump (4) stays a feature. An
+    /// isolated real feature of 1–3 samples cannot be told from spikes and is replaced.
+    pub max_cluster: usize,
     /// Fewest present neighbours for a sample to be judged. Default 3, the smallest count
     /// whose median one outlier cannot drag outside the range of the others.
     pub min_neighbours: usize,
@@ -55,7 +58,7 @@ pub struct SpikeOptions {
 
 impl Default for SpikeOptions {
     fn default() -> Self {
-        SpikeOptions { k: 6.0, floor: 0.02, window: 5, max_companions: 2, min_neighbours: 3 }
+        SpikeOptions { k: 6.0, floor: 0.02, window: 5, max_cluster: 3, min_neighbours: 3 }
     }
 }
 
@@ -93,6 +96,8 @@ pub struct SpikeStats {
     pub examined: usize,
     /// Valid samples with too few present neighbours to judge.
     pub unjudged: usize,
+    /// Candidates left alone as parts of clusters larger than [`SpikeOptions::max_cluster`].
+    pub kept: usize,
     /// Largest deviation of a spike from its neighbours' median, in the scan's units.
     pub largest: f64,
 }
@@ -119,9 +124,9 @@ pub fn remove_spikes(scan: &Scan, opts: &SpikeOptions) -> Result<(Scan, SpikeSta
             }
         }
     };
-    // Pass 1: candidates judged against all neighbours. Per row: (index, deviation) of spikes,
-    // examined and unjudged counts.
-    let found: Vec<(Vec<(usize, f64)>, usize, usize)> = (0..lat.rows)
+    // Pass 1: candidates judged against all neighbours. Per row: (index, deviation, threshold)
+    // of candidates, examined and unjudged counts.
+    let found: Vec<(Vec<(usize, f64, f64)>, usize, usize)> = (0..lat.rows)
         .into_par_iter()
         .map_init(
             || (Vec::new(), Vec::new()),
@@ -151,32 +156,90 @@ pub fn remove_spikes(scan: &Scan, opts: &SpikeOptions) -> Result<(Scan, SpikeSta
                     devs.clear();
                     devs.extend(vals.iter().map(|v| (v - m).abs()));
                     let thr = (opts.k * MAD_TO_SIGMA * median(devs)).max(opts.floor);
-                    if dev.abs() > thr && vals.iter().filter(|&&v| (v - rc).abs() <= thr).count() <= opts.max_companions {
-                        spikes.push((k, dev));
+                    if dev.abs() > thr {
+                        spikes.push((k, dev, thr));
                     }
                 }
                 (spikes, examined, unjudged)
             },
         )
         .collect();
-    let mut is_spike = vec![false; radii.len()];
     let mut stats = SpikeStats::default();
-    for (spikes, examined, unjudged) in &found {
+    // Sign of each candidate's deviation (0: not a candidate), its deviation and threshold.
+    let mut sign = vec![0i8; radii.len()];
+    let mut judged = std::collections::HashMap::new();
+    for (cands, examined, unjudged) in &found {
         stats.examined += examined;
         stats.unjudged += unjudged;
-        for &(k, dev) in spikes {
-            is_spike[k] = true;
-            stats.detected += 1;
-            if dev > 0.0 {
-                stats.raised += 1;
-            } else {
-                stats.lowered += 1;
-            }
-            stats.largest = stats.largest.max(dev.abs());
+        for &(k, dev, thr) in cands {
+            sign[k] = if dev > 0.0 { 1 } else { -1 };
+            judged.insert(k, (dev, thr));
         }
     }
+    // The 8-neighbours of sample k (across the seam, at each row's angles; cut at the ends).
+    let ring = |k: usize, f: &mut dyn FnMut(usize)| {
+        let (i, j) = (k / lat.cols, k % lat.cols);
+        for di in -1..=1 {
+            let Some(i2) = lat.row(i, di) else { continue };
+            for dj in lat.col_offsets(i, i2, 1.0) {
+                let Some(j2) = lat.col(j, dj) else { continue };
+                let n = lat.index(i2, j2);
+                if n != k {
+                    f(n);
+                }
+            }
+        }
+    };
+    // Clusters: 8-connected candidates of one sign.
+    let mut is_spike = vec![false; radii.len()];
+    let mut seen = vec![false; radii.len()];
+    let mut spikes = Vec::new();
+    let (mut cluster, mut stack) = (Vec::new(), Vec::new());
+    for (cands, _, _) in &found {
+        for &(k0, _, _) in cands {
+            if seen[k0] {
+                continue;
+            }
+            seen[k0] = true;
+            cluster.clear();
+            stack.push(k0);
+            while let Some(k) = stack.pop() {
+                cluster.push(k);
+                ring(k, &mut |n| {
+                    if !seen[n] && sign[n] == sign[k0] {
+                        seen[n] = true;
+                        stack.push(n);
+                    }
+                });
+            }
+            // Standing alone: no neighbour outside the cluster at a member's level.
+            let alone = cluster.len() <= opts.max_cluster
+                && cluster.iter().all(|&k| {
+                    let thr = judged[&k].1;
+                    let mut level = false;
+                    ring(k, &mut |n| level |= status[n] != SampleStatus::Void && !cluster.contains(&n) && (radii[n] - radii[k]).abs() <= thr);
+                    !level
+                });
+            if alone {
+                spikes.extend_from_slice(&cluster);
+            } else {
+                stats.kept += cluster.len();
+            }
+        }
+    }
+    spikes.sort_unstable();
+    for &k in &spikes {
+        is_spike[k] = true;
+        let dev = judged[&k].0;
+        stats.detected += 1;
+        if dev > 0.0 {
+            stats.raised += 1;
+        } else {
+            stats.lowered += 1;
+        }
+        stats.largest = stats.largest.max(dev.abs());
+    }
     // Pass 2: each spike from its neighbours that are not spikes (all of them if every one is).
-    let spikes: Vec<usize> = found.iter().flat_map(|(s, _, _)| s.iter().map(|&(k, _)| k)).collect();
     let replacement: Vec<f64> = spikes
         .par_iter()
         .map_init(Vec::new, |vals: &mut Vec<f64>, &k| {
@@ -207,9 +270,10 @@ pub fn remove_spikes(scan: &Scan, opts: &SpikeOptions) -> Result<(Scan, SpikeSta
 pub struct DenoiseOptions {
     /// Spike removal first. Default [`SpikeOptions::default`].
     pub spikes: Option<SpikeOptions>,
-    /// Smoothing after it. Default `bilateral:1.5,3sigma`: a spatial σ of 1.5 samples and a
-    /// range σ of 3 × the estimated noise — the candidate of docs/ops/filter.md that beat a
-    /// 5×5 median then `gauss:1.5` on noise (RMS) while keeping a 5 mm step sharp.
+    /// Smoothing after it. Default `bilateral:1.5,2.5sigma` (tangent plane, two steps): a
+    /// spatial σ of 1.5 samples and a range σ of 2.5 × the estimated noise — of the candidates
+    /// of docs/ops/filter.md, the one that beats a 5×5 median then `gauss:1.5` on RMS and
+    /// largest error while keeping a 5 mm step and a 6 σ step within about one cell.
     pub smoothing: Option<Kernel>,
 }
 
@@ -217,7 +281,7 @@ impl Default for DenoiseOptions {
     fn default() -> Self {
         DenoiseOptions {
             spikes: Some(SpikeOptions::default()),
-            smoothing: Some(Kernel::Bilateral { sigma: Size::Samples(1.5), range: RangeSigma::Noise(kernels::BILATERAL_NOISE_FACTOR) }),
+            smoothing: Some(Kernel::Bilateral { sigma: Size::Samples(1.5), range: RangeSigma::Noise(kernels::BILATERAL_NOISE_FACTOR), tangent: true, steps: kernels::BILATERAL_STEPS }),
         }
     }
 }
