@@ -245,22 +245,44 @@ fn default_denoise_meets_the_acceptance_figures_and_beats_the_baseline() {
     assert!(baseline.step_rise > 2.0 || baseline.step_move >= 0.02, "{baseline:?}");
 }
 
+/// Spikes of `amplitude` on the noisy truth (same positions as the bench's).
+fn spiked_by(noisy: &Scan, seed: u64, amplitude: f64) -> (Scan, Vec<usize>) {
+    let (s, idx) = spiked(noisy, seed);
+    let scale = amplitude / SPIKE;
+    (with_radii(noisy, noisy.radii().iter().zip(s.radii()).map(|(n, x)| n + scale * (x - n)).collect()), idx)
+}
+
 #[test]
 fn spike_detection_defaults_by_measurement() {
     let b = Bench::new();
-    eprintln!("| k | window | found | false (spiky scan) | false (noise only) |");
+    let n = b.truth.radii().len() as f64;
+    let second_noise = noisy(&b.truth, 7);
+    eprintln!("| k | window | found ±5 mm | found ±0.5 mm | found ±0.3 mm | false (spiky scan) | false (noise only, 2 scans) |");
     for (k, window) in [(4.0, 5), (5.0, 5), (6.0, 5), (8.0, 5), (6.0, 3), (6.0, 7)] {
         let o = SpikeOptions { k, window, ..SpikeOptions::default() };
         let (out, stats) = remove_spikes(&b.spiky, &o).unwrap();
         let found = b.spikes.iter().filter(|&&kk| out.status()[kk] == SampleStatus::Replaced).count();
+        let small = |amp: f64| {
+            let (s, idx) = spiked_by(&b.noise_only, 2, amp);
+            let (o2, _) = remove_spikes(&s, &o).unwrap();
+            100.0 * idx.iter().filter(|&&kk| o2.status()[kk] == SampleStatus::Replaced).count() as f64 / idx.len() as f64
+        };
         let (clean, clean_stats) = remove_spikes(&b.noise_only, &o).unwrap();
-        let n = b.truth.radii().len() as f64;
-        eprintln!("| {k} | {window} | {:.2} % | {:.3} % | {:.3} % |", 100.0 * found as f64 / b.spikes.len() as f64, 100.0 * (stats.detected - found) as f64 / n, 100.0 * clean_stats.detected as f64 / n);
+        let (_, clean2) = remove_spikes(&second_noise, &o).unwrap();
+        let false_clean = (clean_stats.detected + clean2.detected) as f64 / (2.0 * n);
+        eprintln!(
+            "| {k} | {window} | {:.2} % | {:.2} % | {:.2} % | {:.3} % | {:.4} % |",
+            100.0 * found as f64 / b.spikes.len() as f64,
+            small(0.5),
+            small(0.3),
+            100.0 * (stats.detected - found) as f64 / n,
+            100.0 * false_clean
+        );
         assert_eq!(stats.detected, out.count(SampleStatus::Replaced));
         assert_eq!(clean_stats.detected, clean.count(SampleStatus::Replaced));
         assert_eq!(stats.raised + stats.lowered, stats.detected);
         if o == SpikeOptions::default() {
-            assert!(found as f64 >= 0.99 * b.spikes.len() as f64 && (clean_stats.detected as f64) < 0.001 * n);
+            assert!(found as f64 >= 0.99 * b.spikes.len() as f64 && false_clean < 0.001);
             assert_eq!(stats.examined, b.truth.radii().len());
             // Replaced spikes lie within a few noise σ of the truth.
             let worst = b.spikes.iter().filter(|&&kk| out.status()[kk] == SampleStatus::Replaced).map(|&kk| (out.radii()[kk] - b.truth.radii()[kk]).abs()).fold(0.0, f64::max);

@@ -339,8 +339,8 @@ impl FromStr for Kernel {
 }
 
 /// The scan as kernels read it: placement, radii and mask, with clamped and wrapped addressing.
-struct Grid<'a> {
-    lat: Lattice,
+pub(crate) struct Grid<'a> {
+    pub(crate) lat: Lattice,
     radii: &'a [f64],
     status: &'a [SampleStatus],
     /// Largest usable column half-width: `(cols-1)/2` on a full turn (no sample twice).
@@ -350,7 +350,7 @@ struct Grid<'a> {
 }
 
 impl<'a> Grid<'a> {
-    fn new(scan: &'a Scan, lat: Lattice) -> Grid<'a> {
+    pub(crate) fn new(scan: &'a Scan, lat: Lattice) -> Grid<'a> {
         let max_hx = if lat.full_turn { (lat.cols - 1) / 2 } else { lat.cols - 1 }.min(MAX_HALF_WIDTH);
         let max_hy = (lat.rows - 1).min(MAX_HALF_WIDTH);
         Grid { lat, radii: scan.radii(), status: scan.status(), max_hx, max_hy }
@@ -485,20 +485,26 @@ pub(crate) fn median(buf: &mut [f64]) -> f64 {
 /// they disagree in sign. In smooth regions that is the central difference (unbiased, the
 /// least noisy); within three samples of a step one side is flat and the slope is zero, so
 /// the step stays an edge. The one-sided differences leave the sample itself out (its noise
-/// would bias the choice). Each difference is averaged over the three neighbouring rows (or
-/// columns); terms beyond the grid or with a void are left out; without a central difference
-/// (the first and last two rows, sector ends) the one-sided ones are the estimates. Rows an
-/// even number apart share their interlacing shift, so every difference is a pure slope.
-fn tangent_slopes(g: &Grid, i: usize, j: usize) -> (f64, f64) {
+/// would bias the choice). Each difference is combined over the three neighbouring rows (or
+/// columns): by their mean, or with `robust` by their median, which one spike in the stencil
+/// cannot move (for spike detection, before the spikes are gone). Terms beyond the grid or
+/// with a void are left out; without a central difference (the first and last two rows,
+/// sector ends) the one-sided ones are the estimates. Rows an even number apart share their
+/// interlacing shift, so every difference is a pure slope.
+pub(crate) fn tangent_slopes(g: &Grid, i: usize, j: usize, robust: bool) -> (f64, f64) {
     let lat = &g.lat;
     let at = |i2: usize, j2: usize| g.get(lat.index(i2, j2));
     let mean = |terms: &mut dyn Iterator<Item = Option<f64>>| {
-        let (mut sum, mut n) = (0.0, 0usize);
-        for t in terms.flatten() {
-            sum += t;
+        let (mut t, mut n) = ([0.0; 3], 0usize);
+        for x in terms.flatten() {
+            t[n] = x;
             n += 1;
         }
-        (n > 0).then(|| sum / n as f64)
+        match n {
+            0 => None,
+            3 if robust => Some(median(&mut t)),
+            _ => Some(t[..n].iter().sum::<f64>() / n as f64),
+        }
     };
     // Difference r(a) - r(b) over `span` steps along θ, averaged over rows i-1..=i+1.
     let theta = |a: isize, b: isize, span: f64| {
@@ -582,7 +588,7 @@ fn gaussian(g: &Grid, out: &mut [f64], sigma: &Size, range: Option<Range>) {
                     gs.extend((lo..=lo + 2 * h + 1).map(|d| w(d as f64 + s_odd)));
                 }
                 let h = *hx as isize;
-                let (gt, gz) = if tangent { tangent_slopes(g, i, j) } else { (0.0, 0.0) };
+                let (gt, gz) = if tangent { tangent_slopes(g, i, j, false) } else { (0.0, 0.0) };
                 taps.clear();
                 for (a, di) in (-(hy as isize)..=hy as isize).enumerate() {
                     let i2 = g.row_clamped(i, di);

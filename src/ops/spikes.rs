@@ -7,8 +7,8 @@
 //! the median of its neighbours than `k` robust standard deviations of those neighbours
 //! (`1.4826 × MAD`, the standard deviation for Gaussian noise) and farther than an absolute
 //! floor, and (2) stands alone: its cluster (the 8-connected candidates deviating the same
-//! way) is small, and no sample of it has a neighbour outside it within its threshold of its
-//! own radius. The second test keeps thin ridges (long clusters) and the corners of raised
+//! way) is small, and no sample of it has a neighbour outside it nearer its own radius than
+//! the surface. The second test keeps thin ridges (long clusters) and the corners of raised
 //! patches (small clusters touching the patch's other samples); a step's samples are not even
 //! candidates, the median sides with them. Each spike is replaced by the median of its
 //! neighbours that are not spikes.
@@ -18,7 +18,7 @@
 //! last rows, since a clamped edge sample would vote for itself; voids are left out. On
 //! interlaced grids it is the samples whose centres lie within the window (each row's angles).
 
-use super::kernels::{self, median, Kernel, RangeSigma, Size};
+use super::kernels::{self, median, tangent_slopes, Grid, Kernel, RangeSigma, Size};
 use super::{Lattice, OpError};
 use crate::scan::{SampleStatus, Scan};
 use rayon::prelude::*;
@@ -32,9 +32,10 @@ const MAD_TO_SIGMA: f64 = 1.4826;
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SpikeOptions {
     /// A sample deviating from its neighbours' median by more than `k × 1.4826 × MAD` of
-    /// those neighbours is a candidate. Default 6: at 4 the local MAD of 24 noisy neighbours
-    /// (itself uncertain by ~15 %) flags ~0.1 % of pure-noise samples; at 6, none in 131 072,
-    /// while a spike of 20 noise σ is still found.
+    /// those neighbours is a candidate. Default 6, measured on the 256×512 truth (σ = 0.05):
+    /// every ±5 mm spike found, 90 % of ±0.5 mm (10 σ) ones, 0.018 % of pure-noise samples
+    /// flagged; 4 finds 98 % of the 10 σ ones but flags 0.18 % of the noise (the MAD of 24
+    /// neighbours is itself uncertain by ~15 %), 8 flags 0.003 % but finds only 72 %.
     pub k: f64,
     /// Absolute floor of the threshold, in the scan's units: a deviation below it is never a
     /// spike, so flat or quantised regions (MAD ≈ 0) do not flag their last digit. Default
@@ -42,8 +43,9 @@ pub struct SpikeOptions {
     /// f64 and 16-bit range quantisation of such scans).
     pub floor: f64,
     /// Side of the (odd) neighbourhood window in samples. Default 5: 24 neighbours make a
-    /// median and MAD that two adjacent spikes barely move; 3 (8 neighbours) lets a pair of
-    /// spikes shift the MAD enough to hide one another, and 7 costs twice as much for nothing.
+    /// median and MAD that two adjacent spikes barely move; 3 (8 neighbours) flags 0.29 % of
+    /// pure noise and misses spikes in pairs, 7 finds fewer small spikes (82 % of 10 σ ones:
+    /// the window spans more of the surface's curvature) at twice the cost.
     pub window: usize,
     /// Largest cluster of candidates (8-connected, deviating the same way, touching no sample
     /// at their level) taken for spikes. Default 3: at 1 % density 8 % of the spikes touch
@@ -109,24 +111,29 @@ pub fn remove_spikes(scan: &Scan, opts: &SpikeOptions) -> Result<(Scan, SpikeSta
     opts.validate()?;
     let lat = Lattice::of(scan)?;
     let (radii, status) = (scan.radii(), scan.status());
+    let grid = Grid::new(scan, lat);
     let h = (opts.window / 2).min(if lat.full_turn { (lat.cols - 1) / 2 } else { lat.cols - 1 });
     let hy = (opts.window / 2) as isize;
-    // Calls f(k) for every present distinct neighbour k of (i, j).
-    let neighbours = |i: usize, j: usize, f: &mut dyn FnMut(usize)| {
-        for di in -hy..=hy {
+    // Calls f(k, v) for every present distinct neighbour k of (i, j) within `half` steps,
+    // with v its radius moved onto (i, j) along the tangent plane of slopes g.
+    let within = |half: (usize, isize), i: usize, j: usize, g: (f64, f64), f: &mut dyn FnMut(usize, f64)| {
+        for di in -half.1..=half.1 {
             let Some(i2) = lat.row(i, di) else { continue };
-            for dj in lat.col_offsets(i, i2, h as f64) {
+            for dj in lat.col_offsets(i, i2, half.0 as f64) {
                 let Some(j2) = lat.col(j, dj) else { continue };
                 let k = lat.index(i2, j2);
                 if (i2, j2) != (i, j) && status[k] != SampleStatus::Void {
-                    f(k);
+                    f(k, radii[k] - g.0 * lat.dcol(i, i2, dj) - g.1 * di as f64);
                 }
             }
         }
     };
-    // Pass 1: candidates judged against all neighbours. Per row: (index, deviation, threshold)
-    // of candidates, examined and unjudged counts.
-    let found: Vec<(Vec<(usize, f64, f64)>, usize, usize)> = (0..lat.rows)
+    let neighbours = |i: usize, j: usize, g: (f64, f64), f: &mut dyn FnMut(usize, f64)| within((h, hy), i, j, g, f);
+    let slopes = |k: usize| tangent_slopes(&grid, k / lat.cols, k % lat.cols, true);
+    // Pass 1: candidates judged against all neighbours. Per row: (index, deviation, threshold,
+    // slopes) of candidates, examined and unjudged counts.
+    type Candidate = (usize, f64, f64, (f64, f64));
+    let found: Vec<(Vec<Candidate>, usize, usize)> = (0..lat.rows)
         .into_par_iter()
         .map_init(
             || (Vec::new(), Vec::new()),
@@ -138,7 +145,8 @@ pub fn remove_spikes(scan: &Scan, opts: &SpikeOptions) -> Result<(Scan, SpikeSta
                         continue;
                     }
                     vals.clear();
-                    neighbours(i, j, &mut |n| vals.push(radii[n]));
+                    let g = slopes(k);
+                    neighbours(i, j, g, &mut |_, v| vals.push(v));
                     if vals.len() < opts.min_neighbours {
                         unjudged += 1;
                         continue;
@@ -157,7 +165,7 @@ pub fn remove_spikes(scan: &Scan, opts: &SpikeOptions) -> Result<(Scan, SpikeSta
                     devs.extend(vals.iter().map(|v| (v - m).abs()));
                     let thr = (opts.k * MAD_TO_SIGMA * median(devs)).max(opts.floor);
                     if dev.abs() > thr {
-                        spikes.push((k, dev, thr));
+                        spikes.push((k, dev, thr, g));
                     }
                 }
                 (spikes, examined, unjudged)
@@ -171,32 +179,20 @@ pub fn remove_spikes(scan: &Scan, opts: &SpikeOptions) -> Result<(Scan, SpikeSta
     for (cands, examined, unjudged) in &found {
         stats.examined += examined;
         stats.unjudged += unjudged;
-        for &(k, dev, thr) in cands {
+        for &(k, dev, thr, g) in cands {
             sign[k] = if dev > 0.0 { 1 } else { -1 };
-            judged.insert(k, (dev, thr));
+            judged.insert(k, (dev, thr, g));
         }
     }
     // The 8-neighbours of sample k (across the seam, at each row's angles; cut at the ends).
-    let ring = |k: usize, f: &mut dyn FnMut(usize)| {
-        let (i, j) = (k / lat.cols, k % lat.cols);
-        for di in -1..=1 {
-            let Some(i2) = lat.row(i, di) else { continue };
-            for dj in lat.col_offsets(i, i2, 1.0) {
-                let Some(j2) = lat.col(j, dj) else { continue };
-                let n = lat.index(i2, j2);
-                if n != k {
-                    f(n);
-                }
-            }
-        }
-    };
+    let ring = |k: usize, g: (f64, f64), f: &mut dyn FnMut(usize, f64)| within((1, 1), k / lat.cols, k % lat.cols, g, f);
     // Clusters: 8-connected candidates of one sign.
     let mut is_spike = vec![false; radii.len()];
     let mut seen = vec![false; radii.len()];
     let mut spikes = Vec::new();
     let (mut cluster, mut stack) = (Vec::new(), Vec::new());
     for (cands, _, _) in &found {
-        for &(k0, _, _) in cands {
+        for &(k0, _, _, _) in cands {
             if seen[k0] {
                 continue;
             }
@@ -205,19 +201,21 @@ pub fn remove_spikes(scan: &Scan, opts: &SpikeOptions) -> Result<(Scan, SpikeSta
             stack.push(k0);
             while let Some(k) = stack.pop() {
                 cluster.push(k);
-                ring(k, &mut |n| {
+                ring(k, (0.0, 0.0), &mut |n, _| {
                     if !seen[n] && sign[n] == sign[k0] {
                         seen[n] = true;
                         stack.push(n);
                     }
                 });
             }
-            // Standing alone: no neighbour outside the cluster at a member's level.
+            // Standing alone: no neighbour outside the cluster nearer a member's radius than
+            // the surface (the member's neighbourhood median), along the member's plane.
             let alone = cluster.len() <= opts.max_cluster
                 && cluster.iter().all(|&k| {
-                    let thr = judged[&k].1;
+                    let (dev, _, g) = judged[&k];
+                    let (rk, surface) = (radii[k], radii[k] - dev);
                     let mut level = false;
-                    ring(k, &mut |n| level |= status[n] != SampleStatus::Void && !cluster.contains(&n) && (radii[n] - radii[k]).abs() <= thr);
+                    ring(k, g, &mut |n, v| level |= !cluster.contains(&n) && (v - rk).abs() < (v - surface).abs());
                     !level
                 });
             if alone {
@@ -244,14 +242,15 @@ pub fn remove_spikes(scan: &Scan, opts: &SpikeOptions) -> Result<(Scan, SpikeSta
         .par_iter()
         .map_init(Vec::new, |vals: &mut Vec<f64>, &k| {
             let (i, j) = (k / lat.cols, k % lat.cols);
+            let g = judged[&k].2;
             vals.clear();
-            neighbours(i, j, &mut |n| {
+            neighbours(i, j, g, &mut |n, v| {
                 if !is_spike[n] {
-                    vals.push(radii[n]);
+                    vals.push(v);
                 }
             });
             if vals.is_empty() {
-                neighbours(i, j, &mut |n| vals.push(radii[n]));
+                neighbours(i, j, g, &mut |_, v| vals.push(v));
             }
             median(vals)
         })
