@@ -9,7 +9,14 @@ use orgmesh::io::cyberware::CyberwareOptions;
 use orgmesh::io::scan_file::{read_meta, read_scan_with, sidecar_of, sidecar_path, MetaPatch, FRAME_KEY, REPORT_KEY};
 use orgmesh::io::atomic::Batch;
 use orgmesh::io::outputs::OutputSet;
-use orgmesh::io::npy::{write_npy_to, write_npy_u8_to};
+use orgmesh::io::npy::{read_npy_with, write_npy_to, write_npy_u8_to};
+use orgmesh::io::text::read_text_matrix_with;
+use orgmesh::ops::graft::{fuse, graft, patch_size, FuseOptions, GraftOptions, Offset, PatchSampling, Window};
+use orgmesh::ops::kernels::{Kernel, UserKernel};
+use orgmesh::ops::modify::{modify, ModifySpec, Target};
+use orgmesh::ops::spikes::{DenoiseOptions, SpikeOptions};
+use orgmesh::ops::{changes, run_step, OpError, Step};
+use orgmesh::scan::voids::fill_voids;
 use orgmesh::io::{parse_count, read_mesh_with, write_mesh_to, Encoding, Matrix, MatrixError, MeshFormat, MeshIoError, ReadLimits, WriteOptions};
 use orgmesh::scan::resample::{resample, Resample, ResampleMode};
 use orgmesh::scan::ClosureSpec;
@@ -47,6 +54,17 @@ enum Command {
     /// or a matrix) into a scan matrix SCAN.{npy,txt,png} with its SCAN.json sidecar (and
     /// SCAN.rgb.npy when there is colour, SCAN.counts.npy for point clouds).
     Import(Box<ImportArgs>),
+    /// Clean a scan with matrix operators (spike removal, median, Gaussian, bilateral, user
+    /// kernels; default: the denoise pipeline) and optionally inpaint its voids; writes the scan
+    /// back with its sidecar and status mask (NAME.status.npy: which samples were replaced or
+    /// filled). The face listing of any reconstruction is unchanged.
+    Filter(Box<FilterArgs>),
+    /// Edit a scan's shape with an operator matrix centred at a sample or position (e.g.
+    /// lengthen a nose by 20 %), or graft a window of another scan there with a feathered mask.
+    Modify(Box<ModifyArgs>),
+    /// Fuse two scans of one object on compatible grids into one, weighted by each sample's
+    /// status and each scan's confidence, feathered where a scan's coverage ends.
+    Fuse(Box<FuseArgs>),
     /// Topology watermarks.
     #[command(subcommand)]
     Watermark(WatermarkCommand),
@@ -321,7 +339,16 @@ struct ReconstructArgs {
     /// hexagon slot becomes a hexagon (0) or three rhombi (1); no vertex moves.
     #[arg(long, value_name = "HEX")]
     watermark: Option<String>,
-    /// Resample first, keeping every K-th angle step and M-th row ("K,M", e.g. "10,10").
+    /// Matrix operators on the scan before anything else, in order (as `orgmesh filter --op`):
+    /// denoise, spikes[:K], mean:N, median:N, gauss:SIGMA[mm], bilateral:SIGMA[mm][,RANGE],
+    /// kernel:FILE.
+    #[arg(long = "filter", value_name = "SPEC")]
+    filters: Vec<String>,
+    /// Located modifications after the filters, in order: PROFILE:RxC:AMOUNT@I,J or
+    /// PROFILE:RxC:AMOUNT@pos:THETA,Z (as `orgmesh modify --op SPEC --at I,J / --at-pos THETA,Z`).
+    #[arg(long = "modify", value_name = "SPEC@TARGET", allow_hyphen_values = true)]
+    modifications: Vec<String>,
+    /// Resample (after the operators), keeping every K-th angle step and M-th row ("K,M", e.g. "10,10").
     #[arg(long, value_name = "K,M", allow_hyphen_values = true)]
     resample: Option<String>,
     /// How resampling gets values: average (k×m block means, default) or pick.
@@ -403,6 +430,305 @@ struct ScanArgs {
 
 type CliResult<T> = Result<T, String>;
 
+/// The scan an operator command reads: the file, its metadata and limits.
+#[derive(clap::Args)]
+struct ScanInput {
+    /// Scan: NPY/text matrix (with its NAME.json sidecar and status file), Cyberware file,
+    /// point cloud or depth image.
+    scan: PathBuf,
+    #[command(flatten)]
+    limits: LimitArgs,
+    /// Metadata JSON (default: NAME.json beside the scan, if present).
+    #[arg(long)]
+    meta: Option<PathBuf>,
+}
+
+impl ScanInput {
+    fn read(&self, input_args: Option<&InputArgs>) -> CliResult<Scan> {
+        let opts = match input_args {
+            Some(a) => a.options(&self.limits)?,
+            None => ImportOptions { limits: self.limits.limits(), ..ImportOptions::default() },
+        };
+        let (scan, imported) = read_scan_with(&self.scan, self.meta.as_deref(), &MetaPatch::default(), &opts).map_err(|e| e.to_string())?;
+        if let Some(imp) = &imported {
+            eprintln!("{}", import_note(&self.scan, imp));
+        }
+        Ok(scan)
+    }
+}
+
+#[derive(clap::Args)]
+struct FilterArgs {
+    #[command(flatten)]
+    input: ScanInput,
+    #[command(flatten)]
+    input_args: InputArgs,
+    /// Operators, in order: mean:N, median:N, gauss:SIGMA[mm], bilateral:SIGMA[mm][,RANGE],
+    /// kernel:FILE (a text or NPY weight matrix of odd sides), spikes[:K], denoise, or none.
+    /// Sizes are in samples, or in the scan's units with a trailing `mm`. Default: denoise
+    /// (spikes, then the edge-preserving smoothing; docs/OPERATORS.md).
+    #[arg(long = "op", value_name = "SPEC")]
+    ops: Vec<String>,
+    /// Remove spikes first: samples more than K robust deviations (1.4826 × MAD) from their
+    /// 5×5 neighbours' median, standing alone (default K: 6). Without --op, sets the K of the
+    /// default denoise.
+    #[arg(long, value_name = "K")]
+    spikes: Option<f64>,
+    /// Then fill the voids by this policy (inpaint, interpolate or constant:RADIUS); all-void
+    /// border rows (and sector border columns) are trimmed.
+    #[arg(long, value_name = "POLICY")]
+    inpaint: Option<String>,
+    /// Output scan (.npy, .txt or .png), written with its sidecar and status mask.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Write a report JSON (what each step did) here.
+    #[arg(long)]
+    report: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct ModifyArgs {
+    #[command(flatten)]
+    input: ScanInput,
+    /// Centre of the operator: sample ROW,COLUMN.
+    #[arg(long, value_name = "I,J", conflicts_with = "at_pos")]
+    at: Option<String>,
+    /// Centre of the operator: angle in degrees and height in the scan's units.
+    #[arg(long, value_name = "THETA,Z", allow_hyphen_values = true)]
+    at_pos: Option<String>,
+    /// The operator PROFILE:RxC:AMOUNT (profiles: sine, -sine, gauss, cos, flat; AMOUNT a
+    /// fraction of the radius, e.g. +0.2, or a length with `mm`, e.g. -1.5mm). With --from:
+    /// the blend mask of the graft (AMOUNT in (0, 1]).
+    #[arg(long, value_name = "SPEC", allow_hyphen_values = true)]
+    op: String,
+    /// Graft: take the patch from this scan (its sidecar and status file beside it).
+    #[arg(long, value_name = "SCAN", requires = "window")]
+    from: Option<PathBuf>,
+    /// Graft: the donor's window I0:I1,J0:J1.
+    #[arg(long, value_name = "I0:I1,J0:J1", requires = "from")]
+    window: Option<String>,
+    /// Graft: radial offset of the patch: auto (meet the target without a step), none, or a
+    /// length.
+    #[arg(long, default_value = "auto", allow_hyphen_values = true)]
+    offset: String,
+    /// Graft: physical (the donor evaluated at this grid's steps, default) or index (sample
+    /// for sample).
+    #[arg(long, value_enum, default_value = "physical")]
+    patch_sampling: PatchSamplingArg,
+    /// Output scan (.npy, .txt or .png), written with its sidecar and status mask.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Write a report JSON here.
+    #[arg(long)]
+    report: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum PatchSamplingArg {
+    Physical,
+    Index,
+}
+
+#[derive(clap::Args)]
+struct FuseArgs {
+    /// The first scan: its grid is the result's.
+    a: PathBuf,
+    /// The second scan of the same object (resampled onto the first's grid if the steps
+    /// differ).
+    b: PathBuf,
+    #[command(flatten)]
+    limits: LimitArgs,
+    /// Confidence in the first scan (> 0).
+    #[arg(long, default_value_t = 1.0)]
+    confidence_a: f64,
+    /// Confidence in the second scan (> 0).
+    #[arg(long, default_value_t = 1.0)]
+    confidence_b: f64,
+    /// σ in samples of the Gaussian that feathers each scan's coverage (0: none).
+    #[arg(long, default_value_t = 2.0)]
+    feather: f64,
+    /// Output scan (.npy, .txt or .png), written with its sidecar and status mask.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Write a report JSON here.
+    #[arg(long)]
+    report: Option<PathBuf>,
+}
+
+/// Parses an operator spec of `filter --op` / `reconstruct --filter`; `kernel:FILE` reads the
+/// weight matrix (NPY by content, else text).
+fn parse_step(spec: &str, limits: &ReadLimits) -> CliResult<Step> {
+    if let Some(file) = spec.trim().strip_prefix("kernel:") {
+        let path = Path::new(file);
+        let m = read_npy_with(path, limits).or_else(|e| if npy_magic(path) { Err(e) } else { read_text_matrix_with(path, limits) }).map_err(|e| e.to_string())?;
+        let k = UserKernel::new(m.rows, m.cols, m.data).map_err(|e| format!("{}: {e}", path.display()))?;
+        return Ok(Step::Kernel(Kernel::User(k)));
+    }
+    spec.parse().map_err(|e: OpError| e.to_string())
+}
+
+fn npy_magic(path: &Path) -> bool {
+    let mut head = [0u8; 6];
+    std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head)).is_ok() && &head == b"\x93NUMPY"
+}
+
+/// The steps of `filter`: --spikes, then the --op list (default: denoise).
+fn filter_steps(a: &FilterArgs) -> CliResult<Vec<(String, Step)>> {
+    let limits = a.input.limits.limits();
+    let spike_opts = |k: f64| -> CliResult<SpikeOptions> {
+        let o = SpikeOptions { k, ..SpikeOptions::default() };
+        o.validate().map_err(|e| format!("--spikes: {e}"))?;
+        Ok(o)
+    };
+    let mut steps = Vec::new();
+    if a.ops.is_empty() {
+        let mut d = DenoiseOptions::default();
+        if let Some(k) = a.spikes {
+            d.spikes = Some(spike_opts(k)?);
+        }
+        steps.push(("denoise".to_string(), Step::Denoise(d)));
+        return Ok(steps);
+    }
+    if let Some(k) = a.spikes {
+        steps.push((format!("spikes:{k}"), Step::Spikes(spike_opts(k)?)));
+    }
+    for spec in &a.ops {
+        if spec.trim().eq_ignore_ascii_case("none") {
+            continue;
+        }
+        steps.push((spec.clone(), parse_step(spec, &limits).map_err(|e| format!("--op: {e}"))?));
+    }
+    Ok(steps)
+}
+
+/// Runs named steps, printing what each did; the report entries.
+fn run_named_steps(scan: Scan, steps: &[(String, Step)], source: &Path) -> CliResult<(Scan, Vec<serde_json::Value>)> {
+    let mut cur = scan;
+    let mut log = Vec::new();
+    for (name, step) in steps {
+        let t0 = Instant::now();
+        let (next, r) = run_step(&cur, step).map_err(|e| format!("{}: {name}: {e}", source.display()))?;
+        let secs = t0.elapsed().as_secs_f64();
+        let spikes = r.spikes.map(|s| format!(", {} spikes replaced", s.detected)).unwrap_or_default();
+        eprintln!("{name}: {} samples changed (largest change {:.4}){spikes} in {secs:.2} s", r.changed, r.max_change);
+        let mut v = serde_json::to_value(r).map_err(|e| e.to_string())?;
+        v["step"] = serde_json::json!(name);
+        v["seconds"] = serde_json::json!(secs);
+        log.push(v);
+        cur = next;
+    }
+    Ok((cur, log))
+}
+
+fn write_op_report(path: Option<&Path>, mut v: serde_json::Value, scan: &Scan) -> CliResult<()> {
+    let Some(path) = path else { return Ok(()) };
+    for s in SampleStatus::ALL {
+        v["samples"][s.name()] = serde_json::json!(scan.count(s));
+    }
+    v[REPORT_KEY] = serde_json::json!(1);
+    let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n";
+    orgmesh::io::atomic::write_atomic(path, |w| w.write_all(text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))
+}
+
+fn op_files(input: &ScanInput, extra_inputs: &[(&str, &Path)], out: &ScanOut, report: Option<&Path>) -> CliResult<OutputSet> {
+    let mut files = OutputSet::new();
+    scan_inputs(&mut files, &input.scan, input.meta.as_deref(), None);
+    for (what, p) in extra_inputs {
+        files.input(*what, p);
+    }
+    out.register(&mut files);
+    if let Some(r) = report {
+        files.output("--report", r);
+    }
+    files.check().map_err(|e| e.to_string())?;
+    Ok(files)
+}
+
+fn run_filter(a: &FilterArgs) -> CliResult<()> {
+    let out = ScanOut::new(&a.output)?;
+    let steps = filter_steps(a)?;
+    let policy = a.inpaint.as_deref().map(|p| p.parse::<VoidPolicy>().map_err(|e| format!("--inpaint: {e}"))).transpose()?;
+    let files = op_files(&a.input, &[], &out, a.report.as_deref())?;
+    let scan = a.input.read(Some(&a.input_args))?;
+    let (mut scan, log) = run_named_steps(scan, &steps, &a.input.scan)?;
+    let mut voids = None;
+    if let Some(p) = policy {
+        let (filled, stats) = fill_voids(&scan, p).map_err(|e| format!("{}: --inpaint: {e}", a.input.scan.display()))?;
+        eprintln!("--inpaint: {} voids filled", stats.filled);
+        scan = filled;
+        voids = Some(stats);
+    }
+    let line = out.write(files, &scan, None, &a.input.scan)?;
+    println!("{} → {line}", a.input.scan.display());
+    write_op_report(a.report.as_deref(), serde_json::json!({ "input": a.input.scan.display().to_string(), "output": a.output.display().to_string(), "steps": log, "voids": voids }), &scan)
+}
+
+fn run_modify(a: &ModifyArgs) -> CliResult<()> {
+    let out = ScanOut::new(&a.output)?;
+    let at = match (&a.at, &a.at_pos) {
+        (Some(s), None) => Target::sample_from_str(s).map_err(|e| format!("--at: {e}"))?,
+        (None, Some(p)) => Target::position_from_str(p).map_err(|e| format!("--at-pos: {e}"))?,
+        _ => return Err("give the operator's centre with --at I,J or --at-pos THETA,Z".into()),
+    };
+    let spec: ModifySpec = a.op.parse().map_err(|e: OpError| format!("--op: {e}"))?;
+    let extra: Vec<(&str, &Path)> = a.from.iter().map(|p| ("--from", p.as_path())).collect();
+    let files = op_files(&a.input, &extra, &out, a.report.as_deref())?;
+    let scan = a.input.read(None)?;
+    let t0 = Instant::now();
+    let result = match (&a.from, &a.window) {
+        (Some(from), Some(w)) => {
+            let window: Window = w.parse().map_err(|e: OpError| format!("--window: {e}"))?;
+            let offset = match a.offset.trim() {
+                "auto" => Offset::Auto,
+                "none" => Offset::None,
+                v => Offset::Value(v.trim_end_matches("mm").parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| format!("--offset: expected auto, none or a length, got '{v}'"))?),
+            };
+            let sampling = match a.patch_sampling {
+                PatchSamplingArg::Physical => PatchSampling::Physical,
+                PatchSamplingArg::Index => PatchSampling::Index,
+            };
+            let opts = ImportOptions { limits: a.input.limits.limits(), ..ImportOptions::default() };
+            let (donor, _) = read_scan_with(from, None, &MetaPatch::default(), &opts).map_err(|e| e.to_string())?;
+            let opts = GraftOptions { sampling, offset, ..GraftOptions::default() };
+            let (pr, pc) = patch_size(&scan, &donor, &window, &opts).map_err(|e| format!("{} ← {}: {e}", a.input.scan.display(), from.display()))?;
+            if (spec.rows, spec.cols) != (pr, pc) {
+                return Err(format!("--op {}: the blend mask must be the patch's size: the window {w} is {pr}×{pc} samples on this grid, so give {}:{pr}x{pc}:{}", a.op, a.op.split(':').next().unwrap_or("flat"), a.op.rsplit(':').next().unwrap_or("1")));
+            }
+            graft(&scan, &donor, &window, &spec, at, &opts).map_err(|e| format!("{} ← {}: {e}", a.input.scan.display(), from.display()))?
+        }
+        _ => modify(&scan, &spec, at).map_err(|e| format!("{}: {e}", a.input.scan.display()))?,
+    };
+    let (changed, max_change) = changes(&scan, &result);
+    eprintln!("{}: {changed} samples changed (largest change {max_change:.4}) in {:.2} s", a.op, t0.elapsed().as_secs_f64());
+    let line = out.write(files, &result, None, &a.input.scan)?;
+    println!("{} → {line}", a.input.scan.display());
+    write_op_report(
+        a.report.as_deref(),
+        serde_json::json!({ "input": a.input.scan.display().to_string(), "output": a.output.display().to_string(), "op": a.op, "from": a.from.as_ref().map(|p| p.display().to_string()), "changed": changed, "max_change": max_change }),
+        &result,
+    )
+}
+
+fn run_fuse(a: &FuseArgs) -> CliResult<()> {
+    let out = ScanOut::new(&a.output)?;
+    let mut files = OutputSet::new();
+    scan_inputs(&mut files, &a.a, None, None);
+    scan_inputs(&mut files, &a.b, None, None);
+    out.register(&mut files);
+    if let Some(r) = &a.report {
+        files.output("--report", r);
+    }
+    files.check().map_err(|e| e.to_string())?;
+    let opts = ImportOptions { limits: a.limits.limits(), ..ImportOptions::default() };
+    let read = |p: &Path| read_scan_with(p, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(|e| e.to_string());
+    let (sa, sb) = (read(&a.a)?, read(&a.b)?);
+    let fo = FuseOptions { confidence_a: a.confidence_a, confidence_b: a.confidence_b, feather_sigma: a.feather, ..FuseOptions::default() };
+    let (fused, stats) = fuse(&sa, &sb, &fo).map_err(|e| format!("{} + {}: {e}", a.a.display(), a.b.display()))?;
+    let line = out.write(files, &fused, None, &a.a)?;
+    println!("{} + {} → {line}", a.a.display(), a.b.display());
+    write_op_report(a.report.as_deref(), serde_json::json!({ "a": a.a.display().to_string(), "b": a.b.display().to_string(), "output": a.output.display().to_string(), "fusion": stats }), &fused)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -410,6 +736,9 @@ fn main() -> ExitCode {
         Command::Reconstruct(args) => run_reconstruct(&args),
         Command::Scan(args) => run_scan(&args),
         Command::Import(args) => run_import(&args),
+        Command::Filter(args) => run_filter(&args),
+        Command::Modify(args) => run_modify(&args),
+        Command::Fuse(args) => run_fuse(&args),
         Command::Check { file, json, limits, zero_area_tolerance } => return run_check(&file, json, &limits.limits(), zero_area_tolerance),
         Command::Watermark(WatermarkCommand::Read { file, limits }) => run_watermark_read(&file, &limits.limits()),
     };
@@ -448,6 +777,8 @@ struct Job<'a> {
     polygons: bool,
     /// Warnings found before the reconstruction (flags that do not apply, the input's).
     warnings: Vec<String>,
+    /// What each --filter / --modify step did (report entries).
+    operators: Vec<serde_json::Value>,
 }
 
 fn run_demo(output: &Path, report: Option<&Path>) -> CliResult<()> {
@@ -459,7 +790,7 @@ fn run_demo(output: &Path, report: Option<&Path>) -> CliResult<()> {
     }
     files.check().map_err(|e| e.to_string())?;
     let opts = ReconstructOptions::default();
-    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, save_regions: None, source: "built-in demo scan".into(), polygons: false, warnings: Vec::new() })
+    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, save_regions: None, source: "built-in demo scan".into(), polygons: false, warnings: Vec::new(), operators: Vec::new() })
 }
 
 fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
@@ -470,6 +801,17 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         }
     }
     let voids: VoidPolicy = a.voids.parse().map_err(|e| format!("--voids: {e}"))?;
+    let mut steps = Vec::new();
+    for spec in &a.filters {
+        steps.push((spec.clone(), parse_step(spec, &a.limits.limits()).map_err(|e| format!("--filter: {e}"))?));
+    }
+    for spec in &a.modifications {
+        match spec.parse::<Step>() {
+            Ok(step @ Step::Modify(..)) => steps.push((spec.clone(), step)),
+            Ok(_) => return Err(format!("--modify: '{spec}' is not a located modification (PROFILE:RxC:AMOUNT@I,J or PROFILE:RxC:AMOUNT@pos:THETA,Z); filters go in --filter")),
+            Err(e) => return Err(format!("--modify: {e}")),
+        }
+    }
     if a.save_regions.is_some() && !matches!(a.mesh, MeshArg::Mixed) {
         return Err("--save-regions needs --mesh mixed: it records the region map of mixed meshing, and other kinds have none".into());
     }
@@ -494,7 +836,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         ..MetaPatch::default()
     };
     let limits = a.limits.limits();
-    let (mut scan, imported) = read_scan_with(&a.scan, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(|e| e.to_string())?;
+    let (scan, imported) = read_scan_with(&a.scan, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(|e| e.to_string())?;
     if let Some(imp) = &imported {
         eprintln!("{}", import_note(&a.scan, imp));
     }
@@ -503,6 +845,8 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
     warnings.extend(flag_warnings(a, mode, imported.as_ref().map(|i| i.format), scan.rgb().is_some()));
     warnings.extend(override_warnings(&a.scan, a.meta.as_deref(), &overrides));
     warnings.extend(imported.as_ref().and_then(|i| empty_bins_warning(&a.scan, i, a.input_args.axis_fit)));
+    // The operators act on the scan as read (targets `@I,J` name its samples), before resampling.
+    let (mut scan, operators) = run_named_steps(scan, &steps, &a.scan)?;
     if let Some(spec) = &a.resample {
         let bad = || format!("--resample: expected K,M with positive integers, got '{spec}'");
         let (k, m) = spec.split_once(',').ok_or_else(bad)?;
@@ -554,6 +898,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
             None => a.watermark.is_some(),
         },
         warnings,
+        operators,
     })
 }
 
@@ -936,6 +1281,9 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     }
     let mut summary = serde_json::to_value(rec.summary()).map_err(|e| e.to_string())?;
     summary["warnings"] = serde_json::json!(warnings);
+    if !job.operators.is_empty() {
+        summary["operators"] = serde_json::json!(job.operators);
+    }
     // What the file holds: its faces are the polygons (`faces`, `volume`, ...) or their
     // triangulation (`triangles`, `triangulated_volume`, ...).
     summary["output_faces"] = serde_json::json!(if polygons { "polygons" } else { "triangles" });
@@ -1206,4 +1554,28 @@ fn run_check(file: &Path, json: bool, limits: &ReadLimits, zero_area_tolerance: 
     }
     eprintln!("{}: not a solid ({}): {}", file.display(), r.condition.name(), why.join("; "));
     ExitCode::from(3)
+}
+
+#[cfg(test)]
+mod cli_tests {
+    /// clap checks its definitions only in debug builds of a parse: duplicate flag names
+    /// between flattened groups (`--window` of Cyberware input and of a graft) pass silently
+    /// in release and break parsing.
+    #[test]
+    fn the_command_line_definition_is_consistent() {
+        use clap::CommandFactory;
+        let cli = super::Cli::command();
+        // What debug_assert checks too, but in every profile (the suite runs --release).
+        fn walk(c: &clap::Command) {
+            let mut seen = std::collections::BTreeSet::new();
+            for a in c.get_arguments() {
+                for name in a.get_long().into_iter().map(str::to_string).chain(a.get_short().map(|c| c.to_string())) {
+                    assert!(seen.insert(name.clone()), "`{}`: flag --{name} is defined twice", c.get_name());
+                }
+            }
+            c.get_subcommands().for_each(walk);
+        }
+        walk(&cli);
+        cli.debug_assert();
+    }
 }

@@ -23,7 +23,7 @@ pub mod spikes;
 
 pub use crate::scan::lattice::Lattice;
 
-use crate::scan::{Num, ScanError};
+use crate::scan::{Num, Scan, ScanError};
 
 /// Errors of the operator stage. Every variant except [`OpError::Internal`] is caused by
 /// the user's input (a spec, a target, a second scan) and names the offending value.
@@ -79,4 +79,99 @@ pub enum OpError {
     /// A bug: an invariant of this module failed.
     #[error("internal error in {0}")]
     Internal(&'static str),
+}
+
+/// One step of an operator pipeline, as `filter --op`, `reconstruct --filter` and
+/// `reconstruct --modify` spell it. Steps compose left to right; none changes the grid.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Step {
+    /// The denoise pipeline (`denoise`: spikes, then the edge-preserving smoothing).
+    Denoise(spikes::DenoiseOptions),
+    /// Spike removal alone (`spikes`, or `spikes:K` with K MAD multiples).
+    Spikes(spikes::SpikeOptions),
+    /// A kernel on the matrix (`median:5`, `gauss:0.8mm`, `bilateral:1.5`, ...; see
+    /// [`kernels::Kernel`]).
+    Kernel(kernels::Kernel),
+    /// A located modification, `PROFILE:RxC:AMOUNT@I,J` or `PROFILE:RxC:AMOUNT@pos:THETA,Z`
+    /// (see [`modify::ModifySpec`]).
+    Modify(modify::ModifySpec, modify::Target),
+}
+
+impl std::str::FromStr for Step {
+    type Err = OpError;
+    fn from_str(s: &str) -> Result<Step, OpError> {
+        let t = s.trim();
+        if let Some((spec, at)) = t.split_once('@') {
+            let spec: modify::ModifySpec = spec.parse()?;
+            let target = match at.trim().strip_prefix("pos:") {
+                Some(pos) => modify::Target::position_from_str(pos)?,
+                None => modify::Target::sample_from_str(at)?,
+            };
+            return Ok(Step::Modify(spec, target));
+        }
+        if t.eq_ignore_ascii_case("denoise") {
+            return Ok(Step::Denoise(spikes::DenoiseOptions::default()));
+        }
+        if t.eq_ignore_ascii_case("spikes") {
+            return Ok(Step::Spikes(spikes::SpikeOptions::default()));
+        }
+        if let Some(k) = t.strip_prefix("spikes:") {
+            let k: f64 = k.trim().parse().map_err(|_| OpError::Spec { spec: s.into(), reason: format!("'{k}' is not a number of MAD multiples") })?;
+            let opts = spikes::SpikeOptions { k, ..spikes::SpikeOptions::default() };
+            opts.validate()?;
+            return Ok(Step::Spikes(opts));
+        }
+        Ok(Step::Kernel(t.parse()?))
+    }
+}
+
+/// What one step did to the scan.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct StepReport {
+    /// Samples whose radius changed.
+    pub changed: usize,
+    /// Largest change of a radius, in the scan's units.
+    pub max_change: f64,
+    /// Spike statistics, for the steps that remove spikes.
+    pub spikes: Option<spikes::SpikeStats>,
+}
+
+/// Runs one step.
+pub fn run_step(scan: &Scan, step: &Step) -> Result<(Scan, StepReport), OpError> {
+    let (out, spikes) = match step {
+        Step::Denoise(o) => spikes::denoise(scan, o).map(|(s, st)| (s, Some(st)))?,
+        Step::Spikes(o) => spikes::remove_spikes(scan, o).map(|(s, st)| (s, Some(st)))?,
+        Step::Kernel(k) => (kernels::apply(scan, k)?, None),
+        Step::Modify(spec, at) => (modify::modify(scan, spec, *at)?, None),
+    };
+    let (changed, max_change) = changes(scan, &out);
+    Ok((out, StepReport { changed, max_change, spikes }))
+}
+
+/// Runs steps in order, with a report per step.
+pub fn run_steps(scan: &Scan, steps: &[Step]) -> Result<(Scan, Vec<StepReport>), OpError> {
+    let mut cur = scan.clone();
+    let mut reports = Vec::with_capacity(steps.len());
+    for step in steps {
+        let (next, r) = run_step(&cur, step)?;
+        cur = next;
+        reports.push(r);
+    }
+    Ok((cur, reports))
+}
+
+/// Samples whose radius differs between two scans of one grid, and the largest difference.
+pub fn changes(before: &Scan, after: &Scan) -> (usize, f64) {
+    let mut n = 0;
+    let mut max = 0.0f64;
+    for (a, b) in before.radii().iter().zip(after.radii()) {
+        if a.to_bits() != b.to_bits() {
+            n += 1;
+            let d = (a - b).abs();
+            if d.is_finite() {
+                max = max.max(d);
+            }
+        }
+    }
+    (n, max)
 }
