@@ -472,7 +472,7 @@ struct FilterArgs {
     /// Remove spikes first: samples more than K robust deviations (1.4826 × MAD) from their
     /// 5×5 neighbours' median, standing alone (default K: 6). Without --op, sets the K of the
     /// default denoise.
-    #[arg(long, value_name = "K")]
+    #[arg(long, value_name = "K", allow_negative_numbers = true)]
     spikes: Option<f64>,
     /// Then fill the voids by this policy (inpaint, interpolate or constant:RADIUS); all-void
     /// border rows (and sector border columns) are trimmed.
