@@ -77,8 +77,18 @@ pub struct InpaintOptions {
     /// a noise-free ring is interpolated, a noisy one smoothed before its slopes are carried into
     /// the hole (the ring itself keeps its measured values). `> 0`; infinite: never smooth.
     /// Default 50: the smallest error on the noisy hair that keeps its RMS below the
-    /// interpolate policy's (10 smooths skin too much, 100 leaves the hair's RMS at parity).
+    /// interpolate policy's (10 smooths skin too much, 100 leaves the hair's RMS at parity;
+    /// measured with `clean_ratio` 0, kept with 4).
     pub smoothing: f64,
+    /// Noise-to-curvature ratio `q` (see `noise_ratio`) that a clean surface rough at the sample
+    /// scale already shows (`>= 0`, finite): only the excess is noise, so the ring smoothing
+    /// weight is `smoothing / (q − clean_ratio)`, infinite (no smoothing) at or below it.
+    /// Default 4, the ratio at which the mean square second difference grows fourfold from
+    /// step 1 to 2 (`G = 4`, a self-affine surface of Hurst exponent 1, the roughest whose
+    /// slopes still carry information between samples): clean facetted or creased surfaces grow
+    /// 8-fold (`q = 8/7`), the bunny's rings 5–10-fold, noise-dominated hair 1.3–2.3-fold
+    /// (`q` 10–40). 0 gives the weight `smoothing / q` of the first version.
+    pub clean_ratio: f64,
     /// Width in samples of the smoothed ring (`<= band`). Default 2.
     pub smoothing_band: usize,
     /// Tension added per unit of the ring's noise-to-curvature ratio (`>= 0`). Default 0:
@@ -88,7 +98,7 @@ pub struct InpaintOptions {
 
 impl Default for InpaintOptions {
     fn default() -> Self {
-        InpaintOptions { tension: 1e-4, anisotropy_limit: 1.0, band: 4, overshoot: 0.5, tolerance: 1e-9, max_iterations: 2000, coarse_above: 2048, coarse_iterations: 100, smoothing: 50.0, smoothing_band: 2, rough_tension: 0.0 }
+        InpaintOptions { tension: 1e-4, anisotropy_limit: 1.0, band: 4, overshoot: 0.5, tolerance: 1e-9, max_iterations: 2000, coarse_above: 2048, coarse_iterations: 100, smoothing: 50.0, clean_ratio: 4.0, smoothing_band: 2, rough_tension: 0.0 }
     }
 }
 
@@ -141,6 +151,9 @@ impl InpaintOptions {
         if self.smoothing.is_nan() || self.smoothing <= 0.0 {
             return bad("smoothing", self.smoothing, "> 0 (inf allowed)");
         }
+        if !(self.clean_ratio.is_finite() && self.clean_ratio >= 0.0) {
+            return bad("clean_ratio", self.clean_ratio, "finite, >= 0");
+        }
         if self.smoothing_band > self.band {
             return bad("smoothing_band", self.smoothing_band as f64, "<= band");
         }
@@ -151,8 +164,8 @@ impl InpaintOptions {
     }
 
     /// Sets one option from its `FromStr` name (`tension`, `anisotropy`, `band`, `overshoot`,
-    /// `tolerance`, `iterations`, `coarse`, `coarse_iterations`, `smoothing`, `smoothing_band`,
-    /// `rough_tension`) and text value.
+    /// `tolerance`, `iterations`, `coarse`, `coarse_iterations`, `smoothing`, `clean_ratio`,
+    /// `smoothing_band`, `rough_tension`) and text value.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
         let f = || value.trim().parse::<f64>().map_err(|_| format!("inpaint option {key}: '{value}' is not a number"));
         let n = || value.trim().parse::<usize>().map_err(|_| format!("inpaint option {key}: '{value}' is not a whole number"));
@@ -166,9 +179,10 @@ impl InpaintOptions {
             "coarse" => self.coarse_above = n()?,
             "coarse_iterations" => self.coarse_iterations = n()?,
             "smoothing" => self.smoothing = f()?,
+            "clean_ratio" => self.clean_ratio = f()?,
             "smoothing_band" => self.smoothing_band = n()?,
             "rough_tension" => self.rough_tension = f()?,
-            other => return Err(format!("unknown inpaint option '{other}' (expected tension, anisotropy, band, overshoot, tolerance, iterations, coarse, coarse_iterations, smoothing, smoothing_band or rough_tension)")),
+            other => return Err(format!("unknown inpaint option '{other}' (expected tension, anisotropy, band, overshoot, tolerance, iterations, coarse, coarse_iterations, smoothing, clean_ratio, smoothing_band or rough_tension)")),
         }
         Ok(())
     }
@@ -489,7 +503,7 @@ fn solve_component(level: &Level, comp: &[usize], opts: &InpaintOptions, (gmin, 
     let (lo, hi) = (ring_r[0], ring_r[ring_r.len() - 1]);
     let rho_phys = (r_bar * level.dtheta / level.hz).max(f64::MIN_POSITIVE);
     let rho = aspect(&loc, &ring, rho_phys, opts.anisotropy_limit);
-    let noise = noise_ratio(&loc, &ring);
+    let noise = noise_ratio(level, &loc, &ring);
 
     // Initial guess: a coarse solve for large components, else the ring median.
     let mut x = vec![r_bar; n];
@@ -507,7 +521,7 @@ fn solve_component(level: &Level, comp: &[usize], opts: &InpaintOptions, (gmin, 
     }
     // Smoothing: the measured samples next to the void become unknowns tied to their data.
     let mut data = Vec::new();
-    let mu = opts.smoothing / noise;
+    let mu = opts.smoothing / (noise - opts.clean_ratio).max(0.0);
     if mu.is_finite() && opts.smoothing_band > 0 {
         let sb = opts.smoothing_band as isize;
         for u in 0..n {
@@ -556,43 +570,42 @@ fn solve_component(level: &Level, comp: &[usize], opts: &InpaintOptions, (gmin, 
     (fills, stats)
 }
 
-/// The ring's noise-to-curvature ratio `6σ²/c`, from mean square second differences at steps
-/// 1 (`A = c + 6σ²`) and 2 (`B = 16c + 6σ²`) along rows and columns: a smooth surface's second
-/// differences grow fourfold with the step, white noise's do not. 0 for a noise-free ring.
-fn noise_ratio(loc: &Local, ring: &[bool]) -> f64 {
-    let known = |w: Option<usize>| w.filter(|&w| loc.cells[w] == Cell::Known).map(|w| loc.values[w]);
-    let (mut a, mut na, mut b, mut nb) = (0.0, 0usize, 0.0, 0usize);
-    for wi in 0..loc.win.rows {
-        for wj in 0..loc.win.cols {
-            let c = wi * loc.win.cols + wj;
-            if !ring[c] {
-                continue;
-            }
-            let (i, j) = (wi as isize, wj as isize);
-            let v = loc.values[c];
-            // Along the row at steps 1 and 2; along the column at step 2 (rows of one parity,
-            // so also on interlaced scans) and at step 1 where the rows are not shifted.
-            for (d, step2) in [((0, 1), false), ((0, 2), true), ((2, 0), true), ((1, 0), false)] {
-                if d == (1, 0) && loc.win.interlaced {
-                    continue;
-                }
-                if let (Some(p), Some(q)) = (known(loc.idx(i - d.0, j - d.1)), known(loc.idx(i + d.0, j + d.1))) {
-                    let e = (p - 2.0 * v + q).powi(2);
-                    if step2 {
-                        b += e;
-                        nb += 1;
-                    } else {
-                        a += e;
-                        na += 1;
-                    }
-                }
+/// The ring's noise-to-curvature ratio `q = 6σ²/c` under the model "smooth surface plus white
+/// noise": mean square second differences at steps 1 (`A = c + 6σ²`) and 2 (`B = 16c + 6σ²`),
+/// so `q = (16 − G)/(G − 1)` with the growth `G = B/A` (16 for a smooth surface, 1 for noise).
+/// Both steps are taken over the same centres (ring samples whose five samples along a
+/// direction are all measured, read from the level so the window's edge cuts none; vertically
+/// rows of one parity on interlaced scans), so `G` compares like with like. 0 for a ring with
+/// no second differences, infinite for one whose second differences do not grow.
+fn noise_ratio(level: &Level, loc: &Local, ring: &[bool]) -> f64 {
+    let (rows, cols) = (level.rows as isize, level.cols as isize);
+    let at = |i: isize, j: isize| -> Option<f64> {
+        if i < 0 || i >= rows {
+            return None;
+        }
+        let j = if level.periodic {
+            j.rem_euclid(cols)
+        } else if j < 0 || j >= cols {
+            return None;
+        } else {
+            j
+        };
+        let k = (i * cols + j) as usize;
+        level.known[k].then(|| level.values[k])
+    };
+    let vstep = if level.interlaced { 2 } else { 1 };
+    let (mut a, mut b) = (0.0, 0.0);
+    for (c, _) in ring.iter().enumerate().filter(|(_, &r)| r) {
+        let (wi, wj) = (c / loc.win.cols, c % loc.win.cols);
+        let (i, j) = ((loc.win.i0 + wi) as isize, ((loc.win.j0 + wj) % level.cols) as isize);
+        let v = loc.values[c];
+        for (di, dj) in [(0, 1), (vstep, 0)] {
+            if let (Some(p1), Some(q1), Some(p2), Some(q2)) = (at(i - di, j - dj), at(i + di, j + dj), at(i - 2 * di, j - 2 * dj), at(i + 2 * di, j + 2 * dj)) {
+                a += (p1 - 2.0 * v + q1).powi(2);
+                b += (p2 - 2.0 * v + q2).powi(2);
             }
         }
     }
-    if na == 0 || nb == 0 {
-        return 0.0;
-    }
-    let (a, b) = (a / na as f64, b / nb as f64);
     let noise6 = ((16.0 * a - b) / 15.0).max(0.0);
     let curv = ((b - a) / 15.0).max(0.0);
     if noise6 == 0.0 {
@@ -1002,6 +1015,29 @@ mod tests {
     }
 
     #[test]
+    fn a_clean_creased_ring_is_not_smoothed_and_a_noisy_one_is() {
+        // Creases (slope jumps every 5 columns and 7 rows, as a facetted mesh scanned): second
+        // differences grow 8-fold from step 1 to 2 (`q` = 8/7 < `clean_ratio`), so the default
+        // fill is the pure interpolation's, bit for bit.
+        let tri = |x: f64, p: f64| (x / p - (x / p).round()).abs() * p;
+        let crease = |i: f64, j: f64| 80.0 + 0.8 * tri(j, 5.0) + 0.6 * tri(i, 7.0);
+        let s = scan(40, 64, 0.5, ClosureSpec::Sector, Sampling::Sequential, crease);
+        let holes = [(20, 30, 6)];
+        let (r, cells, _) = punch(&s, &holes, &InpaintOptions::default());
+        let (r_inf, _, _) = punch(&s, &holes, &InpaintOptions { smoothing: f64::INFINITY, ..Default::default() });
+        assert!(cells.iter().all(|&k| r[k] == r_inf[k]));
+        // White noise on a plane (splitmix64, ±0.5): second differences do not grow, so the ring
+        // is smoothed (the fill differs from the interpolation's; not measurably nearer the
+        // plane for one hole of radius 6 and a smoothed ring 2 wide).
+        let noisy = |i: f64, j: f64| 80.0 + 0.1 * i + (crate::scanner::splitmix64(7, (i * 64.0 + j) as u64) as f64 / u64::MAX as f64 - 0.5);
+        let s = scan(40, 64, 0.5, ClosureSpec::Sector, Sampling::Sequential, noisy);
+        let (r, cells, _) = punch(&s, &holes, &InpaintOptions::default());
+        let (r_inf, _, _) = punch(&s, &holes, &InpaintOptions { smoothing: f64::INFINITY, ..Default::default() });
+        let diff = cells.iter().map(|&k| (r[k] - r_inf[k]).abs()).fold(0.0, f64::max);
+        assert!(diff > 1e-3, "{diff}");
+    }
+
+    #[test]
     fn fills_stay_within_the_bounds_at_a_depth_step() {
         // A 40 mm step along a row (an ear rim in front of the head): the fill may not ring
         // beyond the ring's range widened by `overshoot` in ln r, nor the scan's range.
@@ -1046,6 +1082,7 @@ mod tests {
             (InpaintOptions { coarse_above: 3, ..d }, "coarse"),
             (InpaintOptions { smoothing: 0.0, ..d }, "smoothing"),
             (InpaintOptions { smoothing_band: 9, ..d }, "smoothing_band"),
+            (InpaintOptions { clean_ratio: f64::INFINITY, ..d }, "clean_ratio"),
         ] {
             assert!(matches!(o.validate(), Err(InpaintError::Option { name: n, .. }) if n == name), "{name}");
         }
