@@ -76,9 +76,8 @@ pub struct InpaintOptions {
     /// thin-plate energy, divided by the ring's noise-to-curvature ratio (see `noise_ratio`):
     /// a noise-free ring is interpolated, a noisy one smoothed before its slopes are carried into
     /// the hole (the ring itself keeps its measured values). `> 0`; infinite: never smooth.
-    /// Default 50: the smallest error on the noisy hair that keeps its RMS below the
-    /// interpolate policy's (10 smooths skin too much, 100 leaves the hair's RMS at parity;
-    /// measured with `clean_ratio` 0, kept with 4).
+    /// Default 10 (with `noise_trim` 0.1): the hair's RMS 1.519 mm below interpolate's 1.542;
+    /// 20 leaves it at 1.549, 50 (the default with untrimmed `G`) at 1.569.
     pub smoothing: f64,
     /// Noise-to-curvature ratio `q` (see `noise_ratio`) that a clean surface rough at the sample
     /// scale already shows (`>= 0`, finite): only the excess is noise, so the ring smoothing
@@ -89,6 +88,14 @@ pub struct InpaintOptions {
     /// 8-fold (`q = 8/7`), the bunny's rings 5–10-fold, noise-dominated hair 1.3–2.3-fold
     /// (`q` 10–40). 0 gives the weight `smoothing / q` of the first version.
     pub clean_ratio: f64,
+    /// Fraction of the largest squared second differences dropped, per step and direction,
+    /// before `G` is taken (`0 <= noise_trim < 1`): a depth step crossing the ring (silhouette,
+    /// ear rim) puts a few huge second differences at both steps, which alone give `G` ≈ 2 and
+    /// read as noise; trimmed, the ring keeps the `G` of its smooth part, while for Gaussian noise
+    /// or curvature both steps lose the same share of their mean and `G` is unchanged. Default
+    /// 0.1, about the share of a ring's centres that one step line touches; measured 0.05 leaves
+    /// the bunny's 40 × r=3 holes to skimage, 0.2 raises the hair's RMS.
+    pub noise_trim: f64,
     /// Width in samples of the smoothed ring (`<= band`). Default 2.
     pub smoothing_band: usize,
     /// Tension added per unit of the ring's noise-to-curvature ratio (`>= 0`). Default 0:
@@ -98,7 +105,7 @@ pub struct InpaintOptions {
 
 impl Default for InpaintOptions {
     fn default() -> Self {
-        InpaintOptions { tension: 1e-4, anisotropy_limit: 1.0, band: 4, overshoot: 0.5, tolerance: 1e-9, max_iterations: 2000, coarse_above: 2048, coarse_iterations: 100, smoothing: 50.0, clean_ratio: 4.0, smoothing_band: 2, rough_tension: 0.0 }
+        InpaintOptions { tension: 1e-4, anisotropy_limit: 1.0, band: 4, overshoot: 0.5, tolerance: 1e-9, max_iterations: 2000, coarse_above: 2048, coarse_iterations: 100, smoothing: 10.0, clean_ratio: 4.0, noise_trim: 0.1, smoothing_band: 2, rough_tension: 0.0 }
     }
 }
 
@@ -154,6 +161,9 @@ impl InpaintOptions {
         if !(self.clean_ratio.is_finite() && self.clean_ratio >= 0.0) {
             return bad("clean_ratio", self.clean_ratio, "finite, >= 0");
         }
+        if !(self.noise_trim >= 0.0 && self.noise_trim < 1.0) {
+            return bad("noise_trim", self.noise_trim, ">= 0, < 1");
+        }
         if self.smoothing_band > self.band {
             return bad("smoothing_band", self.smoothing_band as f64, "<= band");
         }
@@ -165,7 +175,7 @@ impl InpaintOptions {
 
     /// Sets one option from its `FromStr` name (`tension`, `anisotropy`, `band`, `overshoot`,
     /// `tolerance`, `iterations`, `coarse`, `coarse_iterations`, `smoothing`, `clean_ratio`,
-    /// `smoothing_band`, `rough_tension`) and text value.
+    /// `noise_trim`, `smoothing_band`, `rough_tension`) and text value.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
         let f = || value.trim().parse::<f64>().map_err(|_| format!("inpaint option {key}: '{value}' is not a number"));
         let n = || value.trim().parse::<usize>().map_err(|_| format!("inpaint option {key}: '{value}' is not a whole number"));
@@ -180,9 +190,10 @@ impl InpaintOptions {
             "coarse_iterations" => self.coarse_iterations = n()?,
             "smoothing" => self.smoothing = f()?,
             "clean_ratio" => self.clean_ratio = f()?,
+            "noise_trim" => self.noise_trim = f()?,
             "smoothing_band" => self.smoothing_band = n()?,
             "rough_tension" => self.rough_tension = f()?,
-            other => return Err(format!("unknown inpaint option '{other}' (expected tension, anisotropy, band, overshoot, tolerance, iterations, coarse, coarse_iterations, smoothing, clean_ratio, smoothing_band or rough_tension)")),
+            other => return Err(format!("unknown inpaint option '{other}' (expected tension, anisotropy, band, overshoot, tolerance, iterations, coarse, coarse_iterations, smoothing, clean_ratio, noise_trim, smoothing_band or rough_tension)")),
         }
         Ok(())
     }
@@ -503,7 +514,7 @@ fn solve_component(level: &Level, comp: &[usize], opts: &InpaintOptions, (gmin, 
     let (lo, hi) = (ring_r[0], ring_r[ring_r.len() - 1]);
     let rho_phys = (r_bar * level.dtheta / level.hz).max(f64::MIN_POSITIVE);
     let rho = aspect(&loc, &ring, rho_phys, opts.anisotropy_limit);
-    let noise = noise_ratio(level, &loc, &ring);
+    let noise = noise_ratio(level, &loc, &ring, opts.noise_trim);
 
     // Initial guess: a coarse solve for large components, else the ring median.
     let mut x = vec![r_bar; n];
@@ -578,9 +589,10 @@ fn solve_component(level: &Level, comp: &[usize], opts: &InpaintOptions, (gmin, 
 /// so `q = (16 − G)/(G − 1)` with the growth `G = B/A` (16 for a smooth surface, 1 for noise).
 /// Both steps are taken over the same centres (ring samples whose five samples along a
 /// direction are all measured, read from the level so the window's edge cuts none; vertically
-/// rows of one parity on interlaced scans), so `G` compares like with like. 0 for a ring with
+/// rows of one parity on interlaced scans), so `G` compares like with like; each step and
+/// direction drops its largest `trim` fraction first (see `InpaintOptions::noise_trim`). 0 for a ring with
 /// no second differences, infinite for one whose second differences do not grow.
-fn noise_ratio(level: &Level, loc: &Local, ring: &[bool]) -> f64 {
+fn noise_ratio(level: &Level, loc: &Local, ring: &[bool], trim: f64) -> f64 {
     let (rows, cols) = (level.rows as isize, level.cols as isize);
     let at = |i: isize, j: isize| -> Option<f64> {
         if i < 0 || i >= rows {
@@ -597,18 +609,21 @@ fn noise_ratio(level: &Level, loc: &Local, ring: &[bool]) -> f64 {
         level.known[k].then(|| level.values[k])
     };
     let vstep = if level.interlaced { 2 } else { 1 };
-    let (mut a, mut b) = (0.0, 0.0);
+    let (mut sa, mut sb) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
     for (c, _) in ring.iter().enumerate().filter(|(_, &r)| r) {
         let (wi, wj) = (c / loc.win.cols, c % loc.win.cols);
         let (i, j) = ((loc.win.i0 + wi) as isize, ((loc.win.j0 + wj) % level.cols) as isize);
         let v = loc.values[c];
-        for (di, dj) in [(0, 1), (vstep, 0)] {
+        for (d, (di, dj)) in [(0, 1), (vstep, 0)].into_iter().enumerate() {
             if let (Some(p1), Some(q1), Some(p2), Some(q2)) = (at(i - di, j - dj), at(i + di, j + dj), at(i - 2 * di, j - 2 * dj), at(i + 2 * di, j + 2 * dj)) {
-                a += (p1 - 2.0 * v + q1).powi(2);
-                b += (p2 - 2.0 * v + q2).powi(2);
+                sa[d].push((p1 - 2.0 * v + q1).powi(2));
+                sb[d].push((p2 - 2.0 * v + q2).powi(2));
             }
         }
     }
+    let [mut ar, mut ac] = sa;
+    let [mut br, mut bc] = sb;
+    let (a, b) = (trimmed_sum(&mut ar, trim) + trimmed_sum(&mut ac, trim), trimmed_sum(&mut br, trim) + trimmed_sum(&mut bc, trim));
     let noise6 = ((16.0 * a - b) / 15.0).max(0.0);
     let curv = ((b - a) / 15.0).max(0.0);
     if noise6 == 0.0 {
@@ -618,6 +633,16 @@ fn noise_ratio(level: &Level, loc: &Local, ring: &[bool]) -> f64 {
     } else {
         noise6 / curv
     }
+}
+
+/// Sum of `v` without its largest `trim` fraction, rescaled to the full count (0 when empty).
+fn trimmed_sum(v: &mut [f64], trim: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    let keep = ((v.len() as f64 * (1.0 - trim)).ceil() as usize).clamp(1, v.len());
+    v[..keep].iter().sum::<f64>() * v.len() as f64 / keep as f64
 }
 
 /// The column-to-row spacing ratio: the physical one, or the one that equalises the ring's
@@ -1086,6 +1111,7 @@ mod tests {
             (InpaintOptions { smoothing: 0.0, ..d }, "smoothing"),
             (InpaintOptions { smoothing_band: 9, ..d }, "smoothing_band"),
             (InpaintOptions { clean_ratio: f64::INFINITY, ..d }, "clean_ratio"),
+            (InpaintOptions { noise_trim: 1.0, ..d }, "noise_trim"),
         ] {
             assert!(matches!(o.validate(), Err(InpaintError::Option { name: n, .. }) if n == name), "{name}");
         }
