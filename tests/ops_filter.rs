@@ -378,8 +378,8 @@ fn voids_stay_voids_and_take_no_part() {
     let constant = with_radii(&a, a.radii().iter().map(|r| if r.is_nan() { f64::NAN } else { 40.0 }).collect());
     for k in all_kernels() {
         let (oa, ob) = (apply(&a, &k).unwrap(), apply(&b, &k).unwrap());
-        for n in 0..voids.len() {
-            if voids[n] {
+        for (n, &void) in voids.iter().enumerate() {
+            if void {
                 assert!(oa.radii()[n].is_nan() && ob.radii()[n] == -7.0 && oa.status()[n] == SampleStatus::Void, "{k}");
             } else {
                 assert_eq!(oa.radii()[n].to_bits(), ob.radii()[n].to_bits(), "{k} at {n}");

@@ -373,9 +373,29 @@ impl<'a> Grid<'a> {
             c.clamp(0, n - 1) as usize
         }
     }
+    /// Row `i + di`, `None` beyond the first or last row ([`Lattice::row`]).
+    #[inline]
+    pub(crate) fn row_cut(&self, i: usize, di: isize) -> Option<usize> {
+        let r = i as isize + di;
+        (0..self.lat.rows as isize).contains(&r).then_some(r as usize)
+    }
+    /// Column `j + dj`, wrapped on a full turn, `None` beyond a sector end ([`Lattice::col`],
+    /// without its division where no wrap is needed).
+    #[inline]
+    pub(crate) fn col_cut(&self, j: usize, dj: isize) -> Option<usize> {
+        let c = j as isize + dj;
+        let n = self.lat.cols as isize;
+        if (0..n).contains(&c) {
+            Some(c as usize)
+        } else if self.lat.full_turn {
+            Some(c.rem_euclid(n) as usize)
+        } else {
+            None
+        }
+    }
     /// Radius of sample `k`, `None` for a void.
     #[inline]
-    fn get(&self, k: usize) -> Option<f64> {
+    pub(crate) fn get(&self, k: usize) -> Option<f64> {
         (self.status[k] != SampleStatus::Void).then(|| self.radii[k])
     }
     /// Half-widths in (columns, rows) of a window of side `side` steps, clipped.
@@ -494,29 +514,31 @@ pub(crate) fn median(buf: &mut [f64]) -> f64 {
 pub(crate) fn tangent_slopes(g: &Grid, i: usize, j: usize, robust: bool) -> (f64, f64) {
     let lat = &g.lat;
     let at = |i2: usize, j2: usize| g.get(lat.index(i2, j2));
-    let mean = |terms: &mut dyn Iterator<Item = Option<f64>>| {
-        let (mut t, mut n) = ([0.0; 3], 0usize);
-        for x in terms.flatten() {
-            t[n] = x;
-            n += 1;
-        }
-        match n {
-            0 => None,
-            3 if robust => Some(median(&mut t)),
-            _ => Some(t[..n].iter().sum::<f64>() / n as f64),
+    let combine = |t: [Option<f64>; 3]| match t {
+        [Some(a), Some(b), Some(c)] if robust => Some(a.min(b).max(a.max(b).min(c))),
+        [Some(a), Some(b), Some(c)] => Some((a + b + c) / 3.0),
+        _ => {
+            let (mut sum, mut n) = (0.0, 0usize);
+            for x in t.into_iter().flatten() {
+                sum += x;
+                n += 1;
+            }
+            (n > 0).then(|| sum / n as f64)
         }
     };
-    // Difference r(a) - r(b) over `span` steps along θ, averaged over rows i-1..=i+1.
+    // Difference r(a) - r(b) over `span` steps along θ, combined over rows i-1..=i+1.
     let theta = |a: isize, b: isize, span: f64| {
-        mean(&mut (-1..=1).map(|di| {
-            let i2 = lat.row(i, di)?;
-            Some((at(i2, lat.col(j, a)?)? - at(i2, lat.col(j, b)?)?) / span)
+        let (ja, jb) = (g.col_cut(j, a), g.col_cut(j, b));
+        combine([-1, 0, 1].map(|di| {
+            let i2 = g.row_cut(i, di)?;
+            Some((at(i2, ja?)? - at(i2, jb?)?) / span)
         }))
     };
     let z = |a: isize, b: isize, span: f64| {
-        mean(&mut (-1..=1).map(|dj| {
-            let j2 = lat.col(j, dj)?;
-            Some((at(lat.row(i, a)?, j2)? - at(lat.row(i, b)?, j2)?) / span)
+        let (ia, ib) = (g.row_cut(i, a), g.row_cut(i, b));
+        combine([-1, 0, 1].map(|dj| {
+            let j2 = g.col_cut(j, dj)?;
+            Some((at(ia?, j2)? - at(ib?, j2)?) / span)
         }))
     };
     (limited(theta(2, -2, 4.0), theta(-1, -3, 2.0), theta(3, 1, 2.0)), limited(z(2, -2, 4.0), z(-1, -3, 2.0), z(3, 1, 2.0)))
@@ -548,78 +570,203 @@ struct Range {
     steps: usize,
 }
 
-/// Gaussian (`range = None`) or bilateral filtering into `out`.
+/// Rows `i - hy ..= i + hy` of the scan around output row `i` (clamped at the first and last
+/// rows), each padded by `pad` columns on both sides (wrapped across the seam, clamped at
+/// sector ends), voids as value 0 with mask 0: the taps of a row of samples become
+/// contiguous slices, with no per-tap wrapping, clamping or status test.
+#[derive(Default)]
+struct Band {
+    pad: usize,
+    width: usize,
+    vals: Vec<f64>,
+    mask: Vec<f64>,
+    /// The scan column each padded position reads.
+    col: Vec<usize>,
+}
+
+impl Band {
+    fn fill(&mut self, g: &Grid, i: usize, hy: usize, pad: usize) {
+        let cols = g.lat.cols;
+        if self.pad != pad || self.col.is_empty() {
+            self.pad = pad;
+            self.width = cols + 2 * pad;
+            self.col.clear();
+            self.col.extend((0..self.width).map(|p| g.col(0, p as isize - pad as isize)));
+        }
+        self.vals.clear();
+        self.mask.clear();
+        for di in -(hy as isize)..=hy as isize {
+            let base = g.row_clamped(i, di) * cols;
+            for &c in &self.col {
+                let v = g.get(base + c);
+                self.vals.push(v.unwrap_or(0.0));
+                self.mask.push(if v.is_some() { 1.0 } else { 0.0 });
+            }
+        }
+    }
+    /// Values and mask of band row `a` from padded position `from`, `len` long.
+    #[inline]
+    fn row(&self, a: usize, from: usize, len: usize) -> (&[f64], &[f64]) {
+        let at = a * self.width + from;
+        (&self.vals[at..at + len], &self.mask[at..at + len])
+    }
+}
+
+/// `e^(-x)` for `x >= 0`, to about 1e-14 relative (0 beyond 708, where it would turn
+/// subnormal): `x = k·ln 2 + r` with `|r| <= ln 2 / 2` (Cody–Waite), `e^(-r)` by its Taylor
+/// polynomial of degree 11, and `2^(-k)` put into the exponent bits. Inlined and free of
+/// branches (so a loop of them vectorises), it is several times faster than the library
+/// call, which the bilateral makes for every tap of every step.
+#[inline]
+pub(crate) fn exp_neg(x: f64) -> f64 {
+    const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    // Round to nearest by the 1.5·2^52 shift (exact for |y| < 2^51; `round` is a library
+    // call on baseline x86-64): the low bits of `t` then hold k.
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    let big = !(x <= 708.0);
+    let xc = if big { 708.0 } else { x };
+    let t = xc * std::f64::consts::LOG2_E + SHIFT;
+    let k = t - SHIFT;
+    let r = k * LN2_HI - xc + k * LN2_LO;
+    // Σ r^n / n!, n = 0..=11, by Horner.
+    let mut p = 1.0 / 39_916_800.0;
+    for c in [1.0 / 3_628_800.0, 1.0 / 362_880.0, 1.0 / 40_320.0, 1.0 / 5_040.0, 1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
+        p = p * r + c;
+    }
+    // 2^-k: k (0 ..= 1022) sits in the low mantissa bits of t.
+    let scale = f64::from_bits((1023u64.wrapping_sub(t.to_bits() & 0x7ff)) << 52);
+    if big {
+        0.0
+    } else {
+        p * scale
+    }
+}
+
+/// Gaussian (`range = None`) or bilateral filtering into `out`. The support is the ellipse of
+/// [`GAUSS_TRUNCATION`] standard deviations (within the clipped half-widths): the corners of
+/// the bounding box carry weights below `e^-9` and would cost half the taps.
 fn gaussian(g: &Grid, out: &mut [f64], sigma: &Size, range: Option<Range>) {
     let lat = g.lat;
-    // Rows are a constant distance apart in every unit, so the row weights are one table.
-    let sy = sigma.steps(&lat, 1.0).1;
-    let (_, hy) = g.gauss_half((0.0, sy));
-    let gy: Vec<f64> = (-(hy as isize)..=hy as isize).map(|d| (-(d * d) as f64 / (2.0 * sy * sy)).exp()).collect();
-    // Range weight exp(-Δ²·inv); a zero range sigma keeps equal radii only.
     // A zero range sigma (`Ksigma` on a noise-free scan) admits only neighbours equal to the
     // sample: the filter is the identity.
     if range.as_ref().is_some_and(|r| r.sigma == 0.0) {
         return;
     }
+    // Rows are a constant distance apart in every unit, so the row weights are one table.
+    let sy = sigma.steps(&lat, 1.0).1;
+    let (_, hy) = g.gauss_half((0.0, sy));
+    let gy: Vec<f64> = (-(hy as isize)..=hy as isize).map(|d| (-(d * d) as f64 / (2.0 * sy * sy)).exp()).collect();
     let inv_range = range.as_ref().map(|r| 1.0 / (2.0 * r.sigma * r.sigma));
     let tangent = range.as_ref().is_some_and(|r| r.tangent);
     let steps = range.as_ref().map_or(1, |r| r.steps);
+    /// Column weights for one column sigma: half-width, per-row elliptical half-widths,
+    /// weights by offset on same-shift rows (`g0`, from `-h`) and shifted rows (`gs`, from
+    /// `lo_s`).
+    #[derive(Default)]
+    struct Columns {
+        sx: f64,
+        h: usize,
+        half: Vec<f64>,
+        g0: Vec<f64>,
+        gs: Vec<f64>,
+        lo_s: isize,
+    }
+    let columns = |c: &mut Columns, sx: f64, s_odd: f64| {
+        c.sx = sx;
+        c.h = g.gauss_half((sx, 0.0)).0;
+        let h = c.h as isize;
+        let w = |d: f64| (-d * d / (2.0 * sx * sx)).exp();
+        c.half.clear();
+        c.half.extend((-(hy as isize)..=hy as isize).map(|di| {
+            let q = GAUSS_TRUNCATION * GAUSS_TRUNCATION - (di as f64 / sy).powi(2);
+            if q < 0.0 {
+                -1.0
+            } else {
+                (sx * q.sqrt()).min(c.h as f64)
+            }
+        }));
+        c.g0.clear();
+        c.g0.extend((-h..=h).map(|d| w(d as f64)));
+        c.lo_s = (-(c.h as f64) - s_odd).ceil() as isize;
+        c.gs.clear();
+        c.gs.extend((c.lo_s..=c.lo_s + 2 * h + 1).map(|d| w(d as f64 + s_odd)));
+    };
     out.par_chunks_mut(lat.cols).enumerate().for_each_init(
-        || (f64::NAN, 0usize, Vec::new(), Vec::new(), Vec::new()),
-        |(cached_sx, hx, g0, gs, taps), (i, row)| {
-            // Column weights for offsets dj on same-shift rows (g0) and on shifted rows (gs),
-            // recomputed only when the column sigma changes (per sample for lengths).
-            *cached_sx = f64::NAN;
+        || (Columns::default(), Band::default(), (Vec::new(), Vec::new(), Vec::new())),
+        |(cw, band, taps), (i, row)| {
             let s_odd = if lat.interlaced { lat.shift(i ^ 1) - lat.shift(i) } else { 0.0 };
+            // The band's padding: the widest column support of the row.
+            let pad = (0..lat.cols).filter_map(|j| g.get(lat.index(i, j))).map(|rc| g.gauss_half((sigma.steps(&lat, rc).0, 0.0)).0).max().unwrap_or(0);
+            band.fill(g, i, hy, pad);
+            cw.sx = f64::NAN;
             for (j, r) in row.iter_mut().enumerate() {
-                let k = lat.index(i, j);
-                let Some(rc) = g.get(k) else { continue };
+                let Some(rc) = g.get(lat.index(i, j)) else { continue };
                 let sx = sigma.steps(&lat, rc).0;
-                if sx.to_bits() != cached_sx.to_bits() {
-                    *cached_sx = sx;
-                    *hx = g.gauss_half((sx, 0.0)).0;
-                    let w = |d: f64| (-d * d / (2.0 * sx * sx)).exp();
-                    let h = *hx as isize;
-                    g0.clear();
-                    g0.extend((-h..=h).map(|d| w(d as f64)));
-                    gs.clear();
-                    // Shifted rows: offsets from col_offsets(.., hx), starting at its low end.
-                    let lo = (-(*hx as f64) - s_odd).ceil() as isize;
-                    gs.extend((lo..=lo + 2 * h + 1).map(|d| w(d as f64 + s_odd)));
+                if sx.to_bits() != cw.sx.to_bits() {
+                    columns(cw, sx, s_odd);
                 }
-                let h = *hx as isize;
                 let (gt, gz) = if tangent { tangent_slopes(g, i, j, false) } else { (0.0, 0.0) };
-                taps.clear();
+                let (mut sw, mut swr) = (0.0, 0.0);
+                taps.0.clear();
+                taps.1.clear();
                 for (a, di) in (-(hy as isize)..=hy as isize).enumerate() {
+                    let half = cw.half[a];
+                    if half < 0.0 {
+                        continue;
+                    }
                     let i2 = g.row_clamped(i, di);
                     let s = lat.shift(i2) - lat.shift(i);
-                    let offs = lat.col_offsets(i, i2, *hx as f64);
-                    let (tab, lo) = if s != 0.0 { (&*gs, *offs.start()) } else { (&*g0, -h) };
-                    let base = i2 * lat.cols;
+                    let offs = lat.col_offsets(i, i2, half);
+                    let (lo, hi) = (*offs.start(), *offs.end());
+                    if hi < lo {
+                        continue;
+                    }
+                    let (tab, t0) = if s != 0.0 { (&cw.gs[(lo - cw.lo_s) as usize..], lo) } else { (&cw.g0[(lo + cw.h as isize) as usize..], lo) };
+                    let from = (j as isize + pad as isize + lo) as usize;
+                    let len = (hi - lo + 1) as usize;
+                    let (vals, mask) = band.row(a, from, len);
+                    let wy = gy[a];
+                    if inv_range.is_none() {
+                        for ((&v, &m), &wx) in vals.iter().zip(mask).zip(tab) {
+                            let w = wy * wx * m;
+                            sw += w;
+                            swr += w * v;
+                        }
+                        continue;
+                    }
                     // The plane's rise to row i2 (where a clamped tap really is).
                     let rise_z = gz * (i2 as f64 - i as f64);
-                    for dj in offs {
-                        let j2 = g.col(j, dj);
-                        let Some(mut v) = g.get(base + j2) else { continue };
-                        if tangent {
-                            // The neighbour moved onto the sample along the plane, from
-                            // where it really is (a clamped tap sits at the sector end).
-                            let dx = if lat.full_turn { dj as f64 } else { j2 as f64 - j as f64 } + s;
-                            v -= gt * dx + rise_z;
+                    for (t, ((&v, &m), &wx)) in vals.iter().zip(mask).zip(tab).enumerate() {
+                        if m == 0.0 {
+                            continue;
                         }
-                        taps.push((gy[a] * tab[(dj - lo) as usize], v));
+                        let dj = t0 + t as isize;
+                        let v = if tangent {
+                            // The neighbour moved onto the sample along the plane, from where
+                            // it really is (a clamped tap sits at the sector end).
+                            let dx = if lat.full_turn { dj as f64 } else { band.col[from + t] as f64 - j as f64 } + s;
+                            v - (gt * dx + rise_z)
+                        } else {
+                            v
+                        };
+                        taps.0.push(wy * wx);
+                        taps.1.push(v);
                     }
                 }
-                let weighted = |reference: f64| {
+                let Some(inv) = inv_range else {
+                    // The sample itself is a tap of weight 1, so sw >= 1.
+                    *r = swr / sw;
+                    continue;
+                };
+                let (ws, vs, w) = (&taps.0, &taps.1, &mut taps.2);
+                let mut weighted = |reference: f64| {
+                    // Weights first, in a loop of independent terms (it vectorises), then the
+                    // sums in order.
+                    w.clear();
+                    w.extend(ws.iter().zip(vs).map(|(&s, &v)| s * exp_neg((v - reference) * (v - reference) * inv)));
                     let (mut sw, mut swr) = (0.0, 0.0);
-                    for &(ws, v) in taps.iter() {
-                        let w = match inv_range {
-                            None => ws,
-                            Some(inv) => {
-                                let d = v - reference;
-                                ws * (-d * d * inv).exp()
-                            }
-                        };
+                    for (&w, &v) in w.iter().zip(vs) {
                         sw += w;
                         swr += w * v;
                     }
@@ -739,6 +886,17 @@ mod tests {
         assert!(matches!(UserKernel::new(1, 3, vec![1.0, -2.0, 1.0]), Err(OpError::Parameter { .. })));
         let sharpen = UserKernel::new(1, 3, vec![-1.0, 4.0, -1.0]).unwrap();
         assert_eq!((sharpen.weights(), sharpen.min_support), (&[-0.5, 2.0, -0.5][..], 0.5));
+    }
+
+    #[test]
+    fn fast_exponential_matches_the_library() {
+        let mut worst = 0.0f64;
+        for n in 0..200_000 {
+            let x = n as f64 * 0.0035;
+            worst = worst.max((exp_neg(x) - (-x).exp()).abs() / (-x).exp());
+        }
+        assert!(worst < 1e-13, "{worst}");
+        assert_eq!((exp_neg(0.0), exp_neg(709.0), exp_neg(f64::INFINITY)), (1.0, 0.0, 0.0));
     }
 
     #[test]

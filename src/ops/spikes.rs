@@ -118,12 +118,14 @@ pub fn remove_spikes(scan: &Scan, opts: &SpikeOptions) -> Result<(Scan, SpikeSta
     // with v its radius moved onto (i, j) along the tangent plane of slopes g.
     let within = |half: (usize, isize), i: usize, j: usize, g: (f64, f64), f: &mut dyn FnMut(usize, f64)| {
         for di in -half.1..=half.1 {
-            let Some(i2) = lat.row(i, di) else { continue };
+            let Some(i2) = grid.row_cut(i, di) else { continue };
+            let s = lat.shift(i2) - lat.shift(i);
+            let rise = g.1 * di as f64;
             for dj in lat.col_offsets(i, i2, half.0 as f64) {
-                let Some(j2) = lat.col(j, dj) else { continue };
+                let Some(j2) = grid.col_cut(j, dj) else { continue };
                 let k = lat.index(i2, j2);
                 if (i2, j2) != (i, j) && status[k] != SampleStatus::Void {
-                    f(k, radii[k] - g.0 * lat.dcol(i, i2, dj) - g.1 * di as f64);
+                    f(k, radii[k] - g.0 * (dj as f64 + s) - rise);
                 }
             }
         }
