@@ -44,3 +44,76 @@ fn a_recorded_status_mask_is_restored_but_cannot_call_an_unusable_radius_measure
     assert!(scan().with_status(vec![Valid, Void, Valid, Valid]).is_ok());
     assert!(matches!(scan().with_status(vec![Valid; 3]), Err(ScanError::StatusShape { len: 3, rows: 1, cols: 4 })));
 }
+
+fn meta(f: impl FnOnce(&mut ScanMeta)) -> ScanMeta {
+    let mut m = ScanMeta::default();
+    f(&mut m);
+    m
+}
+
+fn placement_error(rows: usize, cols: usize, r: f64, m: ScanMeta) -> Option<ScanError> {
+    Scan::new(rows, cols, vec![r; rows * cols], m).unwrap().placement().err()
+}
+
+#[test]
+fn colour_of_the_wrong_row_count_is_refused_even_when_its_length_fits_that_shape() {
+    let scan = || Scan::new(2, 3, vec![1.0; 6], ScanMeta::default()).unwrap();
+    for (r, c) in [(3, 3), (2, 2), (1, 6)] {
+        assert!(matches!(scan().with_rgb(r, c, vec![[0; 3]; r * c]), Err(ScanError::ColorShape { .. })), "{r}×{c}");
+    }
+}
+
+#[test]
+fn the_last_row_must_lie_in_the_usable_range_too() {
+    let last_row = |z0: f64, rows: usize, z_step: f64| {
+        let e = placement_error(rows, 8, 5.0, meta(|m| (m.z0, m.z_step) = (z0, z_step)));
+        matches!(e, Some(ScanError::OutOfRange { name: "height of the last row", .. }))
+    };
+    // z0 + (rows − 1)·Δz: 9.99e11 + 2e9 and 0.5 + 2·6e11 pass 1e12; 9.99e11 + 1e8 does not.
+    assert!(last_row(9.99e11, 3, 1e9));
+    assert!(last_row(0.5, 3, 6e11));
+    assert!(last_row(-0.5, 3, 6e11) && !last_row(9.99e11, 2, 1e8));
+    assert!(placement_error(3, 8, 5.0, meta(|m| (m.z0, m.z_step) = (9.99e11, 1e8))).is_none());
+}
+
+#[test]
+fn rows_exactly_two_to_the_minus_forty_of_their_height_apart_are_still_distinct() {
+    // |z| ≤ 2^39 and Δz = 0.5 = 2^39 · 2^-40: exactly the smallest step allowed.
+    let z0 = -(2f64.powi(39));
+    assert!(placement_error(2, 8, 5.0, meta(|m| (m.z0, m.z_step) = (z0, 0.5))).is_none());
+    let e = placement_error(2, 8, 5.0, meta(|m| (m.z0, m.z_step) = (z0, 0.25))).unwrap();
+    assert!(matches!(e, ScanError::OutOfRange { name: "z step", value, min, .. } if value == 0.25 && min == 0.5), "{e}");
+}
+
+#[test]
+fn the_largest_radius_must_lie_in_the_usable_range() {
+    // Above, the sensor range (itself at most 1e12) voids it first; below 1e-9 is refused.
+    let e = placement_error(2, 8, 1e-10, ScanMeta::default());
+    assert!(matches!(e, Some(ScanError::OutOfRange { name: "largest radius", value, .. }) if value == 1e-10), "{e:?}");
+    assert!(placement_error(2, 8, 1e-8, ScanMeta::default()).is_none());
+}
+
+#[test]
+fn a_closure_conflict_names_the_span_and_the_full_turn_step() {
+    let e = placement_error(2, 10, 5.0, meta(|m| (m.theta_step_deg, m.closure) = (Some(30.0), orgmesh::scan::ClosureSpec::Full))).unwrap();
+    assert!(matches!(e, ScanError::ClosureConflict { cols: 10, step_deg, span_deg, full_step_deg } if step_deg == 30.0 && span_deg == 300.0 && full_step_deg == 36.0), "{e}");
+}
+
+#[test]
+fn interlaced_sectors_reach_half_a_step_past_their_last_column() {
+    // 10 columns of 37.9°: 9 steps = 341.1° fit, but the odd rows reach 9.5 steps = 360.05°.
+    let m = |sampling| meta(|m| (m.theta_step_deg, m.sampling) = (Some(37.9), sampling));
+    assert!(placement_error(4, 10, 5.0, m(orgmesh::Sampling::Sequential)).is_none());
+    let e = placement_error(4, 10, 5.0, m(orgmesh::Sampling::Interlaced)).unwrap();
+    assert!(matches!(e, ScanError::Overlap { cols: 10, span_deg, .. } if (span_deg - 9.5 * 37.9).abs() < 1e-9), "{e}");
+}
+
+#[test]
+fn resampling_by_picking_carries_the_recorded_statuses() {
+    use SampleStatus::*;
+    let status: Vec<SampleStatus> = (0..16).map(|k| [Valid, Replaced, Filled, Valid][k % 4]).collect();
+    let scan = Scan::new(4, 4, vec![3.0; 16], ScanMeta::default()).unwrap().with_status(status).unwrap();
+    let r = orgmesh::scan::resample::Resample { theta: 1, z: 2, mode: orgmesh::scan::resample::ResampleMode::Pick };
+    let out = orgmesh::scan::resample::resample(&scan, &r).unwrap();
+    assert_eq!(out.status(), &[Valid, Replaced, Filled, Valid, Valid, Replaced, Filled, Valid]);
+}
