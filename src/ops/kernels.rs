@@ -612,9 +612,10 @@ impl Band {
     }
 }
 
-/// `e^(-x)` for `x >= 0`, to about 1e-14 relative (0 beyond 708, where it would turn
-/// subnormal): `x = k·ln 2 + r` with `|r| <= ln 2 / 2` (Cody–Waite), `e^(-r)` by its Taylor
-/// polynomial of degree 11, and `2^(-k)` put into the exponent bits. Inlined and free of
+/// `e^(-x)` for `x >= 0`, to 1e-8 relative (0 beyond 708, where it would turn subnormal):
+/// `x = k·ln 2 + r` with `|r| <= ln 2 / 2` (Cody–Waite), `e^(-r)` by its Taylor polynomial of
+/// degree 7, and `2^(-k)` put into the exponent bits. A weight needs no more digits: the
+/// filtered radius moves by the relative weight error times the spread of the taps. Inlined and free of
 /// branches (so a loop of them vectorises), it is several times faster than the library
 /// call, which the bilateral makes for every tap of every step.
 #[inline]
@@ -629,9 +630,9 @@ pub(crate) fn exp_neg(x: f64) -> f64 {
     let t = xc * std::f64::consts::LOG2_E + SHIFT;
     let k = t - SHIFT;
     let r = k * LN2_HI - xc + k * LN2_LO;
-    // Σ r^n / n!, n = 0..=11, by Horner.
-    let mut p = 1.0 / 39_916_800.0;
-    for c in [1.0 / 3_628_800.0, 1.0 / 362_880.0, 1.0 / 40_320.0, 1.0 / 5_040.0, 1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
+    // Σ r^n / n!, n = 0..=7, by Horner.
+    let mut p = 1.0 / 5_040.0;
+    for c in [1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
         p = p * r + c;
     }
     // 2^-k: k (0 ..= 1022) sits in the low mantissa bits of t.
@@ -895,7 +896,7 @@ mod tests {
             let x = n as f64 * 0.0035;
             worst = worst.max((exp_neg(x) - (-x).exp()).abs() / (-x).exp());
         }
-        assert!(worst < 1e-13, "{worst}");
+        assert!(worst < 1e-8, "{worst}");
         assert_eq!((exp_neg(0.0), exp_neg(709.0), exp_neg(f64::INFINITY)), (1.0, 0.0, 0.0));
     }
 
