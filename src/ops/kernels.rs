@@ -620,12 +620,12 @@ impl Band {
 /// call, which the bilateral makes for every tap of every step.
 #[inline]
 pub(crate) fn exp_neg(x: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
     const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     // Round to nearest by the 1.5·2^52 shift (exact for |y| < 2^51; `round` is a library
     // call on baseline x86-64): the low bits of `t` then hold k.
     const SHIFT: f64 = 6_755_399_441_055_744.0;
-    let big = !(x <= 708.0);
+    let big = x.is_nan() || x > 708.0;
     let xc = if big { 708.0 } else { x };
     let t = xc * std::f64::consts::LOG2_E + SHIFT;
     let k = t - SHIFT;

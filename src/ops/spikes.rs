@@ -17,6 +17,11 @@
 //! across the seam of a full turn and is cut (not clamped) at sector ends and the first and
 //! last rows, since a clamped edge sample would vote for itself; voids are left out. On
 //! interlaced grids it is the samples whose centres lie within the window (each row's angles).
+//! Every neighbour enters moved onto the sample along the sample's tangent plane (slopes by
+//! the limiter of `kernels`, from medians of three so a spike nearby cannot tilt it): on a
+//! surface seen obliquely the raw radii of a 5×5 window spread by the slope, which would
+//! inflate the MAD and hide spikes (a 10 σ spike was found 5 % of the time that way, 90 %
+//! along the plane).
 
 use super::kernels::{self, median, tangent_slopes, Grid, Kernel, RangeSigma, Size};
 use super::{Lattice, OpError};
