@@ -5,7 +5,7 @@
 //! Writes every masked matrix, its truth, hole mask and both fills as NPY under
 //! `target/inpaint-cmp/` with `manifest.json`, for `verify/inpaint_compare.py` (which adds
 //! scikit-image's `inpaint_biharmonic` on the same holes and writes the table of
-//! `docs/ops/inpaint.md`). Skips, printing "skipped: PATH missing", when the data folder lacks
+//! `docs/OPERATORS.md ("Inpainting of voids")`). Skips, printing "skipped: PATH missing", when the data folder lacks
 //! a scan; with `ORGMESH_REQUIRE_DATA=1` a missing scan fails instead.
 
 use orgmesh::io::scan_file::{read_scan, MetaPatch};

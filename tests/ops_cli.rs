@@ -112,6 +112,19 @@ fn one_reconstruct_command_equals_filter_then_modify_then_reconstruct() {
 }
 
 #[test]
+fn a_user_kernel_file_of_equal_weights_is_the_mean() {
+    let d = tmpdir("ops-cli-kernel");
+    write_scan(&d);
+    std::fs::write(d.join("k.txt"), "1 1 1\n1 1 1\n1 1 1\n").unwrap();
+    Case::new("filter-user-kernel", &d, &["filter", "s.txt", "--op", "kernel:k.txt", "-o", "k.npy"], 0).check();
+    Case::new("filter-mean", &d, &["filter", "s.txt", "--op", "mean:3", "-o", "m.npy"], 0).check();
+    let ((_, _, k), (_, _, m)) = (matrix(&d.join("k.npy")), matrix(&d.join("m.npy")));
+    assert!(k.iter().zip(&m).all(|(a, b)| (a - b).abs() <= 1e-12 * b.abs() || (a.is_nan() && b.is_nan())));
+    std::fs::write(d.join("even.txt"), "1 1\n1 1\n").unwrap();
+    Case::new("filter-user-kernel-even", &d, &["filter", "s.txt", "--op", "kernel:even.txt", "-o", "e.npy"], 1).says(&["even.txt"]).leaves_none(&["e.npy"]).check();
+}
+
+#[test]
 fn a_graft_takes_the_patch_and_a_fusion_of_a_scan_with_itself_is_the_scan() {
     let d = tmpdir("ops-cli-graft");
     write_scan(&d);

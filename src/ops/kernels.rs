@@ -37,7 +37,7 @@ pub const MAX_HALF_WIDTH: usize = 500;
 pub const GAUSS_TRUNCATION: f64 = 3.0;
 
 /// Default range sigma of a bilateral kernel as a multiple of the scan's estimated ranging
-/// noise ([`noise_sigma`]): 2.5. Measured (docs/ops/filter.md, 0.05 mm noise, two steps): 2
+/// noise ([`noise_sigma`]): 2.5. Measured (docs/OPERATORS.md ("Filters and spikes"), 0.05 mm noise, two steps): 2
 /// leaves 0.240 of the noise against 0.221, 3 removes a little more (0.213) but blurs a step
 /// of 6 noise σ over 2.1 cells instead of 1.0; a 5 mm step stays sharp at any of them.
 pub const BILATERAL_NOISE_FACTOR: f64 = 2.5;
@@ -95,7 +95,7 @@ pub enum RangeSigma {
 }
 
 /// A neighbourhood kernel. Build one from a spec with [`str::parse`] (syntax in
-/// docs/ops/filter.md) or directly; [`apply`] checks the parameters either way.
+/// docs/OPERATORS.md ("Filters and spikes")) or directly; [`apply`] checks the parameters either way.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Kernel {
     /// Unweighted mean over a window; the size is its side (odd, in samples) or a length.

@@ -32,7 +32,7 @@ use serde::Serialize;
 /// Scale from the median absolute deviation to the standard deviation of Gaussian noise.
 const MAD_TO_SIGMA: f64 = 1.4826;
 
-/// How spikes are detected. Defaults measured on the synthetic truth of docs/ops/filter.md
+/// How spikes are detected. Defaults measured on the synthetic truth of docs/OPERATORS.md ("Filters and spikes")
 /// (256×512, σ = 0.05, 1 % spikes of ±5).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SpikeOptions {
@@ -278,7 +278,7 @@ pub struct DenoiseOptions {
     pub spikes: Option<SpikeOptions>,
     /// Smoothing after it. Default `bilateral:1.5,2.5sigma` (tangent plane, two steps): a
     /// spatial σ of 1.5 samples and a range σ of 2.5 × the estimated noise — of the candidates
-    /// of docs/ops/filter.md, the one that beats a 5×5 median then `gauss:1.5` on RMS and
+    /// of docs/OPERATORS.md ("Filters and spikes"), the one that beats a 5×5 median then `gauss:1.5` on RMS and
     /// largest error while keeping a 5 mm step and a 6 σ step within about one cell.
     pub smoothing: Option<Kernel>,
 }

@@ -42,7 +42,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 /// Options of the thin-plate inpainting. The defaults were chosen by the hole-punching
-/// comparison on real scans (`docs/ops/inpaint.md`).
+/// comparison on real scans (`docs/OPERATORS.md ("Inpainting of voids")`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct InpaintOptions {
     /// Weight of the membrane energy relative to the thin-plate energy at the scale of one row

@@ -31,7 +31,7 @@ pub enum VoidPolicy {
 }
 
 /// Inpainting with its default options: on holes punched into measured regions of real scans it
-/// errs less than `Interpolate` on every pattern (`docs/ops/inpaint.md`).
+/// errs less than `Interpolate` on every pattern (`docs/OPERATORS.md ("Inpainting of voids")`).
 impl Default for VoidPolicy {
     fn default() -> Self {
         VoidPolicy::Inpaint(InpaintOptions::default())
