@@ -117,3 +117,68 @@ fn resampling_by_picking_carries_the_recorded_statuses() {
     let out = orgmesh::scan::resample::resample(&scan, &r).unwrap();
     assert_eq!(out.status(), &[Valid, Replaced, Filled, Valid, Valid, Replaced, Filled, Valid]);
 }
+
+mod resampling {
+    use orgmesh::scan::resample::{resample, Resample, ResampleError, ResampleMode};
+    use orgmesh::scan::{ClosureSpec, SampleStatus, Scan, ScanMeta};
+
+    fn sector() -> ScanMeta {
+        ScanMeta { theta_step_deg: Some(10.0), closure: ClosureSpec::Sector, ..ScanMeta::default() }
+    }
+
+    #[test]
+    fn modes_parse_by_name_only() {
+        assert_eq!("average".parse::<ResampleMode>(), Ok(ResampleMode::Average));
+        assert_eq!("pick".parse::<ResampleMode>(), Ok(ResampleMode::Pick));
+        let e = "mean".parse::<ResampleMode>().unwrap_err();
+        assert!(e.contains("'mean'") && e.contains("average or pick"), "{e}");
+    }
+
+    #[test]
+    fn a_seam_mismatch_suggests_the_nearest_factors_that_divide_the_columns() {
+        let err = |cols: usize, k: usize| {
+            let scan = Scan::new(2, cols, vec![1.0; 2 * cols], ScanMeta::default()).unwrap();
+            let e = resample(&scan, &Resample { theta: k, z: 1, mode: ResampleMode::Pick }).unwrap_err();
+            assert_eq!(e, ResampleError::SeamMismatch { cols, k });
+            e.to_string()
+        };
+        assert!(err(12, 5).ends_with(" (factors near 5 that divide 12: 4, 6)"), "{}", err(12, 5));
+        assert!(err(14, 3).ends_with(" (factors near 3 that divide 14: 2, 7)"), "{}", err(14, 3));
+        assert!(err(9, 2).ends_with(" (factors near 2 that divide 9: 3)"), "{}", err(9, 2));
+    }
+
+    #[test]
+    fn partial_end_blocks_average_the_samples_symmetric_about_their_centre() {
+        // Row i has radius 10 + i. Factor 3 over 8 rows: blocks 0..3, 3..6 and the partial
+        // block of rows 6, 7, whose centre 7 keeps 2·2 − 3 = 1 sample: row 7.
+        let rows_of = |n: usize, f: usize| {
+            let scan = Scan::from_fn(n, 4, sector(), |i, _| 10.0 + i as f64).unwrap();
+            let out = resample(&scan, &Resample { theta: 1, z: f, mode: ResampleMode::Average }).unwrap();
+            (0..out.rows()).map(|i| out.r(i, 0)).collect::<Vec<_>>()
+        };
+        assert_eq!(rows_of(8, 3), [11.0, 14.0, 17.0]);
+        // A partial block of at most half a factor is dropped: 7 rows by 2, 7 rows by 3.
+        assert_eq!(rows_of(7, 2), [10.5, 12.5, 14.5]);
+        assert_eq!(rows_of(7, 3), [11.0, 14.0]);
+        assert_eq!(rows_of(6, 3), [11.0, 14.0]);
+        // Columns of a sector follow the same rule.
+        let scan = Scan::from_fn(2, 5, sector(), |_, j| 10.0 + j as f64).unwrap();
+        let out = resample(&scan, &Resample { theta: 2, z: 1, mode: ResampleMode::Average }).unwrap();
+        assert_eq!((0..out.cols()).map(|j| out.r(0, j)).collect::<Vec<_>>(), [10.5, 12.5]);
+    }
+
+    #[test]
+    fn block_means_skip_voids_and_an_all_void_block_is_void_with_the_mean_colour_of_all() {
+        let radii = vec![2.0, f64::NAN, f64::NAN, f64::NAN, 4.0, 7.0, f64::NAN, f64::NAN];
+        let rgb: Vec<[u8; 3]> = vec![[10, 20, 30], [90, 90, 90], [1, 2, 3], [4, 5, 6], [20, 40, 61], [21, 41, 60], [100, 0, 0], [0, 0, 101]];
+        let scan = Scan::new(2, 4, radii, sector()).unwrap().with_rgb(2, 4, rgb).unwrap();
+        let out = resample(&scan, &Resample { theta: 2, z: 1, mode: ResampleMode::Average }).unwrap();
+        assert_eq!((out.rows(), out.cols()), (2, 2));
+        assert_eq!((out.r(0, 0), out.r(1, 0)), (2.0, 5.5));
+        assert!(out.r(0, 1).is_nan() && out.r(1, 1).is_nan());
+        use SampleStatus::*;
+        assert_eq!(out.status(), &[Valid, Void, Valid, Void]);
+        // Valid samples' colour where there are any (rounded to nearest), else all samples'.
+        assert_eq!(out.rgb().unwrap(), &[[10, 20, 30], [3, 4, 5], [21, 41, 61], [50, 0, 51]]);
+    }
+}
