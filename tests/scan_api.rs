@@ -181,4 +181,15 @@ mod resampling {
         // Valid samples' colour where there are any (rounded to nearest), else all samples'.
         assert_eq!(out.rgb().unwrap(), &[[10, 20, 30], [3, 4, 5], [21, 41, 61], [50, 0, 51]]);
     }
+
+    #[test]
+    fn interlaced_rows_resample_only_by_picking_rows_or_not_at_all() {
+        let meta = ScanMeta { sampling: orgmesh::Sampling::Interlaced, ..ScanMeta::default() };
+        let scan = Scan::new(4, 8, vec![3.0; 32], meta).unwrap();
+        let run = |k, m, mode| resample(&scan, &Resample { theta: k, z: m, mode });
+        assert!(run(1, 1, ResampleMode::Average).is_ok());
+        assert!(run(1, 2, ResampleMode::Pick).is_ok());
+        assert_eq!(run(1, 2, ResampleMode::Average).unwrap_err(), ResampleError::Interlaced { k: 1, m: 2 });
+        assert_eq!(run(2, 1, ResampleMode::Pick).unwrap_err(), ResampleError::Interlaced { k: 2, m: 1 });
+    }
 }
