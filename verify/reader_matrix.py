@@ -93,6 +93,10 @@ def _open3d_no_ear(info):
     return info["open3d_no_ear"]
 
 
+def _glu_fan_reversed(info):
+    return info.get("glu_fan_reversed", False)
+
+
 # Each rule: id, reader, formats, predicate on the output (its own parse), the reason.
 EXPECTED_FAILURES = [
     {
@@ -185,6 +189,21 @@ EXPECTED_FAILURES = [
         "what": "OFF with a face of more than 100 sides (`--cap polygon` on 100+ columns)",
         "reason": "VTK 9.7's `vtkOFFReader` refuses the whole file: 'Face point count ... exceeds "
                   "maximum allowed count of 100'. Fan caps (the default) have triangles only.",
+    },
+    {
+        "id": "pymeshlab-obj-glu-fan",
+        "reader": "pymeshlab", "formats": ("obj",),
+        "when": _glu_fan_reversed,
+        "what": "OBJ with a polygon of 5 or more sides whose fan from its first vertex the GLU "
+                "tessellator finds consistently back-facing",
+        "reason": "MeshLab's OBJ importer (vcglib `import_obj.h`) tessellates polygons of 5 or more "
+                  "sides with the GLU tessellator. Its fast path (libtess `render.c`, "
+                  "`__gl_renderCache`) builds a normal from the fan triangles of the first vertex, "
+                  "flipping the contribution of each triangle that faces away from the sum so far, "
+                  "and emits the fan in reverse when every fan triangle then faces away from that "
+                  "normal: on a strongly non-planar polygon (a `spiky-zeros` hexagon whose radii "
+                  "jump 2.6-fold) its triangles run against the polygon. Predicted by replaying "
+                  "that computation on the float32 coordinates MeshLab reads.",
     },
     {
         "id": "pymeshlab-off-ngon",
@@ -295,6 +314,41 @@ def _f32(x):
     return struct.unpack("<f", struct.pack("<f", x))[0]
 
 
+def glu_fan_reversed(verts, face):
+    """True when libtess's fast path (`render.c`, `ComputeNormal` then `__gl_renderCache`)
+    would emit this polygon's fan from its first vertex reversed: the normal is the sum of the
+    fan triangles' normals, each flipped when it faces away from the sum so far, and the fan is
+    reversed when every non-degenerate fan triangle faces away from the result. Coordinates
+    are the float32 values MeshLab stores."""
+    p = [[_f32(c) for c in verts[i]] for i in face]
+    v0 = p[0]
+
+    def fan():
+        xc, yc, zc = (p[1][0] - v0[0], p[1][1] - v0[1], p[1][2] - v0[2])
+        for vc in p[2:]:
+            xp, yp, zp = xc, yc, zc
+            xc, yc, zc = vc[0] - v0[0], vc[1] - v0[1], vc[2] - v0[2]
+            yield (yp * zc - zp * yc, zp * xc - xp * zc, xp * yc - yp * xc)
+
+    norm = [0.0, 0.0, 0.0]
+    for n in fan():
+        dot = n[0] * norm[0] + n[1] * norm[1] + n[2] * norm[2]
+        sg = 1.0 if dot >= 0 else -1.0
+        norm = [norm[k] + sg * n[k] for k in range(3)]
+    sign = 0
+    for n in fan():
+        dot = n[0] * norm[0] + n[1] * norm[1] + n[2] * norm[2]
+        if dot > 0:
+            if sign < 0:
+                return False
+            sign = 1
+        elif dot < 0:
+            if sign > 0:
+                return False
+            sign = -1
+    return sign < 0
+
+
 def file_info(path, expect, report):
     fmt = expect["format"]
     verts, faces = meshfile.read_mesh(path)
@@ -302,6 +356,7 @@ def file_info(path, expect, report):
             "sides": Counter(len(f) for f in faces), "colors": has_vertex_colors(path, fmt)}
     if fmt.endswith("stl") or report.get("output_faces") == "triangles":
         info["open3d_no_ear"] = False
+        info["glu_fan_reversed"] = False
         info["want_volume"] = report.get("triangulated_volume", report.get("volume"))
         info["want_sides"] = {3: report.get("triangles")}
         info["want_triangles"] = report.get("triangles")
@@ -310,6 +365,7 @@ def file_info(path, expect, report):
         v3d = [tuple(_f32(c) for c in p) for p in verts] if fmt == "off" else verts
         info["open3d_no_ear"] = fmt in ("ply", "ascii.ply", "off") and any(
             open3d_ear_clipping_fails(v3d, f) for f in faces if len(f) > 3)
+        info["glu_fan_reversed"] = fmt == "obj" and any(glu_fan_reversed(verts, f) for f in faces if len(f) >= 5)
         info["want_volume"] = report.get("volume")
         fbs = report.get("faces_by_sides") or {}
         info["want_sides"] = {int(k): v for k, v in fbs.items() if v}
