@@ -161,6 +161,8 @@ mod resampling {
         assert_eq!(rows_of(7, 2), [10.5, 12.5, 14.5]);
         assert_eq!(rows_of(7, 3), [11.0, 14.0]);
         assert_eq!(rows_of(6, 3), [11.0, 14.0]);
+        // 8 rows by 5: the partial block of rows 5, 6, 7 keeps 2·3 − 5 = 1 sample about its centre 7.
+        assert_eq!(rows_of(8, 5), [12.0, 17.0]);
         // Columns of a sector follow the same rule.
         let scan = Scan::from_fn(2, 5, sector(), |_, j| 10.0 + j as f64).unwrap();
         let out = resample(&scan, &Resample { theta: 2, z: 1, mode: ResampleMode::Average }).unwrap();
@@ -191,5 +193,13 @@ mod resampling {
         assert!(run(1, 2, ResampleMode::Pick).is_ok());
         assert_eq!(run(1, 2, ResampleMode::Average).unwrap_err(), ResampleError::Interlaced { k: 1, m: 2 });
         assert_eq!(run(2, 1, ResampleMode::Pick).unwrap_err(), ResampleError::Interlaced { k: 2, m: 1 });
+    }
+
+    #[test]
+    fn picking_keeps_the_picked_samples_colour() {
+        let rgb: Vec<[u8; 3]> = (0..8u8).map(|k| [k, 10 * k, 200 - k]).collect();
+        let scan = Scan::new(2, 4, vec![3.0; 8], sector()).unwrap().with_rgb(2, 4, rgb).unwrap();
+        let out = resample(&scan, &Resample { theta: 2, z: 1, mode: ResampleMode::Pick }).unwrap();
+        assert_eq!(out.rgb().unwrap(), &[[0, 0, 200], [2, 20, 198], [4, 40, 196], [6, 60, 194]]);
     }
 }
