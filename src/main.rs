@@ -9,15 +9,14 @@ use orgmesh::io::cyberware::CyberwareOptions;
 use orgmesh::io::scan_file::{read_meta, read_scan_with, sidecar_of, sidecar_path, MetaPatch, FRAME_KEY, REPORT_KEY};
 use orgmesh::io::atomic::Batch;
 use orgmesh::io::outputs::OutputSet;
-use orgmesh::io::npy::{read_npy_with, write_npy_to, write_npy_u8_to};
-use orgmesh::io::text::read_text_matrix_with;
+use orgmesh::io::npy::{write_npy_to, write_npy_u8_to};
 use orgmesh::ops::graft::{fuse, graft, patch_size, FuseOptions, GraftOptions, Offset, PatchSampling, Window};
 use orgmesh::ops::kernels::{Kernel, UserKernel};
 use orgmesh::ops::modify::{modify, ModifySpec, Target};
 use orgmesh::ops::spikes::{DenoiseOptions, SpikeOptions};
 use orgmesh::ops::{changes, run_step, OpError, Step};
 use orgmesh::scan::voids::fill_voids;
-use orgmesh::io::{parse_count, read_mesh_with, write_mesh_to, Encoding, Matrix, MatrixError, MeshFormat, MeshIoError, ReadLimits, WriteOptions};
+use orgmesh::io::{parse_count, read_matrix_with, read_mesh_with, write_mesh_to, Encoding, Matrix, MatrixError, MeshFormat, MeshIoError, ReadLimits, WriteOptions};
 use orgmesh::scan::resample::{resample, Resample, ResampleMode};
 use orgmesh::scan::ClosureSpec;
 use orgmesh::{reconstruct, scan_mesh, synth, Axis, CapStyle, NoiseOptions, ScanOptions, MeshKind, Mode, ReconstructOptions, SampleStatus, Sampling, Scan, VoidPolicy};
@@ -560,16 +559,11 @@ struct FuseArgs {
 fn parse_step(spec: &str, limits: &ReadLimits) -> CliResult<Step> {
     if let Some(file) = spec.trim().strip_prefix("kernel:") {
         let path = Path::new(file);
-        let m = read_npy_with(path, limits).or_else(|e| if npy_magic(path) { Err(e) } else { read_text_matrix_with(path, limits) }).map_err(|e| e.to_string())?;
+        let m = read_matrix_with(path, limits).map_err(|e| e.to_string())?;
         let k = UserKernel::new(m.rows, m.cols, m.data).map_err(|e| format!("{}: {e}", path.display()))?;
         return Ok(Step::Kernel(Kernel::User(k)));
     }
     spec.parse().map_err(|e: OpError| e.to_string())
-}
-
-fn npy_magic(path: &Path) -> bool {
-    let mut head = [0u8; 6];
-    std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head)).is_ok() && &head == b"\x93NUMPY"
 }
 
 /// The steps of `filter`: --spikes, then the --op list (default: denoise).

@@ -319,6 +319,17 @@ pub fn write_mesh_to<W: Write>(w: &mut W, mesh: &PolyMesh, format: MeshFormat, o
     Ok(())
 }
 
+/// Reads a 2-D matrix file (a user kernel, a weight map): NPY when its content starts with the
+/// NPY magic, else a text matrix. One open, so a FIFO can be read; through the limits.
+pub fn read_matrix_with(path: &Path, limits: &ReadLimits) -> Result<Matrix, MatrixError> {
+    let input = Input::open(path, limits).map_err(|e| MatrixError::from_input(e, path))?;
+    if import::InputFormat::sniff(input.head()) == Some(import::InputFormat::Npy) {
+        npy::read_npy_input(input, path, limits)
+    } else {
+        text::read_text_input(input, path, limits)
+    }
+}
+
 /// Reads a mesh file with the default [`ReadLimits`]; see [`read_mesh_with`].
 pub fn read_mesh(path: &Path) -> Result<PolyMesh, MeshIoError> {
     read_mesh_with(path, &ReadLimits::default())

@@ -570,27 +570,22 @@ fn smooth(lat: &Lattice, field: &[f64], sigma: f64) -> Vec<f64> {
     }
     let h = (TRUNCATE_SIGMAS * sigma).ceil() as isize;
     let taps: Vec<f64> = (-h..=h).map(|d| (-(d * d) as f64 / (2.0 * sigma * sigma)).exp()).collect();
-    let (rows, cols) = (lat.rows, lat.cols);
-    let mut along = vec![0.0; field.len()];
-    for i in 0..rows {
-        for j in 0..cols {
+    // Separable: along the rows' axis (heights), then round the columns.
+    let along = blur_1d(lat, field, &taps, h, |i, j, d| lat.row(i, d).map(|i2| lat.index(i2, j)));
+    blur_1d(lat, &along, &taps, h, |i, j, d| lat.col(j, d).map(|j2| lat.index(i, j2)))
+}
+
+/// One pass of [`smooth`]: `taps` at offsets `-h..=h`, `neighbour(i, j, d)` the index of the
+/// sample `d` steps away along the pass's axis (`None` beyond the grid: its tap is dropped and
+/// the rest renormalized).
+fn blur_1d(lat: &Lattice, src: &[f64], taps: &[f64], h: isize, neighbour: impl Fn(usize, usize, isize) -> Option<usize>) -> Vec<f64> {
+    let mut out = vec![0.0; src.len()];
+    for i in 0..lat.rows {
+        for j in 0..lat.cols {
             let (mut s, mut n) = (0.0, 0.0);
             for (t, d) in taps.iter().zip(-h..=h) {
-                if let Some(i2) = lat.row(i, d) {
-                    s += t * field[lat.index(i2, j)];
-                    n += t;
-                }
-            }
-            along[lat.index(i, j)] = s / n;
-        }
-    }
-    let mut out = vec![0.0; field.len()];
-    for i in 0..rows {
-        for j in 0..cols {
-            let (mut s, mut n) = (0.0, 0.0);
-            for (t, d) in taps.iter().zip(-h..=h) {
-                if let Some(j2) = lat.col(j, d) {
-                    s += t * along[lat.index(i, j2)];
+                if let Some(k) = neighbour(i, j, d) {
+                    s += t * src[k];
                     n += t;
                 }
             }
