@@ -9,7 +9,7 @@ use crate::scan::voids::{fill_voids, VoidError, VoidPolicy, VoidStats};
 use crate::scan::{Limits, Placement, SampleStatus, Scan, ScanError};
 use crate::solid::elements::{elements, ElementMesh};
 use crate::solid::validity::{analyze_with, AnalyzeOptions, MeshReport};
-use crate::solid::{assemble, AssemblyError, CapStyle, Inner, Intervals, Mode, SolidOptions};
+use crate::solid::{AssemblyError, CapStyle, Inner, IntervalError, IntervalSolid, Intervals, Mode, SolidOptions};
 use crate::topology::{MeshKind, Topology, TopologyError};
 use serde::Serialize;
 
@@ -36,6 +36,10 @@ pub struct ReconstructOptions {
     /// `None` = 0.25: beyond a quarter the solid is largely invented (a virtual scan of the
     /// horse is 60 % filled and its solid 2.1× the mesh's volume).
     pub void_fill_warning: Option<f64>,
+    /// Hollow the solid to a shell of this thickness behind the measured surface: object
+    /// mode keeps `[max(r − T, 0), r]` (clamped at the axis), scene mode a relief
+    /// `[r, r + T]` (the cut-off is then not used). Default `None`: the full solid.
+    pub shell: Option<f64>,
 }
 
 /// Something a user needs to know about a reconstruction that succeeded.
@@ -101,6 +105,9 @@ pub enum ReconstructError {
     /// The assembly failed (an internal error).
     #[error(transparent)]
     Assembly(#[from] AssemblyError),
+    /// The interval solid could not be formed (a shell thickness that is not usable).
+    #[error(transparent)]
+    Interval(#[from] IntervalError),
     /// The `mixed` curvature threshold is not a finite number ≥ 0.
     #[error("the mixed-meshing curvature threshold must be a finite number ≥ 0 (1/length), got {value}")]
     BadThreshold {
@@ -318,11 +325,13 @@ pub struct Summary {
     pub trimmed_cols: usize,
 }
 
-/// The intervals of a mode: `[axis, outer]` in object mode, `[inner, outer]` in scene mode.
-fn intervals_of<'a>(mode: Mode, inner: &'a [f64], outer: &'a [f64]) -> Intervals<'a> {
-    match mode {
-        Mode::Object => Intervals { inner: Inner::Axis, outer },
-        Mode::Scene => Intervals { inner: Inner::Radii(inner), outer },
+/// The intervals of a reconstruction: `[axis, outer]` when it has no inner radii (object
+/// mode), `[inner, outer]` otherwise (scene mode, shells).
+fn intervals_of<'a>(_mode: Mode, inner: &'a [f64], outer: &'a [f64]) -> Intervals<'a> {
+    if inner.is_empty() {
+        Intervals { inner: Inner::Axis, outer }
+    } else {
+        Intervals { inner: Inner::Radii(inner), outer }
     }
 }
 
@@ -416,12 +425,26 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
         (None, kind) => Topology::new(placement.grid, kind)?,
     };
     let frame = CylFrame::new(&placement);
-    let (inner, outer) = match (opts.mode, cutoff) {
-        (Mode::Scene, Some(r_cut)) => (scan.radii().to_vec(), vec![r_cut; scan.radii().len()]),
-        _ => (Vec::new(), scan.radii().to_vec()),
+    // Scene mode is the cut-off cylinder minus the object solid: one code path for both.
+    let grid = placement.grid;
+    let solid = match (opts.mode, cutoff, opts.shell) {
+        (Mode::Object, _, None) => IntervalSolid::object(grid, scan.radii())?,
+        (Mode::Object, _, Some(t)) => IntervalSolid::object(grid, scan.radii())?.shell_outer(t)?,
+        (Mode::Scene, Some(r_cut), None) => IntervalSolid::scene(grid, scan.radii(), r_cut)?,
+        (Mode::Scene, _, Some(t)) => {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(IntervalError::BadThickness { what: "shell thickness", value: t }.into());
+            }
+            IntervalSolid::band(grid, scan.radii(), &scan.radii().iter().map(|&r| r + t).collect::<Vec<_>>())?
+        }
+        (Mode::Scene, None, None) => unreachable!("scene mode always has a cut-off"),
     };
-    let iv = intervals_of(opts.mode, &inner, &outer);
-    let mesh = assemble(&topology, &frame, &iv, scan.rgb(), &SolidOptions { cap: opts.cap })?;
+    let mesh = solid.assemble(&topology, &frame, scan.rgb(), &SolidOptions { cap: opts.cap })?;
+    let (inner, outer) = match solid.layers() {
+        [l] if l.lo().iter().all(|&x| x == 0.0) => (Vec::new(), l.hi().to_vec()),
+        [l] => (l.lo().to_vec(), l.hi().to_vec()),
+        _ => unreachable!("a scan's solid is one layer"),
+    };
     let report = analyze_with(&mesh, &gate_analysis(opts.kind));
     gate(&report, opts.kind)?;
     // Hexagons fan around their centre samples when triangulated, which is another surface

@@ -13,7 +13,10 @@
 //! Later stages (Booleans, restoration parts, shells) are other intervals on the same grid.
 
 pub mod elements;
+pub mod interval;
 pub mod validity;
+
+pub use interval::{IntervalError, IntervalSolid, Layer};
 
 use crate::geometry::CylFrame;
 use crate::grid::Sampling;
@@ -90,6 +93,26 @@ pub enum AssemblyError {
         inner: f64,
         /// Outer radius.
         outer: f64,
+    },
+    /// A solid that meets the axis at some samples in a way this assembly does not resolve:
+    /// several layers with the lowest one closing on the axis (an object minus a shell that
+    /// reaches the axis, united with more), or a hexagon-family listing whose inner sheet
+    /// reaches the axis at some samples only. Not supported.
+    #[error("the solid meets the axis at sample (row {i}, column {j}) in a way orgmesh cannot bound yet (several layers closing on the axis, or a hexagon-family mesh whose inner side reaches the axis in places): keep shells thinner than the smallest radius, or use quad or tri meshing")]
+    AxisContact {
+        /// Row.
+        i: usize,
+        /// Column.
+        j: usize,
+    },
+    /// The boundary of an interval solid could not be made manifold (a bug: please report it
+    /// with the input).
+    #[error("internal error: {what} (face {face})")]
+    Internal {
+        /// What went wrong.
+        what: &'static str,
+        /// The face concerned.
+        face: usize,
     },
 }
 
