@@ -17,6 +17,7 @@ pub mod io;
 pub mod mesh;
 pub mod ops;
 pub mod pipeline;
+pub mod restore;
 pub mod scan;
 pub mod scanner;
 pub mod solid;

@@ -24,6 +24,10 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+mod cli {
+    pub mod fragment;
+}
+
 #[derive(Parser)]
 #[command(name = "orgmesh", version, about = "Topology-first watertight solids from cylindrical range scans")]
 struct Cli {
@@ -64,6 +68,10 @@ enum Command {
     /// Fuse two scans of one object on compatible grids into one, weighted by each sample's
     /// status and each scan's confidence, feathered where a scan's coverage ends.
     Fuse(Box<FuseArgs>),
+    /// The printable fragment a restored shape adds to a broken original scanned on the same
+    /// axis: restored − original per ray, with a clearance for the fit, a minimum thickness,
+    /// and each connected part on its own with --split.
+    Fragment(Box<cli::fragment::FragmentArgs>),
     /// Topology watermarks.
     #[command(subcommand)]
     Watermark(WatermarkCommand),
@@ -152,6 +160,20 @@ enum MeshArg {
     Trapezoid,
     Rhombus,
     Mixed,
+}
+
+impl MeshArg {
+    fn kind(self) -> MeshKind {
+        match self {
+            MeshArg::Quad => MeshKind::Quad,
+            MeshArg::Tri => MeshKind::Tri,
+            MeshArg::TriAlt => MeshKind::TriAlt,
+            MeshArg::Hex => MeshKind::Hex,
+            MeshArg::Trapezoid => MeshKind::Trapezoid,
+            MeshArg::Rhombus => MeshKind::Rhombus,
+            MeshArg::Mixed => MeshKind::Mixed,
+        }
+    }
 }
 #[derive(Clone, Copy, ValueEnum)]
 enum CapArg {
@@ -370,6 +392,11 @@ struct ReconstructArgs {
     /// Also write the volume elements (wedges or hexahedra) as a .vtu file.
     #[arg(long)]
     elements: Option<PathBuf>,
+    /// Hollow the solid to a shell this thick behind the measured surface, for hollow prints
+    /// (object mode: inward, clamped at the axis; scene mode: a relief with this backing,
+    /// the cut-off is then not used).
+    #[arg(long, value_name = "T", allow_negative_numbers = true)]
+    shell: Option<f64>,
 }
 
 #[derive(clap::Args)]
@@ -733,6 +760,7 @@ fn main() -> ExitCode {
         Command::Filter(args) => run_filter(&args),
         Command::Modify(args) => run_modify(&args),
         Command::Fuse(args) => run_fuse(&args),
+        Command::Fragment(args) => cli::fragment::run(&args),
         Command::Check { file, json, limits, zero_area_tolerance } => return run_check(&file, json, &limits.limits(), zero_area_tolerance),
         Command::Watermark(WatermarkCommand::Read { file, limits }) => run_watermark_read(&file, &limits.limits()),
     };
@@ -861,15 +889,8 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
     };
     let opts = ReconstructOptions {
         mode,
-        kind: match a.mesh {
-            MeshArg::Quad => MeshKind::Quad,
-            MeshArg::Tri => MeshKind::Tri,
-            MeshArg::TriAlt => MeshKind::TriAlt,
-            MeshArg::Hex => MeshKind::Hex,
-            MeshArg::Trapezoid => MeshKind::Trapezoid,
-            MeshArg::Rhombus => MeshKind::Rhombus,
-            MeshArg::Mixed => MeshKind::Mixed,
-        },
+        kind: a.mesh.kind(),
+        shell: a.shell,
         voids,
         cap,
         watermark: a.watermark.as_deref().map(orgmesh::watermark::parse_hex).transpose().map_err(|e| format!("--watermark: {e}"))?,

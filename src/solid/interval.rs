@@ -273,13 +273,23 @@ impl IntervalSolid {
     /// Every interval grown by `d` on both sides (inner sides clamped at the axis), merged
     /// where they overlap: the radial dilation a printing clearance subtracts.
     pub fn dilated(&self, d: f64) -> Result<Self, IntervalError> {
-        if !(d.is_finite() && d >= 0.0) {
-            return Err(IntervalError::BadThickness { what: "dilation", value: d });
+        self.dilated_by(&vec![d; self.grid.samples()])
+    }
+
+    /// As [`Self::dilated`] with a distance per sample (a clearance measured along the
+    /// surface normal needs more radial distance where the surface is inclined).
+    pub fn dilated_by(&self, d: &[f64]) -> Result<Self, IntervalError> {
+        let n = self.grid.samples();
+        if d.len() != n {
+            return Err(IntervalError::Shape { what: "dilation distances", len: d.len(), samples: n });
+        }
+        if let Some(&bad) = d.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+            return Err(IntervalError::BadThickness { what: "dilation", value: bad });
         }
         let mut out = Self::empty(self.grid);
         for a in &self.layers {
-            let lo: Vec<f64> = a.lo.iter().map(|&l| if l == 0.0 { 0.0 } else { (l - d).max(0.0) }).collect();
-            let hi: Vec<f64> = a.hi.iter().map(|&h| h + d).collect();
+            let lo: Vec<f64> = a.lo.iter().zip(d).map(|(&l, &d)| if l == 0.0 { 0.0 } else { (l - d).max(0.0) }).collect();
+            let hi: Vec<f64> = a.hi.iter().zip(d).map(|(&h, &d)| h + d).collect();
             out = out.union(&Self::from_raw(self.grid, vec![Layer { lo, hi }]))?;
         }
         Ok(out)
