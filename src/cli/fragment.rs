@@ -111,6 +111,30 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
         files.output("--report", r);
     }
     files.check().map_err(|e| e.to_string())?;
+    if !a.split && frag.parts.len() > 1 {
+        // Parts that meet along an edge or at a vertex are separate here (split vertices at
+        // equal positions); readers that weld vertices by position see one non-manifold solid.
+        let mut owner: std::collections::HashMap<[u64; 3], usize> = std::collections::HashMap::new();
+        let mut touching = false;
+        'parts: for (k, p) in frag.parts.iter().enumerate() {
+            for q in &p.mesh.positions {
+                if let Some(&o) = owner.get(&q.map(f64::to_bits)) {
+                    if o != k {
+                        touching = true;
+                        break 'parts;
+                    }
+                }
+                owner.insert(q.map(f64::to_bits), k);
+            }
+        }
+        if touching {
+            warnings.push(format!(
+                "{}: the fragment's {} parts touch along edges or at vertices; in one file, readers that weld vertices by position (every STL reader, trimesh, FreeCAD, slicers) see them as one non-manifold solid: write them apart with --split",
+                a.output.display(),
+                frag.parts.len()
+            ));
+        }
+    }
     if frag.resampled {
         warnings.push(format!("{} is on another grid than {}: resampled onto it (bilinear){}", a.restored.display(), a.original.display(), if frag.uncovered > 0 { format!("; {} samples it does not cover are taken as unrestored", frag.uncovered) } else { String::new() }));
     }
