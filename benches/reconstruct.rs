@@ -23,7 +23,7 @@ fn bench(c: &mut Criterion) {
     g.bench_function("write-binary-stl", |b| {
         b.iter(|| {
             let mut buf = Vec::with_capacity(60 << 20);
-            write_mesh_to(&mut buf, &tri, MeshFormat::Stl, &WriteOptions { encoding: Encoding::Binary }).unwrap();
+            write_mesh_to(&mut buf, &tri, MeshFormat::Stl, &WriteOptions { encoding: Encoding::Binary, ..WriteOptions::default() }).unwrap();
             buf
         })
     });

@@ -35,7 +35,7 @@ struct Cli {
 enum Command {
     /// Reconstruct the built-in demo scan (a lobed vase with a dropout, spikes and colour).
     Demo {
-        /// Output mesh (.stl, .obj, .ply or .off).
+        /// Output mesh (.stl, .obj, .ply, .off or .3mf).
         #[arg(short, long, default_value = "orgmesh-demo.ply")]
         output: PathBuf,
         /// Also write the report JSON here.
@@ -45,7 +45,7 @@ enum Command {
     /// Reconstruct a scan (NPY or text matrix, Cyberware file, point cloud or depth image)
     /// into a watertight solid.
     Reconstruct(Box<ReconstructArgs>),
-    /// Virtually scan a mesh (STL, OBJ, PLY, OFF) about an axis into a range matrix: writes
+    /// Virtually scan a mesh (STL, OBJ, PLY, OFF, 3MF) about an axis into a range matrix: writes
     /// SCAN.npy, its metadata sidecar SCAN.json (read back by `reconstruct`) and the axis frame
     /// SCAN.frame.json (reconstructions are in that frame; world = origin + x·e1 + y·e2 + z·e3).
     Scan(Box<ScanArgs>),
@@ -67,7 +67,7 @@ enum Command {
     /// Topology watermarks.
     #[command(subcommand)]
     Watermark(WatermarkCommand),
-    /// Check a mesh file (STL, OBJ, PLY, OFF) as a solid. Exit code 0: valid solid,
+    /// Check a mesh file (STL, OBJ, PLY, OFF, 3MF) as a solid. Exit code 0: valid solid,
     /// 3: not a valid solid, 2: the file cannot be read.
     Check {
         /// Mesh file.
@@ -361,7 +361,7 @@ struct ReconstructArgs {
     /// hexagons and rhombi as they are, for tools that keep polygons; a watermark needs them).
     #[arg(long, value_enum)]
     faces: Option<FacesArg>,
-    /// Output mesh (.stl, .obj, .ply or .off).
+    /// Output mesh (.stl, .obj, .ply, .off or .3mf).
     #[arg(short, long)]
     output: PathBuf,
     /// Write the report JSON here.
@@ -374,7 +374,7 @@ struct ReconstructArgs {
 
 #[derive(clap::Args)]
 struct ScanArgs {
-    /// Mesh to scan (.stl, .obj, .ply, .off); meant to be closed.
+    /// Mesh to scan (.stl, .obj, .ply, .off, .3mf); meant to be closed.
     mesh: PathBuf,
     /// Axis as PX,PY,PZ,DX,DY,DZ (point and direction), or DX,DY,DZ through the mesh's
     /// area-weighted surface centroid. Default: +z through that centroid.
@@ -755,7 +755,7 @@ fn progress(stages: u64) -> ProgressBar {
 
 fn output_format(path: &Path) -> CliResult<MeshFormat> {
     MeshFormat::from_extension(path)
-        .ok_or_else(|| format!("{}: unknown output format (use .stl, .obj, .ply or .off)", path.display()))
+        .ok_or_else(|| format!("{}: unknown output format (use .stl, .obj, .ply, .off or .3mf)", path.display()))
 }
 
 struct Job<'a> {
@@ -1024,26 +1024,29 @@ fn flag_warnings(a: &ReconstructArgs, mode: Mode, input: Option<InputFormat>, ha
         }
     }
     let name = a.output.display();
-    if out == Some(MeshFormat::Stl) {
-        if a.watermark.is_some() {
-            w.push(format!("{name}: STL keeps triangles only, so the watermark's hexagons are fanned and cannot be read back from it (write .obj, .ply or .off)"));
-        }
-        if has_rgb {
-            w.push(format!("{name}: STL has no colour; the scan's RGB is not written (write .ply, .obj or .off)"));
-        }
+    let tri_only = out.is_some_and(MeshFormat::triangles_only);
+    let fmt = out.map_or("", MeshFormat::name);
+    if tri_only && a.watermark.is_some() {
+        w.push(format!("{name}: {fmt} keeps triangles only, so the watermark's hexagons are fanned and cannot be read back from it (write .obj, .ply or .off)"));
     }
-    let triangles = out == Some(MeshFormat::Stl) || a.faces == Some(FacesArg::Triangles) || (a.faces.is_none() && a.watermark.is_none());
-    if out == Some(MeshFormat::Stl) && a.faces == Some(FacesArg::Polygons) {
-        w.push(format!("{name}: STL holds triangles only; --faces polygons applies to OBJ, PLY and OFF"));
+    if out == Some(MeshFormat::Stl) && has_rgb {
+        w.push(format!("{name}: STL has no colour; the scan's RGB is not written (write .ply, .obj, .off or .3mf)"));
     }
-    if out != Some(MeshFormat::Stl) && a.watermark.is_some() && a.faces == Some(FacesArg::Triangles) {
+    let triangles = tri_only || a.faces == Some(FacesArg::Triangles) || (a.faces.is_none() && a.watermark.is_none());
+    if tri_only && a.faces == Some(FacesArg::Polygons) {
+        w.push(format!("{name}: {fmt} holds triangles only; --faces polygons applies to OBJ, PLY and OFF"));
+    }
+    if !tri_only && a.watermark.is_some() && a.faces == Some(FacesArg::Triangles) {
         w.push(format!("{name}: --faces triangles fans the watermark's hexagons, so it cannot be read back from it (drop --faces triangles)"));
     }
-    if out != Some(MeshFormat::Stl) && triangles && matches!(a.cap, Some(CapArg::Polygon)) {
+    if !tri_only && triangles && matches!(a.cap, Some(CapArg::Polygon)) {
         w.push(format!("{name}: --cap polygon caps are split into triangles in a triangle file; add --faces polygons to keep them as n-gons"));
     }
     if a.ascii && matches!(out, Some(MeshFormat::Obj | MeshFormat::Off)) {
         w.push(format!("--ascii applies to STL and PLY; {name} is text anyway"));
+    }
+    if a.ascii && out == Some(MeshFormat::ThreeMf) {
+        w.push(format!("--ascii applies to STL and PLY; {name} is 3MF, zipped XML text"));
     }
     w
 }
@@ -1234,6 +1237,11 @@ impl ScanOut {
 fn run_job(job: Job<'_>) -> CliResult<()> {
     let t0 = Instant::now();
     let format = output_format(job.output)?;
+    // 3MF records the unit; a scan unit it cannot name is refused before any work.
+    let unit = match format {
+        MeshFormat::ThreeMf => orgmesh::io::Unit::from_units(&job.scan.meta.units).map_err(|e| format!("{}: {e}", job.output.display()))?,
+        _ => orgmesh::io::Unit::default(),
+    };
     let pb = progress(3);
     pb.set_message("assembling the solid");
     let rec = reconstruct(&job.scan, &job.opts).map_err(|e| format!("{}: {e}", job.source))?;
@@ -1241,14 +1249,18 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     let mut warnings = job.warnings.clone();
     warnings.extend(rec.warnings.iter().map(|w| format!("{}: {w}", job.source)));
     pb.set_message("writing the mesh");
-    let wopts = WriteOptions { encoding: job.encoding };
+    let wopts = WriteOptions { encoding: job.encoding, unit };
     // Every output is staged and renamed into place only when all are written.
     let mut batch = Batch::new();
     let mut stl_offset = None;
-    let polygons = job.polygons && format != MeshFormat::Stl;
+    let polygons = job.polygons && !format.triangles_only();
     let mesh = if format == MeshFormat::Stl {
         let mut tri = rec.mesh.triangulated();
         stl_offset = float32_placement(&mut tri, job.output, &rec.scan.meta.units, &mut warnings)?;
+        tri
+    } else if format == MeshFormat::ThreeMf {
+        let tri = rec.mesh.triangulated();
+        float32_readers(&tri, job.output, &mut warnings);
         tri
     } else if polygons {
         rec.mesh.compacted()
@@ -1345,6 +1357,23 @@ fn float32_placement(tri: &mut orgmesh::PolyMesh, out: &Path, units: &str, warni
         r2.non_finite,
         r2.volume_change()
     ))
+}
+
+/// 3MF stores decimal text, so the file holds the doubles exactly and STL's float32 guard does
+/// not apply to it; but lib3mf and most slicers read coordinates into float32, so a solid
+/// that float32 cannot hold is announced (the file is still written, exact).
+fn float32_readers(tri: &orgmesh::PolyMesh, out: &Path, warnings: &mut Vec<String>) {
+    use orgmesh::io::float32::{check_float32, Float32Options};
+    let r = check_float32(tri, [0.0; 3]);
+    if !r.faithful(&Float32Options::default()) {
+        warnings.push(format!(
+            "{}: 3MF holds these coordinates exactly, but readers that keep float32 (lib3mf, most slicers) will see {} vertices merge, {} coordinates overflow and the volume change by {:.1e}",
+            out.display(),
+            r.merged,
+            r.non_finite,
+            r.volume_change()
+        ));
+    }
 }
 
 fn numbers(flag: &str, text: &str, counts: &[usize]) -> CliResult<Vec<f64>> {

@@ -1,4 +1,4 @@
-//! File I/O: mesh formats (STL, OBJ, PLY, OFF), scan matrices (NPY, text) and scanner
+//! File I/O: mesh formats (STL, OBJ, PLY, OFF, 3MF), scan matrices (NPY, text) and scanner
 //! inputs (Cyberware, point clouds, depth images; see [`import`]).
 //!
 //! Byte-level readers (`read_mesh_bytes`, `read_npy_bytes`, `parse_text_matrix`) know no
@@ -28,11 +28,13 @@ pub mod pointcloud;
 pub mod scan_file;
 pub mod stl;
 pub mod text;
+pub mod threemf;
 pub mod vtu;
 
 pub use limits::{parse_count, LimitError, LimitKind, ReadLimits};
 pub use npy::{read_npy, read_npy_bytes, read_npy_rgb, read_npy_with, write_npy, Matrix, MatrixError};
 pub use text::{parse_text_matrix, read_text_matrix, read_text_matrix_with};
+pub use threemf::{ThreeMfOptions, Unit};
 
 use limits::{strip_bom, Input, InputError};
 
@@ -48,10 +50,12 @@ pub enum MeshFormat {
     Obj,
     Ply,
     Off,
+    /// 3MF: a zip package of XML, triangles only (see [`threemf`]).
+    ThreeMf,
 }
 
 impl MeshFormat {
-    /// The format named by the file extension (case-insensitive `.stl .obj .ply .off`).
+    /// The format named by the file extension (case-insensitive `.stl .obj .ply .off .3mf`).
     pub fn from_extension(path: &Path) -> Option<MeshFormat> {
         let ext = path.extension()?.to_str()?.to_ascii_lowercase();
         match ext.as_str() {
@@ -59,6 +63,7 @@ impl MeshFormat {
             "obj" => Some(MeshFormat::Obj),
             "ply" => Some(MeshFormat::Ply),
             "off" => Some(MeshFormat::Off),
+            "3mf" => Some(MeshFormat::ThreeMf),
             _ => None,
         }
     }
@@ -76,6 +81,10 @@ impl MeshFormat {
     pub fn sniff_prefix(head: &[u8], total: Option<u64>) -> Option<MeshFormat> {
         if total.is_some_and(|t| stl::is_binary_size_of(head, t)) {
             return Some(MeshFormat::Stl);
+        }
+        // A zip's first local file header: of the mesh formats, only 3MF is a zip.
+        if head.starts_with(b"PK\x03\x04") {
+            return Some(MeshFormat::ThreeMf);
         }
         let bytes = strip_bom(head);
         if bytes.starts_with(b"ply\n") || bytes.starts_with(b"ply\r\n") {
@@ -118,7 +127,14 @@ impl MeshFormat {
             MeshFormat::Obj => "OBJ",
             MeshFormat::Ply => "PLY",
             MeshFormat::Off => "OFF",
+            MeshFormat::ThreeMf => "3MF",
         }
+    }
+
+    /// Whether the format stores triangles only (STL, 3MF): polygon meshes are written
+    /// triangulated ([`PolyMesh::triangulated`]), the same triangles in both.
+    pub fn triangles_only(self) -> bool {
+        matches!(self, MeshFormat::Stl | MeshFormat::ThreeMf)
     }
 }
 
@@ -137,8 +153,11 @@ pub enum Encoding {
 /// Options for the mesh writers.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct WriteOptions {
-    /// Used by STL and PLY; OBJ and OFF are always text.
+    /// Used by STL and PLY; OBJ and OFF are always text, 3MF zipped XML. Default binary.
     pub encoding: Encoding,
+    /// The length unit the coordinates are in, recorded by 3MF (its model `unit`); the other
+    /// formats carry no unit. Default millimetre, the default of scans and of 3MF.
+    pub unit: Unit,
 }
 
 /// Where in a file an error was found.
@@ -150,6 +169,10 @@ pub enum Place {
     Item { element: String, index: usize },
     /// The file header (PLY header as a whole, binary STL header).
     Header,
+    /// A 1-based line of a named part of a package (a 3MF model part, `_rels/.rels`).
+    Part { part: String, line: usize },
+    /// The zip archive of a package as a whole (its directory, its list of parts).
+    Archive,
 }
 
 impl fmt::Display for Place {
@@ -158,6 +181,8 @@ impl fmt::Display for Place {
             Place::Line(n) => write!(f, "line {n}"),
             Place::Item { element, index } => write!(f, "{element} {index}"),
             Place::Header => write!(f, "header"),
+            Place::Part { part, line } => write!(f, "{part} line {line}"),
+            Place::Archive => write!(f, "zip archive"),
         }
     }
 }
@@ -189,7 +214,7 @@ pub enum MeshIoError {
     #[error("file is empty")]
     Empty,
     /// Neither the content nor the extension tells the format.
-    #[error("format is not recognised from content or extension (expected STL, OBJ, PLY or OFF)")]
+    #[error("format is not recognised from content or extension (expected STL, OBJ, PLY, OFF or 3MF)")]
     UnknownFormat,
     /// The first line is not the format's magic keyword.
     #[error("line 1: expected {expected}, found {found:?}")]
@@ -303,6 +328,7 @@ fn write_format(w: &mut dyn Write, mesh: &PolyMesh, format: MeshFormat, opts: &W
         MeshFormat::Obj => obj::write_obj(w, mesh),
         MeshFormat::Ply => ply::write_ply(w, mesh, opts.encoding),
         MeshFormat::Off => off::write_off(w, mesh),
+        MeshFormat::ThreeMf => threemf::write_3mf_to(w, &[mesh], &ThreeMfOptions { unit: opts.unit }),
     }
 }
 
@@ -396,17 +422,20 @@ pub fn read_mesh_bytes(bytes: &[u8], format: MeshFormat) -> Result<PolyMesh, Mes
 }
 
 /// Parses an in-memory file of a known format. Faces get `FaceTag::Unknown`. A leading UTF-8
-/// byte order mark is skipped (except in a binary STL, whose 80 header bytes are free-form).
+/// byte order mark is skipped (except in a binary STL, whose 80 header bytes are free-form,
+/// and in 3MF, a zip). A 3MF's build items come back as one mesh, transforms applied.
 pub fn read_mesh_bytes_with(bytes: &[u8], format: MeshFormat, limits: &ReadLimits) -> Result<PolyMesh, MeshIoError> {
     if bytes.is_empty() {
         return Err(MeshIoError::Empty);
     }
-    let text = if format == MeshFormat::Stl && stl::is_binary_size(bytes) { bytes } else { strip_bom(bytes) };
+    let binary = (format == MeshFormat::Stl && stl::is_binary_size(bytes)) || format == MeshFormat::ThreeMf;
+    let text = if binary { bytes } else { strip_bom(bytes) };
     match format {
         MeshFormat::Stl => stl::read_stl_bytes(text, limits),
         MeshFormat::Obj => obj::read_obj_bytes(text, limits),
         MeshFormat::Ply => ply::read_ply_bytes(text, limits),
         MeshFormat::Off => off::read_off_bytes(text, limits),
+        MeshFormat::ThreeMf => threemf::read_3mf_mesh(text, limits),
     }
 }
 

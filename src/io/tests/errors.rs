@@ -133,7 +133,7 @@ fn stl_write_rejects_polygons_and_leaves_no_file() {
 
     // An existing file is not changed either.
     std::fs::write(&p, b"old").unwrap();
-    assert!(write_mesh(&p, &m, MeshFormat::Stl, &WriteOptions { encoding: Encoding::Ascii }).is_err());
+    assert!(write_mesh(&p, &m, MeshFormat::Stl, &WriteOptions { encoding: Encoding::Ascii, ..WriteOptions::default() }).is_err());
     assert_eq!(std::fs::read(&p).unwrap(), b"old");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
 

@@ -221,7 +221,7 @@ fn files_above_the_byte_limit_and_streams_that_never_end() {
     if std::path::Path::new("/dev/zero").exists() {
         let t0 = std::time::Instant::now();
         let e = read_mesh(std::path::Path::new("/dev/zero")).unwrap_err();
-        assert_eq!(e.to_string(), "/dev/zero: format is not recognised from content or extension (expected STL, OBJ, PLY or OFF)");
+        assert_eq!(e.to_string(), "/dev/zero: format is not recognised from content or extension (expected STL, OBJ, PLY, OFF or 3MF)");
         let e = read_text_matrix(std::path::Path::new("/dev/zero")).unwrap_err();
         assert_eq!(e.to_string(), "/dev/zero line 1: byte 1 is the control character 0x00: binary data, not a text matrix");
         let e = read_meta(std::path::Path::new("/dev/zero")).unwrap_err();

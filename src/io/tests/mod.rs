@@ -5,6 +5,7 @@ mod fuzz;
 mod limits;
 mod matrix;
 mod roundtrip;
+mod threemf;
 
 use crate::mesh::{FaceTag, PolyList, PolyMesh};
 

@@ -4,7 +4,7 @@ use crate::mesh::PolyMesh;
 
 fn bytes_of(mesh: &PolyMesh, format: MeshFormat, encoding: Encoding) -> Vec<u8> {
     let mut out = Vec::new();
-    write_mesh_to(&mut out, mesh, format, &WriteOptions { encoding }).unwrap();
+    write_mesh_to(&mut out, mesh, format, &WriteOptions { encoding, ..WriteOptions::default() }).unwrap();
     out
 }
 
