@@ -3,7 +3,8 @@
 
 Run with the verify venv python. Builds small meshes, writes them to a temp
 dir in every format with a matching fake report, and runs check_mesh.py's
-functions (and check_freecad.py via /usr/bin/python3 when FreeCAD is there).
+functions (and check_freecad.py via /usr/bin/python3 when FreeCAD is there),
+and check_3mf.py's on hand-made 3MF packages.
 """
 
 import json
@@ -566,11 +567,64 @@ def test_reader_matrix():
     ok(rm.judge("meshio", good, {"ok": False, "error": "x"}), "reader_matrix judge: a failed read")
 
 
+def test_check_3mf():
+    """check_3mf.py (lib3mf and trimesh) passes a good package and catches each trap: a
+    reversed triangle, a missing one, a volume off by 1e-6, the wrong unit, missing colours."""
+    import zipfile
+    import check_3mf
+    v, f = cube(s=2.0)
+    tris = meshfile.fan_triangulate(f)
+    side = os.path.join(TMP, "rgbscan.json")
+    with open(side, "w") as fh:
+        json.dump({"rgb": "rgbscan.rgb.npy"}, fh)
+
+    def package(name, tris, colours=True, unit="millimeter", units="mm", volume=8.0):
+        path = os.path.join(TMP, name + ".3mf")
+        m = ['<?xml version="1.0" encoding="UTF-8"?>',
+             '<model unit="%s" xmlns="http://schemas.microsoft.com/3dmanufacturing/core/2015/02" '
+             'xmlns:m="http://schemas.microsoft.com/3dmanufacturing/material/2015/02"><resources>' % unit]
+        if colours:
+            m.append('<m:colorgroup id="2"><m:color color="#FF0000"/><m:color color="#00FF00"/></m:colorgroup>')
+        m.append('<object id="1" type="model"%s><mesh><vertices>' % (' pid="2" pindex="0"' if colours else ""))
+        m += ['<vertex x="%r" y="%r" z="%r"/>' % p for p in v]
+        m.append("</vertices><triangles>")
+        m += ['<triangle v1="%d" v2="%d" v3="%d"%s/>' % (a, b, c, ' p1="%d" p2="0" p3="1"' % (a % 2) if colours else "")
+              for a, b, c in tris]
+        m.append('</triangles></mesh></object></resources><build><item objectid="1"/></build></model>')
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("[Content_Types].xml", '<?xml version="1.0" encoding="UTF-8"?><Types xmlns="http://schemas.openxmlformats.org/package/2006/content-types"><Default Extension="rels" ContentType="application/vnd.openxmlformats-package.relationships+xml"/><Default Extension="model" ContentType="application/vnd.ms-package.3dmanufacturing-3dmodel+xml"/></Types>')
+            z.writestr("_rels/.rels", '<?xml version="1.0" encoding="UTF-8"?><Relationships xmlns="http://schemas.openxmlformats.org/package/2006/relationships"><Relationship Target="/3D/3dmodel.model" Id="rel0" Type="http://schemas.microsoft.com/3dmanufacturing/2013/01/3dmodel"/></Relationships>')
+            z.writestr("3D/3dmodel.model", "\n".join(m))
+        report = {"vertices": 8, "triangles": 12, "euler": 2, "triangulated_volume": volume, "units": units,
+                  "output_faces": "triangles"}
+        with open(path + ".report.json", "w") as fh:
+            json.dump(report, fh)
+        with open(path + ".expect.json", "w") as fh:
+            json.dump({"scan": os.path.join(TMP, "rgbscan.npy")}, fh)
+        return check_3mf.check_file(path)
+
+    r = package("good", tris)
+    ok(not r, "check_3mf: a good cube package must pass, got %s" % r)
+    r = package("reversed", [tuple(reversed(tris[0]))] + tris[1:])
+    ok(any("lib3mf: not manifold and oriented" in x for x in r) and any("winding" in x for x in r),
+       "check_3mf: a reversed triangle must fail both readers, got %s" % r)
+    r = package("missing", tris[:-1])
+    ok(any("lib3mf: 11 triangles" in x for x in r) and any("trimesh: not watertight" in x for x in r),
+       "check_3mf: a missing triangle must fail both readers, got %s" % r)
+    r = package("volume", tris, volume=8.0 * (1 + 1e-6))
+    ok(len(r) == 1 and r[0].startswith("trimesh: volume"),
+       "check_3mf: a volume off by 1e-6 fails the double-precision reading only, got %s" % r)
+    r = package("unit", tris, units="in")
+    ok(len(r) == 1 and "unit" in r[0], "check_3mf: the wrong unit, got %s" % r)
+    r = package("nocolour", tris, colours=False)
+    ok(len(r) == 1 and "has RGB" in r[0], "check_3mf: a scan with RGB written without colours, got %s" % r)
+
+
 def main():
     global TMP
     with tempfile.TemporaryDirectory(prefix="orgmesh-selftest-") as TMP:
         for t in (test_parsers, test_traps, test_manifold3d_fan_trap, test_run_dir, test_elements,
-                  test_reader_matrix, test_freecad):
+                  test_reader_matrix, test_check_3mf, test_freecad):
             try:
                 t(TMP) if t is test_parsers else t()
             except Exception as e:

@@ -138,9 +138,10 @@ pub struct ThreeMfOptions {
 
 /// Writes `parts` as one 3MF package into a seekable stream (a file): each part becomes one
 /// `<object type="model">` and one build `<item>`, in order (object ids 1, 2, …). Every face
-/// must be a triangle with three distinct corners, every coordinate finite, and every part a
-/// solid of at least 4 triangles (3MF's minimum for a model object); this is checked before
-/// anything is written.
+/// must be a triangle with three distinct corners, every coordinate finite, and every part
+/// at least 4 triangles (3MF's minimum for a model object); this is checked before anything
+/// is written. Parts are not checked to be solids: that is the caller's (the reconstruction's
+/// report, `orgmesh check`).
 pub fn write_3mf<W: Write + Seek>(w: &mut W, parts: &[&PolyMesh], opts: &ThreeMfOptions) -> Result<(), MeshIoError> {
     for (k, part) in parts.iter().enumerate() {
         check_part(part).map_err(|reason| MeshIoError::InvalidMesh { reason: if parts.len() > 1 { format!("part {}: {reason}", k + 1) } else { reason } })?;
@@ -149,13 +150,15 @@ pub fn write_3mf<W: Write + Seek>(w: &mut W, parts: &[&PolyMesh], opts: &ThreeMf
         return Err(MeshIoError::InvalidMesh { reason: "a 3MF model needs at least one part".into() });
     }
     let mut zip = zip::ZipWriter::new(w);
-    let small = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
-    zip.start_file("[Content_Types].xml", small).map_err(zip_write_error)?;
+    // Deflate at flate2's default level 6: fran_cut's 28 MB model part becomes a 5.1 MB
+    // package in about a second (level 1 would be 18 % larger).
+    let deflated = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    zip.start_file("[Content_Types].xml", deflated).map_err(zip_write_error)?;
     write!(
         zip,
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<Types xmlns=\"http://schemas.openxmlformats.org/package/2006/content-types\">\n <Default Extension=\"rels\" ContentType=\"{RELS_CONTENT_TYPE}\"/>\n <Default Extension=\"model\" ContentType=\"{MODEL_CONTENT_TYPE}\"/>\n</Types>\n"
     )?;
-    zip.start_file("_rels/.rels", small).map_err(zip_write_error)?;
+    zip.start_file("_rels/.rels", deflated).map_err(zip_write_error)?;
     write!(
         zip,
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<Relationships xmlns=\"http://schemas.openxmlformats.org/package/2006/relationships\">\n <Relationship Target=\"/{MODEL_PART}\" Id=\"rel0\" Type=\"{START_PART_REL}\"/>\n</Relationships>\n"
@@ -164,7 +167,7 @@ pub fn write_3mf<W: Write + Seek>(w: &mut W, parts: &[&PolyMesh], opts: &ThreeMf
     // the data fits). No element line is longer than 128 bytes.
     let elements: usize = parts.iter().map(|p| p.positions.len() * 2 + p.faces.len()).sum();
     let large = (elements as u64).saturating_mul(128).saturating_add(1 << 16) > u32::MAX as u64;
-    zip.start_file(MODEL_PART, small.large_file(large)).map_err(zip_write_error)?;
+    zip.start_file(MODEL_PART, deflated.large_file(large)).map_err(zip_write_error)?;
     {
         let mut bw = BufWriter::with_capacity(1 << 16, &mut zip);
         write_model(&mut bw, parts, opts)?;
@@ -617,13 +620,19 @@ fn determinant(m: &Affine) -> f64 {
     m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) + m[2] * (m[3] * m[7] - m[4] * m[6])
 }
 
-/// The meshes of the build, assembled part by part.
+/// The meshes of the build, assembled part by part from the resources read.
 struct Builder<'l> {
+    objects: &'l HashMap<u32, Object>,
+    /// Property groups (colour groups, base materials) as colours, by id.
+    groups: &'l HashMap<u32, Vec<[u8; 3]>>,
+    /// The model part's name, for messages.
+    part: &'l str,
     parts: Vec<PolyMesh>,
     /// Per vertex of the current part: its colour, if any property gave one.
     colors: Vec<Option<[u8; 3]>>,
     /// A vertex got two different colours: the part carries none.
     conflict: bool,
+    /// Vertices and faces of the build so far, against the limits.
     vertices: u64,
     faces: u64,
     limits: &'l ReadLimits,
@@ -775,12 +784,12 @@ fn parse_model(b: &[u8], part: &str, limits: &ReadLimits) -> Result<ThreeMfModel
     if items.is_empty() {
         return Err(MeshIoError::Syntax { at: xml.place(), message: "the <build> has no <item>: nothing to make".into() });
     }
-    let mut out = Builder { parts: Vec::with_capacity(items.len()), colors: Vec::new(), conflict: false, vertices: 0, faces: 0, limits };
+    let mut out = Builder { objects: &objects, groups: &groups, part, parts: Vec::with_capacity(items.len()), colors: Vec::new(), conflict: false, vertices: 0, faces: 0, limits };
     for (id, m, line) in &items {
         out.colors.clear();
         out.conflict = false;
         out.parts.push(PolyMesh::default());
-        emit(&objects, &groups, *id, m.as_ref(), 0, *line, part, &mut out)?;
+        out.emit(*id, m.as_ref(), 0, *line)?;
         let colors = std::mem::take(&mut out.colors);
         let conflict = out.conflict;
         let mesh = out.parts.last_mut().ok_or_else(|| MeshIoError::InvalidMesh { reason: "no part".into() })?;
@@ -799,67 +808,68 @@ fn parse_model(b: &[u8], part: &str, limits: &ReadLimits) -> Result<ThreeMfModel
     Ok(ThreeMfModel { unit, parts: out.parts })
 }
 
-/// Adds object `id` (its mesh, or its components recursively) to the current part under
-/// transform `m`.
-#[allow(clippy::too_many_arguments)]
-fn emit(objects: &HashMap<u32, Object>, groups: &HashMap<u32, Vec<[u8; 3]>>, id: u32, m: Option<&Affine>, depth: usize, line: usize, part: &str, out: &mut Builder) -> Result<(), MeshIoError> {
-    let at = || Place::Part { part: part.to_string(), line };
-    let o = objects.get(&id).ok_or_else(|| MeshIoError::Syntax { at: at(), message: format!("refers to object {id}, which is not defined") })?;
-    if depth > MAX_COMPONENT_DEPTH {
-        return Err(MeshIoError::Syntax { at: at(), message: format!("components nest deeper than {MAX_COMPONENT_DEPTH} levels (a cycle?)") });
-    }
-    for (child, cm, cline) in &o.components {
-        let composed = match (cm, m) {
-            (Some(c), Some(p)) => Some(compose(c, p)),
-            (Some(c), None) => Some(*c),
-            (None, p) => p.copied(),
-        };
-        emit(objects, groups, *child, composed.as_ref(), depth + 1, *cline, part, out)?;
-    }
-    if o.triangles.is_empty() {
-        return Ok(());
-    }
-    out.vertices += o.positions.len() as u64;
-    out.faces += o.triangles.len() as u64;
-    if out.vertices > out.limits.max_vertices {
-        return Err(out.limits.exceeded(LimitKind::Vertices, "3MF build has").into());
-    }
-    if out.faces > out.limits.max_faces {
-        return Err(out.limits.exceeded(LimitKind::Faces, "3MF build has").into());
-    }
-    let Some(mesh) = out.parts.last_mut() else { return Ok(()) };
-    let base = mesh.positions.len();
-    if base + o.positions.len() > u32::MAX as usize {
-        return Err(MeshIoError::Unsupported { at: at(), what: "more than 2^32 - 1 vertices in one build item".into() });
-    }
-    match m {
-        Some(m) => mesh.positions.extend(o.positions.iter().map(|&p| apply(m, p))),
-        None => mesh.positions.extend_from_slice(&o.positions),
-    }
-    // A mirroring transform turns triangles inside out; the specification keeps volumes
-    // positive, so their order is reversed.
-    let flip = m.is_some_and(|m| determinant(m) < 0.0);
-    out.colors.resize(base + o.positions.len(), None);
-    for Triangle { v, pid, p } in &o.triangles {
-        let v = v.map(|i| i + base as u32);
-        let (a, b, c) = if flip { (v[0], v[2], v[1]) } else { (v[0], v[1], v[2]) };
-        mesh.faces.push(&[a, b, c]);
-        // Corner properties: the triangle's, else the object's default; p2 and p3 fall back
-        // to p1 (core specification 4.1.4.1).
-        let group = pid.or(o.pid).and_then(|g| groups.get(&g));
-        let Some(group) = group else { continue };
-        let p1 = p[0].or(o.pindex);
-        let corner = [p1, p[1].or(p1), p[2].or(p1)];
-        for (k, &vi) in v.iter().enumerate() {
-            let Some(c) = corner[k].and_then(|i| group.get(i as usize)) else { continue };
-            let slot = &mut out.colors[vi as usize];
-            match slot {
-                Some(old) if old != c => out.conflict = true,
-                _ => *slot = Some(*c),
+impl Builder<'_> {
+    /// Adds object `id` (its mesh, or its components recursively) to the current part under
+    /// transform `m`.
+    fn emit(&mut self, id: u32, m: Option<&Affine>, depth: usize, line: usize) -> Result<(), MeshIoError> {
+        let at = || Place::Part { part: self.part.to_string(), line };
+        let o = self.objects.get(&id).ok_or_else(|| MeshIoError::Syntax { at: at(), message: format!("refers to object {id}, which is not defined") })?;
+        if depth > MAX_COMPONENT_DEPTH {
+            return Err(MeshIoError::Syntax { at: at(), message: format!("components nest deeper than {MAX_COMPONENT_DEPTH} levels (a cycle?)") });
+        }
+        for (child, cm, cline) in &o.components {
+            let composed = match (cm, m) {
+                (Some(c), Some(p)) => Some(compose(c, p)),
+                (Some(c), None) => Some(*c),
+                (None, p) => p.copied(),
+            };
+            self.emit(*child, composed.as_ref(), depth + 1, *cline)?;
+        }
+        if o.triangles.is_empty() {
+            return Ok(());
+        }
+        self.vertices += o.positions.len() as u64;
+        self.faces += o.triangles.len() as u64;
+        if self.vertices > self.limits.max_vertices {
+            return Err(self.limits.exceeded(LimitKind::Vertices, "3MF build has").into());
+        }
+        if self.faces > self.limits.max_faces {
+            return Err(self.limits.exceeded(LimitKind::Faces, "3MF build has").into());
+        }
+        let Some(mesh) = self.parts.last_mut() else { return Ok(()) };
+        let base = mesh.positions.len();
+        if base + o.positions.len() > u32::MAX as usize {
+            return Err(MeshIoError::Unsupported { at: at(), what: "more than 2^32 - 1 vertices in one build item".into() });
+        }
+        match m {
+            Some(m) => mesh.positions.extend(o.positions.iter().map(|&p| apply(m, p))),
+            None => mesh.positions.extend_from_slice(&o.positions),
+        }
+        // A mirroring transform turns triangles inside out; the specification keeps volumes
+        // positive, so their order is reversed.
+        let flip = m.is_some_and(|m| determinant(m) < 0.0);
+        self.colors.resize(base + o.positions.len(), None);
+        for Triangle { v, pid, p } in &o.triangles {
+            let v = v.map(|i| i + base as u32);
+            let (a, b, c) = if flip { (v[0], v[2], v[1]) } else { (v[0], v[1], v[2]) };
+            mesh.faces.push(&[a, b, c]);
+            // Corner properties: the triangle's, else the object's default; p2 and p3 fall back
+            // to p1 (core specification 4.1.4.1).
+            let group = pid.or(o.pid).and_then(|g| self.groups.get(&g));
+            let Some(group) = group else { continue };
+            let p1 = p[0].or(o.pindex);
+            let corner = [p1, p[1].or(p1), p[2].or(p1)];
+            for (k, &vi) in v.iter().enumerate() {
+                let Some(c) = corner[k].and_then(|i| group.get(i as usize)) else { continue };
+                let slot = &mut self.colors[vi as usize];
+                match slot {
+                    Some(old) if old != c => self.conflict = true,
+                    _ => *slot = Some(*c),
+                }
             }
         }
+        Ok(())
     }
-    Ok(())
 }
 
 /// The `transform` attribute, if any: 12 finite numbers.
