@@ -23,9 +23,10 @@ import warnings
 
 import numpy as np
 
-# lib3mf keeps coordinates as float32 (as STL does): the volume moves by ~1e-7 relative;
-# check_mesh.py's STL tolerance. trimesh parses the decimal text into doubles, which the
-# writer made round-trip exactly: only the summation order differs (measured 2e-16).
+# lib3mf keeps coordinates as float32 (as STL does): the volume moves by up to 6.1e-8 relative
+# on the run-matrix rows (measured); check_mesh.py's STL tolerance. trimesh parses the decimal
+# text into doubles, which the writer made round-trip exactly: only the summation order
+# differs (at most 9.7e-16 measured).
 VOL_TOL_F32 = 1e-5
 VOL_TOL_F64 = 1e-9
 
