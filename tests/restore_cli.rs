@@ -92,6 +92,16 @@ fn three_islands_are_written_as_three_parts() {
     assert!(parts[0]["volume"].as_f64() >= parts[1]["volume"].as_f64() && parts[1]["volume"].as_f64() >= parts[2]["volume"].as_f64());
     let total = r["volume"].as_f64().unwrap();
     assert!((sum - total).abs() <= 1e-9 * total);
+    // One 3MF with an object per part, in millimetres.
+    Case::new("fragment-islands-3mf", &d, &["fragment", "--original", "a.txt", "--restored", "b.txt", "-o", "parts.3mf"], 0).leaves(&["parts.3mf"]).check();
+    let model = orgmesh::io::threemf::read_3mf_bytes(&std::fs::read(d.join("parts.3mf")).unwrap(), &ReadLimits::default()).unwrap();
+    assert_eq!(model.unit, orgmesh::io::Unit::Millimeter);
+    assert_eq!(model.parts.len(), 3);
+    for (k, part) in model.parts.iter().enumerate() {
+        let m = analyze(part);
+        let v = parts[k]["volume"].as_f64().unwrap();
+        assert!(m.is_solid() && (m.volume - v).abs() <= 1e-9 * v, "3MF object {}: {:?} {} vs {v}", k + 1, m.condition, m.volume);
+    }
 }
 
 #[test]

@@ -1,11 +1,12 @@
 //! `orgmesh fragment`: the printable part a restored shape adds to a broken original.
 
-use crate::{choose_mode, float32_placement, output_format, progress, scan_inputs, CliResult, LimitArgs, MeshArg, ModeArg};
+use crate::{choose_mode, float32_placement, float32_readers, output_format, progress, scan_inputs, CliResult, LimitArgs, MeshArg, ModeArg};
 use orgmesh::io::atomic::Batch;
 use orgmesh::io::import::ImportOptions;
 use orgmesh::io::outputs::OutputSet;
 use orgmesh::io::scan_file::{read_scan_with, sidecar_of, MetaPatch, REPORT_KEY};
-use orgmesh::io::{write_mesh_to, Encoding, MeshFormat, MeshIoError, WriteOptions};
+use orgmesh::io::threemf::{write_3mf_to, ThreeMfOptions};
+use orgmesh::io::{write_mesh_to, Encoding, MeshFormat, MeshIoError, Unit, WriteOptions};
 use orgmesh::restore::{fragment, FragmentOptions};
 use orgmesh::{ReconstructOptions, VoidPolicy};
 use std::path::{Path, PathBuf};
@@ -48,12 +49,29 @@ pub struct FragmentArgs {
     ascii: bool,
     #[command(flatten)]
     limits: LimitArgs,
-    /// Output mesh (.stl, .obj, .ply, .off).
+    /// Output mesh (.stl, .3mf, .obj, .ply, .off). A 3MF holds one object per part.
     #[arg(short, long)]
     output: PathBuf,
     /// Write the report JSON here (each part's volume, area, bounding box and thickness).
     #[arg(long)]
     report: Option<PathBuf>,
+}
+
+/// The parts as one mesh (vertices kept apart).
+fn merge(parts: &[orgmesh::PolyMesh]) -> orgmesh::PolyMesh {
+    let mut out = orgmesh::PolyMesh { positions: Vec::new(), colors: None, faces: orgmesh::PolyList::new(), tags: Vec::new() };
+    let mut buf = Vec::new();
+    for p in parts {
+        let base = out.positions.len() as u32;
+        out.positions.extend_from_slice(&p.positions);
+        for f in p.faces.iter() {
+            buf.clear();
+            buf.extend(f.iter().map(|&v| v + base));
+            out.faces.push(&buf);
+        }
+        out.tags.extend_from_slice(&p.tags);
+    }
+    out
 }
 
 /// `OUT-k.EXT` for part `k` (1-based).
@@ -139,13 +157,28 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
         warnings.push(format!("{} is on another grid than {}: resampled onto it (bilinear){}", a.restored.display(), a.original.display(), if frag.uncovered > 0 { format!("; {} samples it does not cover are taken as unrestored", frag.uncovered) } else { String::new() }));
     }
     pb.set_message("writing");
-    let wopts = WriteOptions { encoding: if a.ascii { Encoding::Ascii } else { Encoding::Binary } };
     let units = &frag.original.scan.meta.units;
+    let unit = match format {
+        MeshFormat::ThreeMf => Unit::from_units(units).map_err(|e| format!("{}: {e}", a.output.display()))?,
+        _ => Unit::default(),
+    };
+    let wopts = WriteOptions { encoding: if a.ascii { Encoding::Ascii } else { Encoding::Binary }, unit };
     let mut batch = Batch::new();
     let mut offsets = Vec::new();
-    let meshes: Vec<&orgmesh::PolyMesh> = if a.split { frag.parts.iter().map(|p| &p.mesh).collect() } else { vec![&frag.mesh] };
-    for (path, mesh) in outputs.iter().zip(&meshes) {
-        let mut tri = mesh.triangulated();
+    // Per file, its parts: all of them in one file, or one each with --split.
+    let groups: Vec<Vec<&orgmesh::PolyMesh>> = if a.split { frag.parts.iter().map(|p| vec![&p.mesh]).collect() } else { vec![frag.parts.iter().map(|p| &p.mesh).collect()] };
+    for (path, group) in outputs.iter().zip(&groups) {
+        let mut tris: Vec<orgmesh::PolyMesh> = group.iter().map(|m| m.triangulated()).collect();
+        if format == MeshFormat::ThreeMf {
+            for t in &tris {
+                float32_readers(t, path, &mut warnings);
+            }
+            let refs: Vec<&orgmesh::PolyMesh> = tris.iter().collect();
+            batch.write(path, |w| write_3mf_to(w, &refs, &ThreeMfOptions { unit })).map_err(|e: MeshIoError| e.in_file(path, "write").to_string())?;
+            continue;
+        }
+        // Other formats hold one mesh: the parts together.
+        let mut tri = if tris.len() == 1 { tris.pop().unwrap_or_default() } else { merge(&tris) };
         if format == MeshFormat::Stl {
             offsets.push(float32_placement(&mut tri, path, units, &mut warnings)?);
         }
