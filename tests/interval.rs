@@ -1,5 +1,8 @@
 //! Interval solids: per-ray Booleans on one grid, their boundaries' validity and the volume
-//! identities (docs/RESTORATION.md).
+//! identities (docs/RESTORATION.md). The random-pairs test also writes every result it
+//! judged to `target/interval-pairs/` (triangulated PLY, vertices unwelded, with
+//! `manifest.json`), which `verify/check_intervals.py` hands to manifold3d and its own edge,
+//! orientation and vertex checks.
 
 use orgmesh::geometry::CylFrame;
 use orgmesh::scan::Placement;
@@ -227,6 +230,10 @@ fn random_pairs_give_valid_solids_and_exact_difference_identities() {
     let kinds = [MeshKind::Quad, MeshKind::Tri, MeshKind::TriAlt, MeshKind::Rhombus, MeshKind::Hex, MeshKind::Trapezoid];
     let (mut done, mut multi_layer, mut components_max, mut union_defect_max, mut twist_defect_max) = (0, 0, 0, 0.0f64, 0.0f64);
     let (mut axis_contact, mut folded) = (0usize, 0usize);
+    let dump = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).parent().expect("target/tmp has a parent").join("interval-pairs");
+    let _ = std::fs::remove_dir_all(&dump);
+    std::fs::create_dir_all(&dump).unwrap();
+    let mut manifest = Vec::new();
     let mut tries = 0;
     while done < cases {
         tries += 1;
@@ -303,6 +310,12 @@ fn random_pairs_give_valid_solids_and_exact_difference_identities() {
             let _ = &s;
             components_max = components_max.max(r.components);
             vols.push(r.volume);
+            let tri = m.triangulated();
+            let t = analyze(&tri);
+            let file = format!("pair{done:04}-{}.ply", ["a-b", "a^b", "avb", "b-a", "b^a"][vols.len() - 1]);
+            let mut w = std::io::BufWriter::new(std::fs::File::create(dump.join(&file)).unwrap());
+            orgmesh::io::write_mesh_to(&mut w, &tri, orgmesh::io::MeshFormat::Ply, &orgmesh::io::WriteOptions::default()).unwrap();
+            manifest.push(serde_json::json!({ "file": file, "case": what, "op": name, "volume": t.volume, "components": r.components }));
         }
         let scale = va.max(vb);
         // An interlaced sector's end walls join rays half a step apart: they are ruled
@@ -326,6 +339,7 @@ fn random_pairs_give_valid_solids_and_exact_difference_identities() {
         }
         done += 1;
     }
+    std::fs::write(dump.join("manifest.json"), serde_json::to_string(&manifest).unwrap()).unwrap();
     eprintln!("interval pairs: {done} valid pairs ({tries} drawn; results refused as closing on the axis: {axis_contact}, folded hexagon/trapezoid faces: {folded}), {multi_layer} with several layers, up to {components_max} components; union identity defect up to {union_defect_max:.3e} of the larger volume; difference identities on interlaced sectors off by up to {twist_defect_max:.3e}");
     assert!(axis_contact * 50 <= 5 * done, "axis contacts must stay rare: {axis_contact}");
     assert!(multi_layer > cases / 20, "the generator must produce multi-layer results");

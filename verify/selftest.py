@@ -620,11 +620,67 @@ def test_check_3mf():
     ok(len(r) == 1 and "has RGB" in r[0], "check_3mf: a scan with RGB written without colours, got %s" % r)
 
 
+def test_check_intervals():
+    """check_intervals.py passes a good result set and fails each trap: an open box, a
+    reversed face (manifold3d alone accepts an inside-out mesh), two cubes sharing a corner
+    vertex index (a pinched vertex manifold3d accepts), a volume off by 1e-6, a missing
+    manifest, and a manifest with nothing in it."""
+    import check_intervals
+    d = os.path.join(TMP, "intervals")
+
+    def run(meshes):
+        import shutil
+        shutil.rmtree(d, ignore_errors=True)
+        os.makedirs(d)
+        manifest = []
+        for k, (v, f, vol) in enumerate(meshes):
+            name = "r%d.ply" % k
+            with open(os.path.join(d, name), "w") as fh:
+                fh.write("ply\nformat ascii 1.0\nelement vertex %d\nproperty double x\nproperty double y\n"
+                         "property double z\nelement face %d\nproperty list uchar int vertex_indices\nend_header\n"
+                         % (len(v), len(f)))
+                fh.writelines("%r %r %r\n" % p for p in v)
+                fh.writelines("%d %s\n" % (len(x), " ".join(map(str, x))) for x in f)
+            manifest.append({"file": name, "case": "selftest", "op": "x", "volume": vol})
+        if meshes is not None:
+            with open(os.path.join(d, "manifest.json"), "w") as fh:
+                json.dump(manifest, fh)
+        old = sys.argv
+        sys.argv = ["check_intervals.py", d]
+        try:
+            return check_intervals.main()
+        finally:
+            sys.argv = old
+
+    v, f = cube(s=2.0)
+    ok(run([(v, f, 8.0)]) == 0, "check_intervals: a good cube must pass")
+    ok(run([(v, f[:-1], 8.0)]) == 1, "check_intervals: an open box must fail")
+    ok(run([(v, [list(reversed(x)) for x in f], -8.0)]) == 1, "check_intervals: an inside-out cube must fail")
+    a = cube()
+    b = cube(o=(1.0, 1.0, 1.0))
+    # b's corner (0,0,0) is a's corner (1,1,1): one index shared, a pinched vertex.
+    verts = list(a[0]) + [p for p in b[0] if p != (1.0, 1.0, 1.0)]
+    idx = {p: i for i, p in enumerate(verts)}
+    faces = [list(x) for x in a[1]] + [[idx[b[0][i]] for i in x] for x in b[1]]
+    ok(run([(verts, faces, 2.0)]) == 1, "check_intervals: two cubes pinched at a shared vertex must fail")
+    ok(run([(v, f, 8.0 * (1 + 1e-6))]) == 1, "check_intervals: a volume off by 1e-6 must fail")
+    import shutil
+    shutil.rmtree(d, ignore_errors=True)
+    os.makedirs(d)
+    old = sys.argv
+    sys.argv = ["check_intervals.py", d]
+    try:
+        ok(check_intervals.main() == 1, "check_intervals: a missing manifest must fail")
+    finally:
+        sys.argv = old
+    ok(run([]) == 1, "check_intervals: an empty manifest must fail (nothing judged)")
+
+
 def main():
     global TMP
     with tempfile.TemporaryDirectory(prefix="orgmesh-selftest-") as TMP:
         for t in (test_parsers, test_traps, test_manifold3d_fan_trap, test_run_dir, test_elements,
-                  test_reader_matrix, test_check_3mf, test_freecad):
+                  test_reader_matrix, test_check_3mf, test_check_intervals, test_freecad):
             try:
                 t(TMP) if t is test_parsers else t()
             except Exception as e:

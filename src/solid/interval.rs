@@ -533,7 +533,8 @@ fn general_assembly(topo: &Topology, frame: &CylFrame, layers: &[Layer], colors:
         // touching), their fans can hold the same triangle twice, once each way (a wedge that
         // is flat over part of the cell): such cells are written as fan triangles (the
         // polygons' own volume convention) with those pairs removed.
-        let shared = f.iter().any(|&v| (0..keys.sheets - 1).any(|s| keys.id(v, s) == keys.id(v, s + 1)));
+        // (A hexagon's centre counts: its triangulated fans would share it.)
+        let shared = f.iter().chain(centre.as_ref()).any(|&v| (0..keys.sheets - 1).any(|s| keys.id(v, s) == keys.id(v, s + 1)));
         if !shared {
             for (face, tag) in cell.drain(..) {
                 buf.clear();
@@ -589,7 +590,7 @@ fn general_assembly(topo: &Topology, frame: &CylFrame, layers: &[Layer], colors:
         }
     }
     let (faces, tags) = cancel_axis_pairs(faces, tags, &keys.is_axis);
-    let faces = unfold_axis_walls(faces, &keys, g.cols() as u32);
+    let (faces, tags) = unfold_axis_walls(faces, tags, &keys, g.cols() as u32);
     let mut mesh = PolyMesh { positions: keys.positions, colors: keys.colors, faces, tags };
     split_nonmanifold(&mut mesh)?;
     mesh.compact(true);
@@ -646,7 +647,7 @@ fn cancel_axis_pairs(faces: PolyList, tags: Vec<FaceTag>, is_axis: &[bool]) -> (
 /// ray's origin in its row): it has no area, and the sheet edge axis–hi passes through lo.
 /// The triangle goes and lo is inserted into that edge of the face across it, so the two
 /// sheets meet along axis–lo as a knife edge.
-fn unfold_axis_walls(faces: PolyList, keys: &Keys, cols: u32) -> PolyList {
+fn unfold_axis_walls(faces: PolyList, tags: Vec<FaceTag>, keys: &Keys, cols: u32) -> (PolyList, Vec<FaceTag>) {
     use std::collections::HashMap;
     let on_ray = |axis: u32, a: u32, b: u32| {
         let (sa, sb) = (keys.sample[a as usize], keys.sample[b as usize]);
@@ -673,25 +674,42 @@ fn unfold_axis_walls(faces: PolyList, keys: &Keys, cols: u32) -> PolyList {
         drop[k] = true;
     }
     if splits.is_empty() {
-        return faces;
+        return (faces, tags);
     }
     let mut out = PolyList::with_capacity(faces.len(), 4);
-    let mut buf = Vec::new();
+    let mut out_tags = Vec::with_capacity(tags.len());
     for (k, f) in faces.iter().enumerate() {
         if drop[k] {
             continue;
         }
-        buf.clear();
-        for c in 0..f.len() {
-            let (a, b) = (f[c], f[(c + 1) % f.len()]);
-            buf.push(a);
-            if let Some(&m) = splits.get(&(a, b)) {
-                buf.push(m);
+        let split = (0..f.len()).any(|c| splits.contains_key(&(f[c], f[(c + 1) % f.len()])));
+        if !split {
+            out.push(f);
+            out_tags.push(tags[k]);
+            continue;
+        }
+        // The face's own fan (its volume convention), with each triangle on a split edge
+        // cut in two there: the same surface, and no triangle with collinear corners (which
+        // readers "repair" by flipping edges, moving the surface).
+        for j in 1..f.len() - 1 {
+            let t = [f[0], f[j], f[j + 1]];
+            let cut = (0..3).find_map(|e| splits.get(&(t[e], t[(e + 1) % 3])).map(|&m| (e, m)));
+            match cut {
+                Some((e, m)) => {
+                    let (a, b, c) = (t[e], t[(e + 1) % 3], t[(e + 2) % 3]);
+                    out.push(&[a, m, c]);
+                    out.push(&[m, b, c]);
+                    out_tags.push(FaceTag::Sheet);
+                    out_tags.push(FaceTag::Sheet);
+                }
+                None => {
+                    out.push(&t);
+                    out_tags.push(FaceTag::Sheet);
+                }
             }
         }
-        out.push(&buf);
     }
-    out
+    (out, out_tags)
 }
 
 fn distinct_at_least_3(f: &[u32]) -> bool {
