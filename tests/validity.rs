@@ -306,3 +306,83 @@ fn fixture_reconstructions_never_intersect_themselves() {
     }
     assert!(n >= 6 * 6 * 4, "only {n} reconstructions");
 }
+
+// ---- Tests written for the mutants `verify/mutants solid/validity` left alive
+// (docs/RELIABILITY.md, "Counts (2026-12-16)").
+
+#[test]
+fn condition_names_are_the_serialized_grades() {
+    let all = [Condition::Empty, Condition::Irregular, Condition::Regular, Condition::Oriented, Condition::Closed, Condition::VertexManifold, Condition::Outward, Condition::Solid];
+    let mut seen = std::collections::HashSet::new();
+    for c in all {
+        let serialized = serde_json::to_string(&c).unwrap();
+        assert_eq!(format!("\"{}\"", c.name()), serialized, "{c:?}");
+        assert!(!c.name().is_empty() && seen.insert(c.name()), "{c:?}: names are distinct and not empty");
+    }
+    assert_eq!(Condition::VertexManifold.name(), "vertex_manifold");
+}
+
+#[test]
+fn report_predicates_follow_the_grade() {
+    let solid = analyze(&cubes(&[([0.0; 3], 1.0, false)]));
+    assert!(solid.closed() && solid.oriented() && solid.manifold() && solid.is_solid());
+    // An open box: oriented, not closed, not manifold.
+    let (v, f) = cube([0.0; 3], 1.0, false, 0);
+    let open = analyze(&mesh(v.clone(), &f[..5]));
+    assert_eq!(open.condition, Condition::Oriented);
+    assert!(open.oriented() && !open.closed() && !open.manifold());
+    // One face turned: neither oriented nor closed.
+    let mut turned = f.clone();
+    turned[0].reverse();
+    let bad = analyze(&mesh(v, &turned));
+    assert!(!bad.oriented() && !bad.closed() && !bad.manifold(), "{:?}", bad.condition);
+    // Two cubes sharing one corner index: closed and oriented, pinched, so not manifold.
+    let (va, fa) = cube([0.0; 3], 1.0, false, 0);
+    let (vb, fb) = cube([1.0; 3], 1.0, false, 8);
+    let mut pos = va;
+    pos.extend(vb);
+    let faces: Vec<Vec<u32>> = fa.into_iter().chain(fb.into_iter().map(|f| f.into_iter().map(|k| if k == 8 { 7 } else { k }).collect())).collect();
+    let pinched = analyze(&mesh(pos, &faces));
+    assert!(pinched.closed() && pinched.oriented() && !pinched.manifold(), "{:?}", pinched.condition);
+    assert_eq!(pinched.pinched_vertices, 1);
+}
+
+#[test]
+fn volume_is_exact_far_from_the_origin_and_under_cancellation() {
+    // A unit cube a billion units out: terms about the bounding-box centre stay small.
+    let far = analyze(&cubes(&[([1e9, -2e9, 3e9], 1.0, false)]));
+    assert!((far.volume - 1.0).abs() <= 1e-9, "far cube volume {}", far.volume);
+    assert!((far.area - 6.0).abs() <= 1e-9, "far cube area {}", far.area);
+    // A huge cube, the same cube inside out, and a unit cube: fan terms of 1e23 that cancel,
+    // which only the compensated sum (Neumaier) gets to 1.
+    let m = cubes(&[([-5e7, -5e7, -5e7], 1e8, false), ([-5e7, -5e7, -5e7], 1e8, true), ([4e7, 4e7, 4e7], 1.0, false)]);
+    let (vol, _) = orgmesh::solid::validity::volume_and_area(&m);
+    assert!((vol - 1.0).abs() <= 1e-6, "cancelling shells: volume {vol}, exact 1");
+}
+
+#[test]
+fn zero_area_scale_follows_the_mesh_and_its_longest_edge() {
+    // A tetrahedron whose base (0, 1, 2) is a sliver 1e-3 high on a 1000-long edge, listed so
+    // that its longest edge is the closing one (2 → 0).
+    let d = 1e-3;
+    let pos = vec![[0.0, 0.0, 0.0], [500.0, d, 0.0], [1000.0, 0.0, 0.0], [500.0, 500.0, 1000.0]];
+    let faces = vec![vec![0, 2, 1], vec![0, 1, 3], vec![1, 2, 3], vec![2, 0, 3]];
+    let m = mesh(pos, &faces);
+    // Twice its area (1.0) against tolerance × diagonal (1500) × longest edge (1000).
+    let opts = |t: f64| AnalyzeOptions { zero_area_tolerance: t, ..AnalyzeOptions::default() };
+    assert_eq!(analyze_with(&m, &opts(1e-6)).zero_area_faces, 1, "1.0 ≤ 1e-6 × 1500 × 1000");
+    assert_eq!(analyze_with(&m, &opts(1e-7)).zero_area_faces, 0, "1.0 > 1e-7 × 1500 × 1000");
+    assert_eq!(analyze_with(&m, &opts(8e-7)).zero_area_faces, 1, "the closing edge is the longest: 1.0 ≤ 8e-7 × 1500 × 1000, not × 500");
+    // A flat mesh (all x equal) still has a scale: its diagonal in y and z.
+    let flat = mesh(vec![[0.0, 0.0, 0.0], [0.0, 500.0, d], [0.0, 1000.0, 0.0]], &[vec![0, 1, 2], vec![0, 2, 1]]);
+    assert_eq!(analyze_with(&flat, &opts(1e-6)).zero_area_faces, 2);
+}
+
+#[test]
+fn a_face_indexing_one_past_the_last_vertex_is_degenerate_not_a_panic() {
+    let (v, mut f) = cube([0.0; 3], 1.0, false, 0);
+    f[0][1] = 8; // one past the last vertex
+    let r = analyze(&mesh(v, &f));
+    assert!(r.degenerate_faces >= 1 && r.volume.is_nan(), "{} degenerate, volume {}", r.degenerate_faces, r.volume);
+    assert!(!r.is_solid());
+}
