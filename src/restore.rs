@@ -341,27 +341,16 @@ fn polygon_area(p: &[[f64; 3]], f: &[u32]) -> f64 {
 /// Connected parts (faces joined through shared vertices), largest volume first, with the
 /// thickness range of the samples whose outer vertex each holds.
 fn split_parts(mesh: &PolyMesh, solid: &IntervalSolid, frame: &CylFrame) -> Vec<Part> {
-    let nv = mesh.positions.len();
-    let mut parent: Vec<u32> = (0..nv as u32).collect();
-    fn find(p: &mut [u32], mut x: u32) -> u32 {
-        while p[x as usize] != x {
-            p[x as usize] = p[p[x as usize] as usize];
-            x = p[x as usize];
-        }
-        x
-    }
+    let mut dsu = crate::solid::validity::Dsu::new(mesh.positions.len());
     for f in mesh.faces.iter() {
         for w in f.windows(2) {
-            let (a, b) = (find(&mut parent, w[0]), find(&mut parent, w[1]));
-            if a != b {
-                parent[a.max(b) as usize] = a.min(b);
-            }
+            dsu.union(w[0], w[1]);
         }
     }
     let mut part_of_root = std::collections::HashMap::new();
     let mut faces_of: Vec<Vec<usize>> = Vec::new();
     for (k, f) in mesh.faces.iter().enumerate() {
-        let r = find(&mut parent, f[0]);
+        let r = dsu.find(f[0]);
         let id = *part_of_root.entry(r).or_insert_with(|| {
             faces_of.push(Vec::new());
             faces_of.len() - 1

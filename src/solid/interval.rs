@@ -18,6 +18,7 @@
 //! pinched vertex or an edge with four faces. docs/RESTORATION.md states the rules and what
 //! they mean for volumes.
 
+use super::validity::Dsu;
 use super::{assemble, AssemblyError, Inner, Intervals, SolidOptions};
 use crate::geometry::CylFrame;
 use crate::grid::{GridSpec, Sampling};
@@ -463,7 +464,7 @@ fn general_assembly(topo: &Topology, frame: &CylFrame, layers: &[Layer], colors:
     // point, which other faces use. Not resolved either.
     if topo.kind().is_hex_family() {
         let l = &layers[0];
-        if l.lo.iter().any(|&x| x == 0.0) && l.lo.iter().any(|&x| x > 0.0) {
+        if l.lo.contains(&0.0) && l.lo.iter().any(|&x| x > 0.0) {
             let v = l.lo.iter().position(|&x| x == 0.0).unwrap_or(0);
             return Err(AssemblyError::AxisContact { i: v / g.cols(), j: v % g.cols() });
         }
@@ -721,25 +722,6 @@ fn distinct_at_least_3(f: &[u32]) -> bool {
     f.iter().any(|&x| x != a && x != b)
 }
 
-/// Union-find over corners.
-struct Dsu(Vec<u32>);
-impl Dsu {
-    fn find(&mut self, mut x: u32) -> u32 {
-        while self.0[x as usize] != x {
-            let p = self.0[self.0[x as usize] as usize];
-            self.0[x as usize] = p;
-            x = p;
-        }
-        x
-    }
-    fn union(&mut self, a: u32, b: u32) {
-        let (ra, rb) = (self.find(a), self.find(b));
-        if ra != rb {
-            self.0[ra.max(rb) as usize] = ra.min(rb);
-        }
-    }
-}
-
 /// Makes a closed, oriented polygon mesh edge- and vertex-manifold by giving separate copies
 /// of a vertex to the separate sheets that meet there.
 ///
@@ -781,8 +763,10 @@ fn split_nonmanifold(mesh: &mut PolyMesh) -> Result<(), AssemblyError> {
         }
         g
     };
-    // Groups of more than two faces, each with its faces in angular order.
-    let mut multi: Vec<(usize, Vec<(u32, u32, bool)>)> = Vec::new();
+    // Groups of more than two faces, each with its faces in angular order: (face, corner,
+    // whether the face runs the edge from its lower to its higher vertex id).
+    type Around = Vec<(u32, u32, bool)>;
+    let mut multi: Vec<(usize, Around)> = Vec::new();
     for (gi, &(s, e)) in groups.iter().enumerate() {
         if e - s <= 2 {
             continue;
@@ -857,7 +841,7 @@ fn split_nonmanifold(mesh: &mut PolyMesh) -> Result<(), AssemblyError> {
     let mut sel = vec![0usize; multi.len()];
     let rounds = 24;
     for _round in 0..rounds {
-        let mut dsu = Dsu((0..total).collect());
+        let mut dsu = Dsu::new(total as usize);
         let corner = |fi: u32, c: u32| -> u32 {
             let len = corner_base[fi as usize + 1] - corner_base[fi as usize];
             corner_base[fi as usize] + c % len
