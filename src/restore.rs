@@ -258,7 +258,13 @@ pub fn fragment(original: &Scan, restored: &Scan, opts: &FragmentOptions) -> Res
         return Err(IntervalError::BadThickness { what: "tilt factor cap minus one", value: opts.max_tilt_factor - 1.0 }.into());
     }
     let ra = reconstruct(original, &opts.reconstruct).map_err(|source| FragmentError::Scan { which: "original", source })?;
-    let rb = reconstruct(restored, &opts.reconstruct).map_err(|source| FragmentError::Scan { which: "restored", source })?;
+    // Scene solids end at the cut-off cylinder: both must end at the original's, or the
+    // fragment would hold the band between two cut-offs.
+    let mut restored = restored.clone();
+    if let Some(c) = ra.cutoff {
+        restored.meta.cutoff = Some(c);
+    }
+    let rb = reconstruct(&restored, &opts.reconstruct).map_err(|source| FragmentError::Scan { which: "restored", source })?;
     let a = solid_of(&ra)?;
     let pa = ra.placement;
     let (b, resampled, uncovered) = if same_lattice(&pa, &rb.placement) {

@@ -194,3 +194,18 @@ fn reconstruct_shell_is_the_solid_minus_its_core() {
     assert!((m.volume - exact).abs() <= 1e-5 * exact);
     Case::new("reconstruct-shell-zero", &d, &["reconstruct", "s.txt", "--shell", "0", "-o", "z.stl"], 1).says(&["shell thickness"]).leaves_none(&["z.stl"]).check();
 }
+
+#[test]
+fn a_scene_fragment_is_the_same_band_as_its_object_twin() {
+    // Scene mode: material lies beyond the measured surface, so a restoration moves the
+    // surface toward the axis. Both scans end at the original's cut-off cylinder.
+    let d = tmpdir("fragment-scene");
+    let (rows, cols) = (12, 40);
+    write_scan(&d, "flat", rows, cols, SIDE, |_, _| 20.0);
+    write_scan(&d, "dent", rows, cols, SIDE, |i, j| 20.0 - 2.0 * bump(i, j, 6, 20));
+    Case::new("fragment-scene", &d, &["fragment", "--mode", "scene", "--original", "flat.txt", "--restored", "dent.txt", "-o", "s.ply", "--report", "s.json"], 0).check();
+    Case::new("fragment-object-twin", &d, &["fragment", "--original", "dent.txt", "--restored", "flat.txt", "-o", "o.ply", "--report", "o.json"], 0).check();
+    let (vs, vo) = (report(&d.join("s.json"))["volume"].as_f64().unwrap(), report(&d.join("o.json"))["volume"].as_f64().unwrap());
+    assert!(vs > 0.0 && (vs - vo).abs() <= 1e-9 * vo, "scene fragment {vs} vs object twin {vo}");
+    assert!(analyze(&mesh(&d.join("s.ply"))).is_solid());
+}
