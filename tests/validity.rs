@@ -349,15 +349,24 @@ fn report_predicates_follow_the_grade() {
 
 #[test]
 fn volume_is_exact_far_from_the_origin_and_under_cancellation() {
-    // A unit cube a billion units out: terms about the bounding-box centre stay small.
-    let far = analyze(&cubes(&[([1e9, -2e9, 3e9], 1.0, false)]));
-    assert!((far.volume - 1.0).abs() <= 1e-9, "far cube volume {}", far.volume);
-    assert!((far.area - 6.0).abs() <= 1e-9, "far cube area {}", far.area);
-    // A huge cube, the same cube inside out, and a unit cube: fan terms of 1e23 that cancel,
-    // which only the compensated sum (Neumaier) gets to 1.
-    let m = cubes(&[([-5e7, -5e7, -5e7], 1e8, false), ([-5e7, -5e7, -5e7], 1e8, true), ([4e7, 4e7, 4e7], 1.0, false)]);
+    // An irregular tetrahedron a billion units out: about the bounding-box centre its fan
+    // terms are small; about the origin (or any wrong centre) they are 1e27 and lose it.
+    let o = [1e9, -2e9, 3e9];
+    let c = [[0.0, 0.0, 0.0], [1.3, 0.2, 0.1], [0.4, 1.7, 0.3], [0.2, 0.5, 1.9]];
+    let pos: Vec<[f64; 3]> = c.iter().map(|q| [o[0] + q[0], o[1] + q[1], o[2] + q[2]]).collect();
+    let e = |k: usize| [pos[k][0] - pos[0][0], pos[k][1] - pos[0][1], pos[k][2] - pos[0][2]];
+    let (a, b, d) = (e(1), e(2), e(3));
+    let exact = (a[0] * (b[1] * d[2] - b[2] * d[1]) - a[1] * (b[0] * d[2] - b[2] * d[0]) + a[2] * (b[0] * d[1] - b[1] * d[0])) / 6.0;
+    let tet = mesh(pos, &[vec![0, 2, 1], vec![0, 1, 3], vec![1, 2, 3], vec![0, 3, 2]]);
+    let r = analyze(&tet);
+    assert!(exact > 0.0 && (r.volume - exact).abs() <= 1e-9 * exact, "far tetrahedron: {} vs {exact}", r.volume);
+    // A unit cube, then a 2^26 cube and the same cube inside out: the unit cube's terms are
+    // added first and the huge exact terms (±2^75) swamp them; only the compensated sum
+    // (Neumaier) gives 1 back.
+    let h = (1u64 << 25) as f64;
+    let m = cubes(&[([0.0; 3], 1.0, false), ([-h, -h, -h], 2.0 * h, false), ([-h, -h, -h], 2.0 * h, true)]);
     let (vol, _) = orgmesh::solid::validity::volume_and_area(&m);
-    assert!((vol - 1.0).abs() <= 1e-6, "cancelling shells: volume {vol}, exact 1");
+    assert_eq!(vol, 1.0, "compensated sum under cancellation");
 }
 
 #[test]
