@@ -1,16 +1,19 @@
 //! Virtual scanner throughput (cargo bench --bench scanner). Sized for a 2-core machine:
 //! bunny (69k triangles) at 512×1024, horse (97k) and horse subdivided 1→4 (388k) at 1000×2000.
-//! The meshes are read from ../shared/data/meshes; a missing one is skipped with a note.
+//! The meshes are found by the tests' rule (tests/common/real.rs): the bunny is vendored in
+//! fixtures/real/meshes; the horse (a Cyberware sample with no licence recorded) is not, and is
+//! read from ../shared/data/meshes when there, else skipped with a note.
+
+#[path = "../tests/common/real.rs"]
+mod real;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use orgmesh::io::read_mesh;
 use orgmesh::{Axis, FaceTag, PolyMesh, ScanOptions, Scanner};
 use std::collections::HashMap;
-use std::path::Path;
 
-fn load(name: &str) -> Option<PolyMesh> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/meshes").join(name);
-    read_mesh(&p).map_err(|e| eprintln!("skipped: {e}")).ok()
+fn load(p: &std::path::Path) -> PolyMesh {
+    read_mesh(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 /// Each triangle into four through its edge midpoints (shared midpoints kept shared).
@@ -40,13 +43,14 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("scanner");
     g.sample_size(10);
     let mut cases = Vec::new();
-    if let Some(b) = load("bunny.ply") {
-        cases.push(("bunny-69k", b, [0.0, 1.0, 0.0], 512, 1024));
-    }
-    if let Some(h) = load("horse.ply") {
+    cases.push(("bunny-69k", load(&real::real("meshes/bunny.ply")), [0.0, 1.0, 0.0], 512, 1024));
+    if let Some(p) = real::real_data("meshes/horse.ply") {
+        let h = load(&p);
         let h4 = subdivide(&h);
         cases.push(("horse-97k", h, [0.0, 0.0, 1.0], 1000, 2000));
         cases.push(("horse-388k", h4, [0.0, 0.0, 1.0], 1000, 2000));
+    } else {
+        real::note("skipped: horse-97k, horse-388k: horse.ply is not in this repository (Cyberware sample, no licence recorded; put it in ../shared/data/meshes/)");
     }
     for (name, mesh, dir, rows, cols) in &cases {
         let axis = Axis::through_centroid(mesh, *dir);

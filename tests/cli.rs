@@ -1,8 +1,8 @@
 //! The command line as users script it: malformed inputs, determinism, the real scan.
 
 mod common;
-use common::{f8, npy, tmpdir};
-use std::path::{Path, PathBuf};
+use common::{f8, fran_dump, npy, tmpdir};
+use std::path::PathBuf;
 use std::process::{Command, Output};
 
 fn bin() -> Command {
@@ -13,8 +13,9 @@ fn run(args: &[&str]) -> Output {
     bin().args(args).output().unwrap()
 }
 
+/// The real scan as text: the probe's dump of the vendored fran_cut (tests/common/real.rs).
 fn fran() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/cyberware-fran/fran_cut_r_mm.txt")
+    fran_dump()
 }
 
 #[test]

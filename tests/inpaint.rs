@@ -5,9 +5,10 @@
 //! Writes every masked matrix, its truth, hole mask and both fills as NPY under
 //! `target/inpaint-cmp/` with `manifest.json`, for `verify/inpaint_compare.py` (which adds
 //! scikit-image's `inpaint_biharmonic` on the same holes and writes the table of
-//! `docs/OPERATORS.md ("Inpainting of voids")`). Skips, printing "skipped: PATH missing", when the data folder lacks
-//! a scan; with `ORGMESH_REQUIRE_DATA=1` a missing scan fails instead.
+//! `docs/OPERATORS.md ("Inpainting of voids")`). Both scans are vendored (fixtures/real/); a
+//! missing one fails the test.
 
+mod common;
 use orgmesh::io::scan_file::{read_scan, MetaPatch};
 use orgmesh::io::{read_mesh, write_npy, Matrix};
 use orgmesh::scan::inpaint::InpaintOptions;
@@ -16,17 +17,6 @@ use orgmesh::scanner::splitmix64;
 use orgmesh::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-fn data(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
-    if p.exists() {
-        return Some(p);
-    }
-    assert!(!std::env::var("ORGMESH_REQUIRE_DATA").is_ok_and(|v| v == "1"), "ORGMESH_REQUIRE_DATA=1 but {} is missing", p.display());
-    println!("skipped: {} missing", p.display());
-    eprintln!("skipped: {} missing", p.display());
-    None
-}
 
 fn out_dir() -> PathBuf {
     let d = Path::new(env!("CARGO_TARGET_TMPDIR")).parent().expect("target/tmp has a parent").join("inpaint-cmp");
@@ -233,17 +223,15 @@ fn compare(label: &str, scan: &Scan, pats: &[Pattern]) -> (serde_json::Value, Ve
     (m, rows_out)
 }
 
-fn fran() -> Option<Scan> {
-    let p = data("cyberware-fran/fran_cut")?;
-    Some(read_scan(&p, None, &MetaPatch::default()).unwrap())
+fn fran() -> Scan {
+    read_scan(&common::real("cyberware-fran/fran_cut"), None, &MetaPatch::default()).unwrap()
 }
 
-fn bunny() -> Option<Scan> {
-    let p = data("meshes/bunny.ply")?;
-    let mesh = read_mesh(&p).unwrap();
+fn bunny() -> Scan {
+    let mesh = read_mesh(&common::real("meshes/bunny.ply")).unwrap();
     // As the bunny acceptance in tests/scanner.rs: 512×1024 about the vertical centroid line.
     let axis = Axis::through_centroid(&mesh, [0.0, 1.0, 0.0]);
-    Some(scan_mesh(&mesh, &ScanOptions { axis, rows: 512, cols: 1024, units: "m".into(), ..Default::default() }).unwrap().scan)
+    scan_mesh(&mesh, &ScanOptions { axis, rows: 512, cols: 1024, units: "m".into(), ..Default::default() }).unwrap().scan
 }
 
 fn report(label: &str, units: &str, rows: &[(&str, usize, Err3, Err3)]) {
@@ -259,7 +247,8 @@ fn report(label: &str, units: &str, rows: &[(&str, usize, Err3, Err3)]) {
 fn inpaint_beats_interpolate_on_holes_punched_into_real_scans() {
     let mut manifest = Vec::new();
     let mut all = Vec::new();
-    if let Some(scan) = fran() {
+    {
+        let scan = fran();
         assert_eq!((scan.rows(), scan.cols()), (512, 512));
         // Face: the header's window (rows 119..=314, columns 197..=331 after the column
         // reversal) less a margin; hair: the crown all round; discontinuities below the hair
@@ -277,7 +266,8 @@ fn inpaint_beats_interpolate_on_holes_punched_into_real_scans() {
         manifest.push(m);
         all.push(("fran", rows));
     }
-    if let Some(scan) = bunny() {
+    {
+        let scan = bunny();
         let pats = patterns(
             &scan,
             Region { rows: (40, 330), cols: (100, 900) },
@@ -290,9 +280,6 @@ fn inpaint_beats_interpolate_on_holes_punched_into_real_scans() {
         report("bunny", "m", &rows);
         manifest.push(m);
         all.push(("bunny", rows));
-    }
-    if manifest.is_empty() {
-        return;
     }
     std::fs::write(out_dir().join("manifest.json"), serde_json::to_string_pretty(&manifest).unwrap()).unwrap();
     for (scan, rows) in &all {

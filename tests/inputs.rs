@@ -1,6 +1,9 @@
 //! Real scanner inputs through the CLI: the Cyberware head `fran_cut`, the FabScan duck
-//! point cloud, depth images and malformed files of each format.
+//! point cloud (GPL-2, not vendored: `ORGMESH_DUCK`, skipped by name without it), depth images
+//! and malformed files of each format.
 
+mod common;
+use common::{duck, fran_dump, real};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -13,10 +16,6 @@ fn tmpdir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-fn shared(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel)
 }
 
 fn ok(o: &Output) {
@@ -52,12 +51,13 @@ fn text_rows(path: &Path) -> Vec<Vec<String>> {
 #[test]
 fn fran_cut_decodes_to_the_probe_dump_and_reconstructs() {
     let d = tmpdir("fran");
-    let fran = shared("cyberware-fran/fran_cut");
-    // Decoded radii written as shortest round-trip text; the probe dump has `%.3f` (µm / 1000).
+    let fran = real("cyberware-fran/fran_cut");
+    // Decoded radii written as shortest round-trip text; the probe dump has `%.3f` (µm / 1000),
+    // derived by the test harness's own decoder and checked against the probe's bytes.
     let txt = d.join("fran.txt");
     ok(&run(&["import", fran.to_str().unwrap(), "-o", txt.to_str().unwrap()]));
     let ours = text_rows(&txt);
-    let dump = text_rows(&shared("cyberware-fran/fran_cut_r_mm.txt"));
+    let dump = text_rows(&fran_dump());
     assert_eq!((ours.len(), ours[0].len()), (512, 512));
     assert_eq!((dump.len(), dump[0].len()), (512, 512));
     let mut valid = 0;
@@ -102,8 +102,8 @@ fn fran_cut_decodes_to_the_probe_dump_and_reconstructs() {
 
 #[test]
 fn duck_point_cloud_bins_into_a_solid() {
+    let Some(duck) = duck("duck_point_cloud_bins_into_a_solid") else { return };
     let d = tmpdir("duck");
-    let duck = shared("fabscanpi-duck/duck_pointcloud.ply");
     let r = solid(&duck, &[], &d, "duck-cloud");
     assert_eq!(r["closure"], "full");
     let (rows, cols) = (r["rows"].as_u64().unwrap(), r["cols"].as_u64().unwrap());
@@ -135,7 +135,7 @@ fn duck_point_cloud_bins_into_a_solid() {
 #[test]
 fn depth_png_round_trip_reconstructs() {
     let d = tmpdir("depth");
-    let fran = shared("cyberware-fran/fran_cut");
+    let fran = real("cyberware-fran/fran_cut");
     let png = d.join("fran.png");
     ok(&run(&["import", fran.to_str().unwrap(), "--window", "-o", png.to_str().unwrap()]));
     let side = report(&d.join("fran.json"));
@@ -150,7 +150,7 @@ fn depth_png_round_trip_reconstructs() {
 #[test]
 fn malformed_scanner_files_give_one_line_errors() {
     let d = tmpdir("malformed");
-    let good = std::fs::read(shared("cyberware-fran/fran_cut")).unwrap();
+    let good = std::fs::read(real("cyberware-fran/fran_cut")).unwrap();
     let space = String::from_utf8_lossy(&good[..255]).replace("SPACE=CYLINDRICAL", "SPACE=CARTESIAN  ");
     let cases: Vec<(&str, Vec<u8>, &str)> = vec![
         ("trunc.cyb", good[..100_000].to_vec(), "truncated"),

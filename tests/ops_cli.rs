@@ -178,11 +178,7 @@ fn bad_operator_specs_are_refused_with_the_bad_part_named_and_nothing_written() 
 /// verify/run-matrix reconstructs the same edit).
 #[test]
 fn the_nose_of_fran_is_enlarged_by_twenty_percent_at_a_position() {
-    let fran = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/cyberware-fran/fran_cut");
-    if !fran.is_file() {
-        eprintln!("skipped: {} missing", fran.display());
-        return;
-    }
+    let fran = common::real("cyberware-fran/fran_cut");
     let d = tmpdir("ops-cli-nose");
     let f = fran.to_str().unwrap();
     Case::new("import-fran-for-nose", &d, &["import", f, "-o", "fran.npy"], 0).check();

@@ -3,6 +3,7 @@
 //! radii equal to the patch, joins without a step, fusion identities, and the face listing
 //! untouched by every operator.
 
+mod common;
 use orgmesh::ops::graft::{fuse, graft, patch, patch_size, resample_onto, FuseOptions, GraftOptions, Offset, PatchSampling, Window};
 use orgmesh::ops::modify::{modify, support, Amount, ModifySpec, Profile, Target};
 use orgmesh::ops::{Lattice, OpError};
@@ -642,7 +643,7 @@ fn the_papers_nose_enlargement_on_a_real_head_scan() {
     // Fig. 9: "a 20 % of the radial distance from the axis around the top of the nose is
     // expanded". Fran (Cyberware, 512 × 512, 0.8 mm rows, voids as NaN): the nose tip is the
     // largest radius of the face rows; a 64 × 40 sine operator (51 mm tall, about 70 mm round).
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/cyberware-fran/fran_cut_r_mm.txt");
+    let path = common::fran_dump();
     let meta = orgmesh::io::scan_file::MetaPatch { z_step: Some(0.8), ..Default::default() };
     let scan = orgmesh::io::scan_file::read_scan(&path, None, &meta).unwrap();
     let (mut tip, mut at) = (0.0, (0, 0));

@@ -1,11 +1,11 @@
 //! Virtual scanner: analytic ground truth, frame round trip, determinism, seeded noise, and the
 //! bunny acceptance (watertight reconstruction within the sampling bound of the original).
 
+mod common;
 use orgmesh::geometry::CylFrame;
 use orgmesh::io::read_mesh;
 use orgmesh::*;
 use std::f64::consts::PI;
-use std::path::Path;
 use std::time::Instant;
 
 /// A closed `n`-gon frustum about `z`: radius (to the corners) `r0` at `z0`, `r1` at `z1`,
@@ -226,21 +226,10 @@ fn bad_inputs_are_errors_not_panics() {
     assert!(matches!(scan_mesh(&PolyMesh::default(), &opts(4, 8)), Err(ScannerError::EmptyMesh)));
 }
 
-/// The bunny mesh, or `None` (after printing "skipped: PATH missing") when the data folder
-/// lacks it; with `ORGMESH_REQUIRE_DATA=1` a missing or unreadable mesh fails the test instead.
-fn bunny() -> Option<PolyMesh> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/meshes/bunny.ply");
-    let required = std::env::var("ORGMESH_REQUIRE_DATA").is_ok_and(|v| v == "1");
-    if !p.exists() {
-        assert!(!required, "ORGMESH_REQUIRE_DATA=1 but {} is missing", p.display());
-        println!("skipped: {} missing", p.display());
-        eprintln!("skipped: {} missing", p.display());
-        return None;
-    }
-    match read_mesh(&p) {
-        Ok(m) => Some(m),
-        Err(e) => panic!("{} exists but does not read: {e}", p.display()),
-    }
+/// The bunny mesh (vendored, fixtures/real/meshes/bunny.ply); missing or unreadable fails.
+fn bunny() -> PolyMesh {
+    let p = common::real("meshes/bunny.ply");
+    read_mesh(&p).unwrap_or_else(|e| panic!("{} exists but does not read: {e}", p.display()))
 }
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -257,7 +246,7 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// of the measured triangles (the cell diagonal or a side, whichever is longer).
 #[test]
 fn bunny_reconstruction_is_watertight_and_within_the_sampling_bound() {
-    let Some(mesh) = bunny() else { return };
+    let mesh = bunny();
     // VTK's bunny stands on +y; scan about the vertical line through its surface centroid.
     let axis = Axis::through_centroid(&mesh, [0.0, 1.0, 0.0]);
     let t = Instant::now();

@@ -3,6 +3,7 @@
 //! message and the files left behind. With `ORGMESH_CATALOGUE=DIR` every case also writes
 //! `DIR/NAME.json` (command, exit code, first message line, peak memory, seconds), which
 //! `verify/catalogue.py` turns into the table of docs/RELIABILITY.md.
+//! The real scans are found through [`real`] (tests/common/real.rs), one rule for every test.
 #![allow(dead_code)]
 
 use std::ffi::OsString;
@@ -10,6 +11,11 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
+
+mod real;
+// Each test binary uses its own few of these.
+#[allow(unused_imports)]
+pub use real::{duck, fran_dump, note, real, real_data};
 
 /// Peak memory every hostile case must stay under (docs/RELIABILITY.md), in MB.
 pub const HOSTILE_PEAK_MB: f64 = 256.0;

@@ -203,18 +203,14 @@ fn text_errors() {
     assert_eq!(read_text_matrix(&p).unwrap_err().to_string(), format!("{}: no data rows (file is empty or has only comments)", p.display()));
 }
 
-/// The real scan file, wherever shared/ sits relative to the crate.
-fn fran_path() -> Option<std::path::PathBuf> {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    ["shared", "../shared"].iter().map(|s| root.join(s).join("data/cyberware-fran/fran_cut_r_mm.txt")).find(|p| p.exists())
-}
+/// The tests' rule for the real scans (fixtures/real/, then ../shared/data/).
+#[path = "../../../tests/common/real.rs"]
+mod real;
 
+/// The real scan as text: the probe's 1.4 MB dump, derived from the vendored fran_cut.
 #[test]
 fn fran_cut_parses_to_512_by_512() {
-    let Some(p) = fran_path() else {
-        eprintln!("SKIPPED: fran_cut_r_mm.txt not found next to the crate");
-        return;
-    };
+    let p = real::fran_dump();
     let t = std::time::Instant::now();
     let m = read_text_matrix(&p).unwrap();
     let took = t.elapsed();
