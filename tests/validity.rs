@@ -395,3 +395,54 @@ fn a_face_indexing_one_past_the_last_vertex_is_degenerate_not_a_panic() {
     assert!(r.degenerate_faces >= 1 && r.volume.is_nan(), "{} degenerate, volume {}", r.degenerate_faces, r.volume);
     assert!(!r.is_solid());
 }
+
+#[test]
+fn a_closed_shell_of_zero_volume_is_not_outward() {
+    // One triangle both ways: closed and vertex-manifold, signed volume exactly 0.
+    let m = mesh(vec![[0.0, 0.0, 0.0], [1.0, 0.1, 0.0], [0.2, 1.0, 0.3]], &[vec![0, 1, 2], vec![0, 2, 1]]);
+    let r = analyze(&m);
+    assert_eq!(r.volume, 0.0);
+    assert_eq!(r.condition, Condition::VertexManifold);
+}
+
+#[test]
+fn genus_is_given_for_closed_meshes_only() {
+    // A tube (a cube without two opposite faces): Euler 0, even, but open: no genus.
+    let (v, f) = cube([0.0; 3], 1.0, false, 0);
+    let tube: Vec<Vec<u32>> = f.into_iter().skip(2).collect();
+    let r = analyze(&mesh(v, &tube));
+    assert_eq!(r.euler, 0);
+    assert!(r.condition < Condition::Closed);
+    assert_eq!(r.genus, None);
+}
+
+#[test]
+fn nesting_is_judged_for_closed_meshes_only() {
+    // An open box inside a cube: not closed, so its orientation against the nesting is not
+    // judged (it would be misnested if it were closed).
+    let (mut pos, mut faces) = cube([0.0; 3], 10.0, false, 0);
+    let (v, f) = cube([4.0; 3], 1.0, false, 8);
+    pos.extend(v);
+    faces.extend(f.into_iter().take(5));
+    let r = analyze(&mesh(pos, &faces));
+    assert_eq!(r.components, 2);
+    assert!(r.condition < Condition::Closed);
+    assert_eq!(r.misnested_shells, Some(0));
+}
+
+#[test]
+fn three_disjoint_tori_have_genus_three() {
+    // Three full-turn bands on one grid: three tori, side by side radially.
+    use orgmesh::geometry::CylFrame;
+    use orgmesh::scan::Placement;
+    use orgmesh::solid::{IntervalSolid, SolidOptions};
+    let grid = GridSpec::new(4, 12, Closure::FullTurn, Sampling::Sequential).unwrap();
+    let p = Placement { grid, theta_step_deg: 30.0, theta0_deg: 0.0, z_step: 1.0, z0: 0.0 };
+    let n = grid.samples();
+    let layers = (0..3).map(|k| (vec![1.0 + 2.0 * k as f64; n], vec![2.0 + 2.0 * k as f64; n])).collect();
+    let s = IntervalSolid::from_layers(grid, layers).unwrap();
+    let m = s.assemble(&Topology::new(grid, MeshKind::Quad).unwrap(), &CylFrame::new(&p), None, &SolidOptions::default()).unwrap();
+    let r = analyze(&m);
+    assert!(r.is_solid(), "{:?}", r.condition);
+    assert_eq!((r.components, r.euler, r.genus), (3, 0, Some(3)));
+}
