@@ -178,8 +178,7 @@ pub struct Reconstruction {
     pub regions: Option<Vec<u8>>,
     /// What the user should know (also in [`Summary::warnings`]).
     pub warnings: Vec<Warning>,
-    inner: Vec<f64>,
-    outer: Vec<f64>,
+    solid: IntervalSolid,
 }
 
 impl Reconstruction {
@@ -189,9 +188,16 @@ impl Reconstruction {
         let iv = self.intervals();
         elements(&self.topology, &frame, &iv)
     }
-    /// The per-sample radial intervals of the solid.
+    /// The per-sample radial intervals of the solid: `[axis, outer]` when its inner side is
+    /// the axis everywhere (object mode), `[inner, outer]` otherwise (scene mode, shells).
     pub fn intervals(&self) -> Intervals<'_> {
-        intervals_of(self.mode, &self.inner, &self.outer)
+        let l = &self.solid.layers()[0];
+        let inner = if l.lo().iter().all(|&x| x == 0.0) { Inner::Axis } else { Inner::Radii(l.lo()) };
+        Intervals { inner, outer: l.hi() }
+    }
+    /// The solid as per-sample intervals (one layer), for Booleans with other scans.
+    pub fn solid(&self) -> &IntervalSolid {
+        &self.solid
     }
     /// Summary figures for reports.
     pub fn summary(&self) -> Summary {
@@ -325,16 +331,6 @@ pub struct Summary {
     pub trimmed_cols: usize,
 }
 
-/// The intervals of a reconstruction: `[axis, outer]` when it has no inner radii (object
-/// mode), `[inner, outer]` otherwise (scene mode, shells).
-fn intervals_of<'a>(_mode: Mode, inner: &'a [f64], outer: &'a [f64]) -> Intervals<'a> {
-    if inner.is_empty() {
-        Intervals { inner: Inner::Axis, outer }
-    } else {
-        Intervals { inner: Inner::Radii(inner), outer }
-    }
-}
-
 /// Kinds whose faces skip samples (hexagons as polygons, trapezoids): their faces span two
 /// angular steps and can fold over, or through the other sheet, when radii jump by orders of
 /// magnitude inside one face (found by the property test: a 5-column full-turn scene scan
@@ -440,11 +436,6 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
         (Mode::Scene, None, None) => unreachable!("scene mode always has a cut-off"),
     };
     let mesh = solid.assemble(&topology, &frame, scan.rgb(), &SolidOptions { cap: opts.cap })?;
-    let (inner, outer) = match solid.layers() {
-        [l] if l.lo().iter().all(|&x| x == 0.0) => (Vec::new(), l.hi().to_vec()),
-        [l] => (l.lo().to_vec(), l.hi().to_vec()),
-        _ => unreachable!("a scan's solid is one layer"),
-    };
     let report = analyze_with(&mesh, &gate_analysis(opts.kind));
     gate(&report, opts.kind)?;
     // Hexagons fan around their centre samples when triangulated, which is another surface
@@ -465,5 +456,5 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     if voids.filled as f64 > threshold * samples as f64 {
         warnings.push(Warning::VoidsFilled { filled: voids.filled, samples, threshold });
     }
-    Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, beyond_cutoff, triangulated, regions, warnings, inner, outer })
+    Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, beyond_cutoff, triangulated, regions, warnings, solid })
 }

@@ -14,7 +14,7 @@ use crate::mesh::{PolyList, PolyMesh};
 use crate::pipeline::{reconstruct, ReconstructError, ReconstructOptions, Reconstruction};
 use crate::scan::{Placement, Scan};
 use crate::solid::validity::{analyze, MeshReport};
-use crate::solid::{AssemblyError, Inner, IntervalError, IntervalSolid, SolidOptions};
+use crate::solid::{AssemblyError, IntervalError, IntervalSolid, SolidOptions};
 use crate::topology::Topology;
 use serde::Serialize;
 
@@ -182,15 +182,6 @@ pub struct Fragment {
     pub uncovered: usize,
 }
 
-fn solid_of(rec: &Reconstruction) -> Result<IntervalSolid, IntervalError> {
-    let iv = rec.intervals();
-    let g = rec.placement.grid;
-    match iv.inner {
-        Inner::Axis => IntervalSolid::object(g, iv.outer),
-        Inner::Radii(lo) => IntervalSolid::band(g, lo, iv.outer),
-    }
-}
-
 fn same_lattice(a: &Placement, b: &Placement) -> bool {
     a.grid == b.grid && a.theta_step_deg == b.theta_step_deg && (a.theta0_deg - b.theta0_deg).rem_euclid(360.0) == 0.0 && a.z_step == b.z_step && a.z0 == b.z0
 }
@@ -265,14 +256,13 @@ pub fn fragment(original: &Scan, restored: &Scan, opts: &FragmentOptions) -> Res
         restored.meta.cutoff = Some(c);
     }
     let rb = reconstruct(&restored, &opts.reconstruct).map_err(|source| FragmentError::Scan { which: "restored", source })?;
-    let a = solid_of(&ra)?;
+    let a = ra.solid().clone();
     let pa = ra.placement;
     let (b, resampled, uncovered) = if same_lattice(&pa, &rb.placement) {
-        (solid_of(&rb)?, false, 0)
+        (rb.solid().clone(), false, 0)
     } else {
         // Resample the restored solid's sheets; where it has no data the original stands.
-        let sb = solid_of(&rb)?;
-        let layer = &sb.layers()[0];
+        let layer = &rb.solid().layers()[0];
         let hi = resample_onto(&rb, layer.hi(), &pa);
         let lo = resample_onto(&rb, layer.lo(), &pa);
         let uncovered = hi.iter().filter(|x| x.is_none()).count();
@@ -287,11 +277,15 @@ pub fn fragment(original: &Scan, restored: &Scan, opts: &FragmentOptions) -> Res
         (IntervalSolid::band(pa.grid, &lo, &hi)?, true, uncovered)
     };
     let restored_union = a.union(&b)?;
+    // The measured sheet of a one-layer solid: the outer one in object mode, the inner one in
+    // scene mode. It is where the fragment meets the original.
+    let scene = ra.mode == crate::solid::Mode::Scene;
+    let measured = |s: &IntervalSolid| -> Vec<f64> {
+        let l = &s.layers()[0];
+        if scene { l.lo().to_vec() } else { l.hi().to_vec() }
+    };
     let carved = if opts.clearance > 0.0 {
-        // The measured sheet: the outer one in object mode, the inner one in scene mode.
-        let l = &a.layers()[0];
-        let measured = if l.lo().iter().all(|&x| x == 0.0) { l.hi() } else { l.lo() };
-        let d: Vec<f64> = tilt_factors(&pa, measured, opts.max_tilt_factor).iter().map(|f| f * opts.clearance).collect();
+        let d: Vec<f64> = tilt_factors(&pa, &measured(&a), opts.max_tilt_factor).iter().map(|f| f * opts.clearance).collect();
         a.dilated_by(&d)?
     } else {
         a.clone()
@@ -309,18 +303,9 @@ pub fn fragment(original: &Scan, restored: &Scan, opts: &FragmentOptions) -> Res
             intersections: report.self_intersections.unwrap_or(0),
         });
     }
-    // The contact surface: faces whose corners all lie on the carved sheet.
-    let contact: std::collections::HashSet<[u64; 3]> = {
-        let c = carved.layers();
-        let mut set = std::collections::HashSet::new();
-        let cols = pa.grid.cols();
-        if let Some(top) = c.last() {
-            for (k, &r) in top.hi().iter().enumerate() {
-                set.insert(frame.point(k / cols, k % cols, r).map(f64::to_bits));
-            }
-        }
-        set
-    };
+    // The contact surface: faces whose corners all lie on the carved original's measured sheet.
+    let cols = pa.grid.cols();
+    let contact: std::collections::HashSet<[u64; 3]> = measured(&carved).iter().enumerate().map(|(k, &r)| frame.point(k / cols, k % cols, r).map(f64::to_bits)).collect();
     let contact_area: f64 = mesh
         .faces
         .iter()

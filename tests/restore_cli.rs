@@ -207,5 +207,9 @@ fn a_scene_fragment_is_the_same_band_as_its_object_twin() {
     Case::new("fragment-object-twin", &d, &["fragment", "--original", "dent.txt", "--restored", "flat.txt", "-o", "o.ply", "--report", "o.json"], 0).check();
     let (vs, vo) = (report(&d.join("s.json"))["volume"].as_f64().unwrap(), report(&d.join("o.json"))["volume"].as_f64().unwrap());
     assert!(vs > 0.0 && (vs - vo).abs() <= 1e-9 * vo, "scene fragment {vs} vs object twin {vo}");
+    // The scene fragment touches the original on its measured (inner) sheet, at radius 20:
+    // not on the cut-off cylinder.
+    let contact = report(&d.join("s.json"))["contact_area"].as_f64().unwrap();
+    assert!(contact > 0.0, "scene contact area {contact}");
     assert!(analyze(&mesh(&d.join("s.ply"))).is_solid());
 }
