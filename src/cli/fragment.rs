@@ -57,23 +57,6 @@ pub struct FragmentArgs {
     report: Option<PathBuf>,
 }
 
-/// The parts as one mesh (vertices kept apart).
-fn merge(parts: &[orgmesh::PolyMesh]) -> orgmesh::PolyMesh {
-    let mut out = orgmesh::PolyMesh { positions: Vec::new(), colors: None, faces: orgmesh::PolyList::new(), tags: Vec::new() };
-    let mut buf = Vec::new();
-    for p in parts {
-        let base = out.positions.len() as u32;
-        out.positions.extend_from_slice(&p.positions);
-        for f in p.faces.iter() {
-            buf.clear();
-            buf.extend(f.iter().map(|&v| v + base));
-            out.faces.push(&buf);
-        }
-        out.tags.extend_from_slice(&p.tags);
-    }
-    out
-}
-
 /// `OUT-k.EXT` for part `k` (1-based).
 fn part_path(out: &Path, k: usize) -> PathBuf {
     let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
@@ -165,8 +148,15 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
     let wopts = WriteOptions { encoding: if a.ascii { Encoding::Ascii } else { Encoding::Binary }, unit };
     let mut batch = Batch::new();
     let mut offsets = Vec::new();
-    // Per file, its parts: all of them in one file, or one each with --split.
-    let groups: Vec<Vec<&orgmesh::PolyMesh>> = if a.split { frag.parts.iter().map(|p| vec![&p.mesh]).collect() } else { vec![frag.parts.iter().map(|p| &p.mesh).collect()] };
+    // Per file, what it holds: one part each with --split; else a 3MF holds the parts as
+    // separate objects and the other formats the whole fragment as one mesh.
+    let groups: Vec<Vec<&orgmesh::PolyMesh>> = if a.split {
+        frag.parts.iter().map(|p| vec![&p.mesh]).collect()
+    } else if format == MeshFormat::ThreeMf {
+        vec![frag.parts.iter().map(|p| &p.mesh).collect()]
+    } else {
+        vec![vec![&frag.mesh]]
+    };
     for (path, group) in outputs.iter().zip(&groups) {
         let mut tris: Vec<orgmesh::PolyMesh> = group.iter().map(|m| m.triangulated()).collect();
         if format == MeshFormat::ThreeMf {
@@ -177,12 +167,11 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
             batch.write(path, |w| write_3mf_to(w, &refs, &ThreeMfOptions { unit })).map_err(|e: MeshIoError| e.in_file(path, "write").to_string())?;
             continue;
         }
-        // Other formats hold one mesh: the parts together.
-        let mut tri = if tris.len() == 1 { tris.pop().unwrap_or_default() } else { merge(&tris) };
+        let tri = &mut tris[0];
         if format == MeshFormat::Stl {
-            offsets.push(float32_placement(&mut tri, path, units, &mut warnings)?);
+            offsets.push(float32_placement(tri, path, units, &mut warnings)?);
         }
-        batch.write(path, |mut w| write_mesh_to(&mut w, &tri, format, &wopts)).map_err(|e: MeshIoError| e.in_file(path, "write").to_string())?;
+        batch.write(path, |mut w| write_mesh_to(&mut w, tri, format, &wopts)).map_err(|e: MeshIoError| e.in_file(path, "write").to_string())?;
     }
     pb.inc(1);
     pb.finish_and_clear();
@@ -202,7 +191,10 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
             v
         })
         .collect();
-    let t = orgmesh::analyze(&frag.mesh.triangulated());
+    // Measures of the triangulated fragment (the files hold it); `fragment` already graded
+    // its surface.
+    let tri_all = frag.mesh.triangulated();
+    let (tri_volume, _) = orgmesh::solid::validity::volume_and_area(&tri_all);
     let report = serde_json::json!({
         REPORT_KEY: 1,
         "original": a.original.display().to_string(),
@@ -217,8 +209,8 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
         "uncovered_samples": frag.uncovered,
         "volume": r.volume,
         "area": r.area,
-        "triangles": t.faces,
-        "triangulated_volume": t.volume,
+        "triangles": tri_all.faces.len(),
+        "triangulated_volume": tri_volume,
         "vertices": r.vertices,
         "faces": r.faces,
         "condition": r.condition,

@@ -766,8 +766,8 @@ fn split_nonmanifold(mesh: &mut PolyMesh) -> Result<(), AssemblyError> {
     // Groups of more than two faces, each with its faces in angular order: (face, corner,
     // whether the face runs the edge from its lower to its higher vertex id).
     type Around = Vec<(u32, u32, bool)>;
-    let mut multi: Vec<(usize, Around)> = Vec::new();
-    for (gi, &(s, e)) in groups.iter().enumerate() {
+    let mut multi: Vec<Around> = Vec::new();
+    for &(s, e) in &groups {
         if e - s <= 2 {
             continue;
         }
@@ -799,12 +799,12 @@ fn split_nonmanifold(mesh: &mut PolyMesh) -> Result<(), AssemblyError> {
             around.push((a, fi, c, forward));
         }
         around.sort_by(|x, y| x.0.total_cmp(&y.0));
-        multi.push((gi, around.into_iter().map(|(_, f, c, fw)| (f, c, fw)).collect()));
+        multi.push(around.into_iter().map(|(_, f, c, fw)| (f, c, fw)).collect());
     }
     // Per multi group, the ways to pair its faces into sheets that do not cross (each pair a
     // backward and a forward face): across the material first, across the voids second.
     let mut options: Vec<Vec<Vec<(usize, usize)>>> = Vec::with_capacity(multi.len());
-    for (_, around) in &multi {
+    for around in &multi {
         let dirs: Vec<bool> = around.iter().map(|a| a.2).collect();
         if dirs.iter().filter(|&&d| d).count() * 2 != dirs.len() {
             return Err(AssemblyError::Internal { what: "the faces around a non-manifold edge do not alternate in direction", face: around[0].0 as usize });
@@ -838,14 +838,15 @@ fn split_nonmanifold(mesh: &mut PolyMesh) -> Result<(), AssemblyError> {
         }
         options.push(ordered);
     }
+    let corner = |fi: u32, c: u32| -> u32 {
+        let len = corner_base[fi as usize + 1] - corner_base[fi as usize];
+        corner_base[fi as usize] + c % len
+    };
     let mut sel = vec![0usize; multi.len()];
     let rounds = 24;
-    for _round in 0..rounds {
+    let mut round = 0;
+    let mut dsu = loop {
         let mut dsu = Dsu::new(total as usize);
-        let corner = |fi: u32, c: u32| -> u32 {
-            let len = corner_base[fi as usize + 1] - corner_base[fi as usize];
-            corner_base[fi as usize] + c % len
-        };
         let join = |dsu: &mut Dsu, a: (u32, u32, bool), b: (u32, u32, bool)| {
             // a and b use the edge in opposite directions; join their corners at both ends.
             dsu.union(corner(a.0, a.1), corner(b.0, b.1 + 1));
@@ -857,14 +858,15 @@ fn split_nonmanifold(mesh: &mut PolyMesh) -> Result<(), AssemblyError> {
                 join(&mut dsu, (a.1, a.2, true), (b.1, b.2, true));
             }
         }
-        for (m, (_, around)) in multi.iter().enumerate() {
+        for (m, around) in multi.iter().enumerate() {
             for &(x, y) in &options[m][sel[m]] {
                 join(&mut dsu, around[x], around[y]);
             }
         }
-        // An edge is resolved when its pairs differ in the copy of one of its ends.
+        // An edge is resolved when its pairs differ in the copy of one of its ends; an
+        // unresolved one tries its next pairing in the next round.
         let mut changed = false;
-        for (m, (_, around)) in multi.iter().enumerate() {
+        for (m, around) in multi.iter().enumerate() {
             let mut seen: Vec<(u32, u32)> = Vec::new();
             for &(x, _) in &options[m][sel[m]] {
                 let a = around[x];
@@ -877,52 +879,53 @@ fn split_nonmanifold(mesh: &mut PolyMesh) -> Result<(), AssemblyError> {
                 seen.push(ends);
             }
         }
-        if !changed || _round == rounds - 1 {
-            // New vertex per corner class.
-            let mut class_vertex: std::collections::HashMap<u32, u32> = std::collections::HashMap::new();
-            let mut positions = Vec::with_capacity(mesh.positions.len());
-            let mut colors = mesh.colors.as_ref().map(|_| Vec::with_capacity(mesh.positions.len()));
-            let mut first_copy = vec![u32::MAX; mesh.positions.len()];
-            let mut new_faces = PolyList::with_capacity(nf, 4);
-            let mut buf = Vec::new();
-            for (fi, f) in mesh.faces.iter().enumerate() {
-                buf.clear();
-                for (c, &v) in f.iter().enumerate() {
-                    let root = dsu.find(corner_base[fi] + c as u32);
-                    let id = *class_vertex.entry(root).or_insert_with(|| {
-                        positions.push(mesh.positions[v as usize]);
-                        if let (Some(nc), Some(oc)) = (colors.as_mut(), mesh.colors.as_ref()) {
-                            nc.push(oc[v as usize]);
-                        }
-                        (positions.len() - 1) as u32
-                    });
-                    if first_copy[v as usize] == u32::MAX {
-                        first_copy[v as usize] = id;
-                    }
-                    buf.push(id);
+        round += 1;
+        if !changed || round == rounds {
+            break dsu;
+        }
+    };
+    // A new vertex per corner class.
+    let mut class_vertex: std::collections::HashMap<u32, u32> = std::collections::HashMap::new();
+    let mut positions = Vec::with_capacity(mesh.positions.len());
+    let mut colors = mesh.colors.as_ref().map(|_| Vec::with_capacity(mesh.positions.len()));
+    let mut first_copy = vec![u32::MAX; mesh.positions.len()];
+    let mut new_faces = PolyList::with_capacity(nf, 4);
+    let mut buf = Vec::new();
+    for (fi, f) in mesh.faces.iter().enumerate() {
+        buf.clear();
+        for (c, &v) in f.iter().enumerate() {
+            let root = dsu.find(corner_base[fi] + c as u32);
+            let id = *class_vertex.entry(root).or_insert_with(|| {
+                positions.push(mesh.positions[v as usize]);
+                if let (Some(nc), Some(oc)) = (colors.as_mut(), mesh.colors.as_ref()) {
+                    nc.push(oc[v as usize]);
                 }
-                new_faces.push(&buf);
+                (positions.len() - 1) as u32
+            });
+            if first_copy[v as usize] == u32::MAX {
+                first_copy[v as usize] = id;
             }
-            // Centres of centred faces are not corners: each keeps one copy.
-            for t in mesh.tags.iter_mut() {
-                if let FaceTag::Centred(c) = *t {
-                    if first_copy[c as usize] == u32::MAX {
-                        positions.push(mesh.positions[c as usize]);
-                        if let (Some(nc), Some(oc)) = (colors.as_mut(), mesh.colors.as_ref()) {
-                            nc.push(oc[c as usize]);
-                        }
-                        first_copy[c as usize] = (positions.len() - 1) as u32;
-                    }
-                    *t = FaceTag::Centred(first_copy[c as usize]);
+            buf.push(id);
+        }
+        new_faces.push(&buf);
+    }
+    // Centres of centred faces are not corners: each keeps one copy.
+    for t in mesh.tags.iter_mut() {
+        if let FaceTag::Centred(c) = *t {
+            if first_copy[c as usize] == u32::MAX {
+                positions.push(mesh.positions[c as usize]);
+                if let (Some(nc), Some(oc)) = (colors.as_mut(), mesh.colors.as_ref()) {
+                    nc.push(oc[c as usize]);
                 }
+                first_copy[c as usize] = (positions.len() - 1) as u32;
             }
-            mesh.positions = positions;
-            mesh.colors = colors;
-            mesh.faces = new_faces;
-            return Ok(());
+            *t = FaceTag::Centred(first_copy[c as usize]);
         }
     }
-    unreachable!("the last round always writes the mesh")
+    mesh.positions = positions;
+    mesh.colors = colors;
+    mesh.faces = new_faces;
+    Ok(())
 }
 
 /// Every non-crossing pairing of the points `idx` (in cyclic order) that pairs a backward
