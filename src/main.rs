@@ -26,6 +26,7 @@ use std::time::Instant;
 
 mod cli {
     pub mod fragment;
+    pub mod step;
 }
 
 #[derive(Parser)]
@@ -383,9 +384,11 @@ struct ReconstructArgs {
     /// hexagons and rhombi as they are, for tools that keep polygons; a watermark needs them).
     #[arg(long, value_enum)]
     faces: Option<FacesArg>,
-    /// Output mesh (.stl, .obj, .ply, .off or .3mf).
+    /// Output model: a mesh (.stl, .obj, .ply, .off, .3mf) or a STEP solid (.step, .stp).
     #[arg(short, long)]
     output: PathBuf,
+    #[command(flatten)]
+    step: cli::step::StepArgs,
     /// Write the report JSON here.
     #[arg(long)]
     report: Option<PathBuf>,
@@ -783,7 +786,21 @@ fn progress(stages: u64) -> ProgressBar {
 
 fn output_format(path: &Path) -> CliResult<MeshFormat> {
     MeshFormat::from_extension(path)
-        .ok_or_else(|| format!("{}: unknown output format (use .stl, .obj, .ply, .off or .3mf)", path.display()))
+        .ok_or_else(|| format!("{}: unknown output format (use .stl, .obj, .ply, .off, .3mf or .step)", path.display()))
+}
+
+/// What a model output is written as.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum ModelFormat {
+    Mesh(MeshFormat),
+    Step,
+}
+
+fn model_format(path: &Path) -> CliResult<ModelFormat> {
+    if cli::step::is_step(path) {
+        return Ok(ModelFormat::Step);
+    }
+    output_format(path).map(ModelFormat::Mesh)
 }
 
 struct Job<'a> {
@@ -794,6 +811,7 @@ struct Job<'a> {
     report: Option<&'a Path>,
     elements: Option<&'a Path>,
     save_regions: Option<&'a Path>,
+    step: cli::step::StepArgs,
     source: String,
     /// Write the organized polygons (else triangles) to OBJ/PLY/OFF.
     polygons: bool,
@@ -804,7 +822,7 @@ struct Job<'a> {
 }
 
 fn run_demo(output: &Path, report: Option<&Path>) -> CliResult<()> {
-    output_format(output)?;
+    model_format(output)?;
     let mut files = OutputSet::new();
     files.output("-o", output);
     if let Some(r) = report {
@@ -812,11 +830,11 @@ fn run_demo(output: &Path, report: Option<&Path>) -> CliResult<()> {
     }
     files.check().map_err(|e| e.to_string())?;
     let opts = ReconstructOptions::default();
-    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, save_regions: None, source: "built-in demo scan".into(), polygons: false, warnings: Vec::new(), operators: Vec::new() })
+    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, save_regions: None, step: cli::step::StepArgs { kind: cli::step::StepKind::Faceted, step_faces: orgmesh::brep::FacetedOptions::default().max_faces }, source: "built-in demo scan".into(), polygons: false, warnings: Vec::new(), operators: Vec::new() })
 }
 
 fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
-    output_format(&a.output)?;
+    model_format(&a.output)?;
     if let Some(e) = &a.elements {
         if e.extension().and_then(|x| x.to_str()).map(|x| x.eq_ignore_ascii_case("vtu")) != Some(true) {
             return Err(format!("{}: element meshes are written as .vtu", e.display()));
@@ -906,6 +924,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         report: a.report.as_deref(),
         elements: a.elements.as_deref(),
         save_regions: a.save_regions.as_deref(),
+        step: a.step.clone(),
         source: a.scan.display().to_string(),
         // A watermark lives in the polygons: asking for one asks for them.
         polygons: match a.faces {
@@ -1257,11 +1276,16 @@ impl ScanOut {
 
 fn run_job(job: Job<'_>) -> CliResult<()> {
     let t0 = Instant::now();
-    let format = output_format(job.output)?;
-    // 3MF records the unit; a scan unit it cannot name is refused before any work.
-    let unit = match format {
-        MeshFormat::ThreeMf => orgmesh::io::Unit::from_units(&job.scan.meta.units).map_err(|e| format!("{}: {e}", job.output.display()))?,
+    let model = model_format(job.output)?;
+    // 3MF and STEP record the unit; a scan unit they cannot name is refused before any work.
+    let unit = match model {
+        ModelFormat::Mesh(MeshFormat::ThreeMf) | ModelFormat::Step => cli::step::unit(job.output, &job.scan.meta.units)?,
         _ => orgmesh::io::Unit::default(),
+    };
+    // The STEP B-rep is built from the polygons; the format below only picks their form.
+    let format = match model {
+        ModelFormat::Mesh(f) => f,
+        ModelFormat::Step => MeshFormat::Obj,
     };
     let pb = progress(3);
     pb.set_message("assembling the solid");
@@ -1274,8 +1298,13 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     // Every output is staged and renamed into place only when all are written.
     let mut batch = Batch::new();
     let mut stl_offset = None;
-    let polygons = job.polygons && !format.triangles_only();
-    let mesh = if format == MeshFormat::Stl {
+    let polygons = (job.polygons && !format.triangles_only()) || model == ModelFormat::Step;
+    let mut step_entry = None;
+    let mesh = if model == ModelFormat::Step {
+        let name = job.output.file_stem().map_or("orgmesh solid".into(), |s| s.to_string_lossy().into_owned());
+        step_entry = Some(cli::step::write(&mut batch, job.output, &rec.mesh, &job.step, unit, &name)?);
+        orgmesh::PolyMesh::default()
+    } else if format == MeshFormat::Stl {
         let mut tri = rec.mesh.triangulated();
         stl_offset = float32_placement(&mut tri, job.output, &rec.scan.meta.units, &mut warnings)?;
         tri
@@ -1288,7 +1317,9 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     } else {
         rec.mesh.triangulated()
     };
-    batch.write(job.output, |mut w| write_mesh_to(&mut w, &mesh, format, &wopts)).map_err(|e: MeshIoError| e.in_file(job.output, "write").to_string())?;
+    if model != ModelFormat::Step {
+        batch.write(job.output, |mut w| write_mesh_to(&mut w, &mesh, format, &wopts)).map_err(|e: MeshIoError| e.in_file(job.output, "write").to_string())?;
+    }
     pb.inc(1);
     if let Some(path) = job.elements {
         pb.set_message("writing the elements");
@@ -1314,6 +1345,9 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     // What the file holds: its faces are the polygons (`faces`, `volume`, ...) or their
     // triangulation (`triangles`, `triangulated_volume`, ...).
     summary["output_faces"] = serde_json::json!(if polygons { "polygons" } else { "triangles" });
+    if let Some(step) = step_entry {
+        summary["step"] = step;
+    }
     if let Some(off) = stl_offset {
         summary["stl_offset"] = serde_json::json!(off);
     }

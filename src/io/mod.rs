@@ -1,4 +1,4 @@
-//! File I/O: mesh formats (STL, OBJ, PLY, OFF, 3MF), scan matrices (NPY, text) and scanner
+//! File I/O: mesh formats (STL, OBJ, PLY, OFF, 3MF), STEP solids, scan matrices (NPY, text) and scanner
 //! inputs (Cyberware, point clouds, depth images; see [`import`]).
 //!
 //! Byte-level readers (`read_mesh_bytes`, `read_npy_bytes`, `parse_text_matrix`) know no
@@ -26,6 +26,7 @@ pub mod pcd;
 pub mod ply;
 pub mod pointcloud;
 pub mod scan_file;
+pub mod step;
 pub mod stl;
 pub mod text;
 pub mod threemf;
