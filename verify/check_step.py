@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""check_step.py [--freecad | --cadquery] DIR: every DIR/*.step (and .stp) judged.
+"""check_step.py [--freecad | --cadquery] DIR...: every DIR/*.step (and .stp) judged.
+check_step.py --selftest FILE.step: each planted fault in a good file is caught by the raw check.
 
 Each NAME.step has NAME.step.report.json beside it (the command's report, whose "step" entry
 gives the solid count, face count, kind and the volume in the file's length unit).
@@ -368,16 +369,71 @@ def cadquery_check(path, exp):
     return reasons, {"read_s": round(dt, 3), "volume": vol}
 
 
+SELFTEST_MUTATIONS = {
+    # name: (what it does to the text, what the raw check must then say)
+    "inside-out face": (lambda t: _flip_first_face(t), "inside-out"),
+    "edge direction": (lambda t: _flip_first_oriented_edge(t), "same direction"),
+    "FACE_SURFACE": (lambda t: t.replace("= ADVANCED_FACE(", "= FACE_SURFACE(", 1), "FACE_SURFACE"),
+    "schema": (lambda t: t.replace("AUTOMOTIVE_DESIGN {", "CONFIG_CONTROL_DESIGN {", 1), "AUTOMOTIVE_DESIGN"),
+    "vertex off plane": (lambda t: _move_first_vertex(t), "off its plane"),
+}
+
+
+def _flip_first_face(t):
+    m = re.search(r"(#\d+ = ADVANCED_FACE\('', \([^)]*\), #\d+, )\.T\.\);", t)
+    return t[:m.start()] + m.group(1) + ".F.);" + t[m.end():]
+
+
+def _flip_first_oriented_edge(t):
+    m = re.search(r"(#\d+ = ORIENTED_EDGE\('', \*, \*, #\d+, )\.([TF])\.\);", t)
+    flip = "F" if m.group(2) == "T" else "T"
+    return t[:m.start()] + m.group(1) + "." + flip + ".);" + t[m.end():]
+
+
+def _move_first_vertex(t):
+    # The first VERTEX_POINT's point, moved by 1e-3 in x.
+    m = re.search(r"#\d+ = VERTEX_POINT\('', #(\d+)\);", t)
+    pm = re.search(r"(#%s = CARTESIAN_POINT\('', \()([-0-9.Ee+]+)" % m.group(1), t)
+    x = float(pm.group(2)) + 1e-3
+    return t[:pm.start()] + pm.group(1) + repr(x) + t[pm.end():]
+
+
+def selftest(path):
+    """Each mutation of a good file must be caught by the raw check (and the file itself pass)."""
+    import tempfile
+    exp = expected(path)
+    good, _ = raw_check(path, exp)
+    results = [("unmodified", not good, good)]
+    text = open(path, encoding="latin-1").read()
+    for name, (mutate, needle) in SELFTEST_MUTATIONS.items():
+        with tempfile.TemporaryDirectory() as d:
+            p = os.path.join(d, "m.step")
+            open(p, "w", encoding="latin-1").write(mutate(text))
+            reasons, _ = raw_check(p, exp)
+        results.append((name, any(needle in r for r in reasons), reasons[:2]))
+    return results
+
+
 def main(argv):
     mode = None
-    if argv and argv[0] in ("--freecad", "--cadquery"):
+    if argv and argv[0] in ("--freecad", "--cadquery", "--selftest"):
         mode = argv.pop(0)[2:]
-    if len(argv) != 1:
+    if not argv:
         print(__doc__)
         return 2
-    d = argv[0]
+    if mode == "selftest":
+        ok = True
+        for name, caught, why in selftest(argv[0]):
+            print("%s %s: %s" % ("PASS" if caught else "FAIL", name, why))
+            ok &= caught
+        n = len(SELFTEST_MUTATIONS) + 1
+        bad = 0 if ok else 1
+        print("check_step_selftest: %d passed, %d failed" % (n - bad, bad))
+        return 0 if ok else 1
     label = "check_step" + ("" if mode is None else "_" + mode)
-    files = sorted(glob.glob(os.path.join(d, "*.step")) + glob.glob(os.path.join(d, "*.stp")))
+    files = []
+    for d in argv:
+        files += sorted(glob.glob(os.path.join(d, "*.step")) + glob.glob(os.path.join(d, "*.stp")))
     passed = failed = 0
     for path in files:
         exp = expected(path)
@@ -401,7 +457,7 @@ def main(argv):
             passed += 1
             print("PASS %s %s" % (os.path.basename(path), json.dumps(info)))
     if not files:
-        print("%s: no STEP files in %s" % (label, d))
+        print("%s: no STEP files in %s" % (label, " ".join(argv)))
         failed += 1
     print("%s: %d passed, %d failed" % (label, passed, failed))
     return 0 if failed == 0 else 1

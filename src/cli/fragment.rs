@@ -49,9 +49,12 @@ pub struct FragmentArgs {
     ascii: bool,
     #[command(flatten)]
     limits: LimitArgs,
-    /// Output mesh (.stl, .3mf, .obj, .ply, .off). A 3MF holds one object per part.
+    /// Output mesh (.stl, .3mf, .obj, .ply, .off) or STEP solid (.step, .stp, faceted). A 3MF
+    /// holds one object per part, a STEP file one solid per part.
     #[arg(short, long)]
     output: PathBuf,
+    #[command(flatten)]
+    step: crate::cli::step::StepArgs,
     /// Write the report JSON here (each part's volume, area, bounding box and thickness).
     #[arg(long)]
     report: Option<PathBuf>,
@@ -69,7 +72,12 @@ fn part_path(out: &Path, k: usize) -> PathBuf {
 
 pub fn run(a: &FragmentArgs) -> CliResult<()> {
     let t0 = Instant::now();
-    let format = output_format(&a.output)?;
+    let step = crate::cli::step::is_step(&a.output);
+    // A STEP B-rep is built from the fragment's polygons; the format only matters for meshes.
+    let format = if step { MeshFormat::Obj } else { output_format(&a.output)? };
+    if step && a.step.kind == crate::cli::step::StepKind::Smooth {
+        return Err(format!("{}: a fragment is written as a faceted STEP solid (its sheets are cut by the Boolean, so no single B-spline patch spans them); drop --step smooth", a.output.display()));
+    }
     let voids: VoidPolicy = a.voids.parse().map_err(|e| format!("--voids: {e}"))?;
     let opts = ImportOptions { limits: a.limits.limits(), ..ImportOptions::default() };
     let read = |p: &Path| read_scan_with(p, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(|e| e.to_string());
@@ -112,7 +120,8 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
         files.output("--report", r);
     }
     files.check().map_err(|e| e.to_string())?;
-    if !a.split && frag.parts.len() > 1 {
+    // (A STEP file holds each part as its own solid, with its own vertices.)
+    if !a.split && frag.parts.len() > 1 && !step {
         // Parts that meet along an edge or at a vertex are separate here (split vertices at
         // equal positions); readers that weld vertices by position see one non-manifold solid.
         let mut owner: std::collections::HashMap<[u64; 3], usize> = std::collections::HashMap::new();
@@ -142,9 +151,11 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
     pb.set_message("writing");
     let units = &frag.original.scan.meta.units;
     let unit = match format {
+        _ if step => crate::cli::step::unit(&a.output, units)?,
         MeshFormat::ThreeMf => Unit::from_units(units).map_err(|e| format!("{}: {e}", a.output.display()))?,
         _ => Unit::default(),
     };
+    let mut step_entries = Vec::new();
     let wopts = WriteOptions { encoding: if a.ascii { Encoding::Ascii } else { Encoding::Binary }, unit };
     let mut batch = Batch::new();
     let mut offsets = Vec::new();
@@ -158,6 +169,11 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
         vec![vec![&frag.mesh]]
     };
     for (path, group) in outputs.iter().zip(&groups) {
+        if step {
+            let name = path.file_stem().map_or("orgmesh fragment".into(), |s| s.to_string_lossy().into_owned());
+            step_entries.push(crate::cli::step::write(&mut batch, path, group[0], &a.step, unit, &name)?);
+            continue;
+        }
         let mut tris: Vec<orgmesh::PolyMesh> = group.iter().map(|m| m.triangulated()).collect();
         if format == MeshFormat::ThreeMf {
             for t in &tris {
@@ -220,7 +236,12 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
         "euler": r.euler,
         "genus": r.genus,
         "components": r.components,
-        "output_faces": "triangles",
+        "output_faces": if step { "step" } else { "triangles" },
+        "step": match step_entries.len() {
+            0 => serde_json::Value::Null,
+            1 => step_entries[0].clone(),
+            _ => serde_json::json!(step_entries),
+        },
         "contact_area": frag.contact_area,
         "layers": frag.solid.layers().len(),
         "parts": parts,
