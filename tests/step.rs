@@ -115,3 +115,50 @@ fn inch_scans_are_written_in_millimetres() {
     assert!(text.contains("CARTESIAN_POINT('', (25.4, 0.0, 0.0))") || text.contains("(25.4, "), "{}", &text[..2000.min(text.len())]);
     assert!((b.figures(25.4).volume - b.volume * 25.4f64.powi(3)).abs() < 1e-9);
 }
+
+// ---- the command line ----
+
+use common::{tmpdir, Case};
+
+fn small_scan(dir: &std::path::Path, name: &str, sidecar: &str) {
+    std::fs::write(dir.join(format!("{name}.txt")), "10 11 12 11 10 11 12 11\n10 10 10 10 10 10 10 10\n9 9 9 9 9 9 9 9\n").unwrap();
+    std::fs::write(dir.join(format!("{name}.json")), sidecar).unwrap();
+}
+
+#[test]
+fn reconstruct_writes_step_by_extension_with_its_figures() {
+    let d = tmpdir("step-cli");
+    let fixture = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/revolution.npy");
+    Case::new("step_reconstruct", &d, &["reconstruct", fixture, "-o", "r.step", "--report", "r.json"], 0).leaves(&["r.step", "r.json"]).check();
+    let rep: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("r.json")).unwrap()).unwrap();
+    let step = &rep["step"];
+    assert_eq!(step["kind"], "faceted");
+    assert_eq!(step["faces"], 32 * 64 + 2);
+    assert!(rel(step["volume"].as_f64().unwrap(), rep["triangulated_volume"].as_f64().unwrap()) < 1e-12);
+    let text = std::fs::read_to_string(d.join("r.step")).unwrap();
+    assert!(text.starts_with("ISO-10303-21;\nHEADER;\n") && text.ends_with("ENDSEC;\nEND-ISO-10303-21;\n"));
+    assert!(text.contains("#7 = PRODUCT('r','r',"));
+    // `.stp` is STEP too, and SOURCE_DATE_EPOCH fixes the time stamp: two runs, same bytes.
+    for name in ["a.stp", "b.stp"] {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_orgmesh")).current_dir(&d).env("SOURCE_DATE_EPOCH", "1781049600").args(["reconstruct", fixture, "-o", name]).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let (a, b) = (std::fs::read_to_string(d.join("a.stp")).unwrap(), std::fs::read_to_string(d.join("b.stp")).unwrap());
+    assert!(a.contains("'2026-06-10T00:00:00'"));
+    assert_eq!(a.replace("'a.stp'", "''").replace("PRODUCT('a','a'", "PRODUCT('b','b'"), b.replace("'b.stp'", "''"));
+}
+
+#[test]
+fn over_budget_and_unitless_step_is_refused_before_writing() {
+    let d = tmpdir("step-refusals");
+    let fixture = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/revolution.npy");
+    Case::new("step_over_face_budget", &d, &["reconstruct", fixture, "-o", "r.step", "--step-faces", "100", "--report", "r.json"], 1)
+        .says(&["2050 faces, over the budget of 100", "--step smooth", "--step-faces 2050"])
+        .leaves_none(&["r.step", "r.json"])
+        .check();
+    small_scan(&d, "pixels", r#"{"units": "px"}"#);
+    Case::new("step_unknown_unit", &d, &["reconstruct", "pixels.txt", "-o", "p.step"], 1).says(&["p.step: units \"px\" have no STEP length unit"]).leaves_none(&["p.step"]).check();
+    small_scan(&d, "inches", r#"{"units": "in"}"#);
+    Case::new("step_inch_scan", &d, &["reconstruct", "inches.txt", "-o", "i.step"], 0).leaves(&["i.step"]).check();
+    assert!(std::fs::read_to_string(d.join("i.step")).unwrap().contains("SI_UNIT(.MILLI.,.METRE.)"));
+}

@@ -37,7 +37,8 @@ pub fn is_step(path: &Path) -> bool {
 /// The unit a STEP file is written in, refused before any work when the scan's unit has no
 /// name there.
 pub fn unit(path: &Path, units: &str) -> CliResult<Unit> {
-    Unit::from_units(units).map_err(|e| format!("{}: {e}", path.display()))
+    let names: Vec<&str> = Unit::ALL.iter().map(|u| u.symbol()).collect();
+    Unit::from_units(units).map_err(|_| format!("{}: units {units:?} have no STEP length unit (the scan's units must be one of {})", path.display(), names.join(", ")))
 }
 
 /// The header time stamp: now in UTC, or `SOURCE_DATE_EPOCH` when set (reproducible builds'
