@@ -8,6 +8,7 @@ use orgmesh::io::pointcloud::BinOptions;
 use orgmesh::io::cyberware::CyberwareOptions;
 use orgmesh::io::scan_file::{read_meta, read_scan_with, sidecar_of, sidecar_path, MetaPatch, FRAME_KEY, REPORT_KEY};
 use orgmesh::io::atomic::Batch;
+use orgmesh::io::fem::FemFormat;
 use orgmesh::io::outputs::OutputSet;
 use orgmesh::io::npy::{write_npy_to, write_npy_u8_to};
 use orgmesh::ops::graft::{fuse, graft, patch_size, FuseOptions, GraftOptions, Offset, PatchSampling, Window};
@@ -39,7 +40,7 @@ struct Cli {
 enum Command {
     /// Reconstruct the built-in demo scan (a lobed vase with a dropout, spikes and colour).
     Demo {
-        /// Output mesh (.stl, .obj, .ply, .off or .3mf).
+        /// Output mesh (.stl, .obj, .ply, .off or .3mf), or the BEM boundary mesh (.msh, .vtu).
         #[arg(short, long, default_value = "orgmesh-demo.ply")]
         output: PathBuf,
         /// Also write the report JSON here.
@@ -383,15 +384,23 @@ struct ReconstructArgs {
     /// hexagons and rhombi as they are, for tools that keep polygons; a watermark needs them).
     #[arg(long, value_enum)]
     faces: Option<FacesArg>,
-    /// Output mesh (.stl, .obj, .ply, .off or .3mf).
+    /// Output mesh (.stl, .obj, .ply, .off or .3mf), or the BEM boundary mesh (.msh, .vtu).
     #[arg(short, long)]
     output: PathBuf,
     /// Write the report JSON here.
     #[arg(long)]
     report: Option<PathBuf>,
-    /// Also write the volume elements (wedges or hexahedra) as a .vtu file.
+    /// Also write the volume elements (wedges or hexahedra) as .vtu, .msh (Gmsh 4.1) or .inp
+    /// (Abaqus C3D6/C3D8), with the boundary groups (measured, cutoff, top, bottom, walls).
     #[arg(long)]
     elements: Option<PathBuf>,
+    /// Radial element layers for --elements (object mode: wedges at the axis, hexahedra outside).
+    #[arg(long, default_value_t = 1, value_name = "K")]
+    layers: usize,
+    /// For a boundary mesh output (-o X.msh / X.vtu): re-grid to about N faces of nearly equal
+    /// area (BEM decimation); default: the full-resolution boundary.
+    #[arg(long, value_name = "N")]
+    bem_elements: Option<usize>,
     /// Hollow the solid to a shell this thick behind the measured surface, for hollow prints
     /// (object mode: inward, clamped at the axis; scene mode: a relief with this backing,
     /// the cut-off is then not used).
@@ -793,6 +802,10 @@ struct Job<'a> {
     encoding: Encoding,
     report: Option<&'a Path>,
     elements: Option<&'a Path>,
+    /// Radial layers of the elements.
+    layers: usize,
+    /// BEM boundary decimation target (faces).
+    bem_elements: Option<usize>,
     save_regions: Option<&'a Path>,
     source: String,
     /// Write the organized polygons (else triangles) to OBJ/PLY/OFF.
@@ -812,15 +825,23 @@ fn run_demo(output: &Path, report: Option<&Path>) -> CliResult<()> {
     }
     files.check().map_err(|e| e.to_string())?;
     let opts = ReconstructOptions::default();
-    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, save_regions: None, source: "built-in demo scan".into(), polygons: false, warnings: Vec::new(), operators: Vec::new() })
+    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, layers: 1, bem_elements: None, save_regions: None, source: "built-in demo scan".into(), polygons: false, warnings: Vec::new(), operators: Vec::new() })
 }
 
 fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
-    output_format(&a.output)?;
+    if bem_format(&a.output).is_none() {
+        output_format(&a.output)?;
+    }
     if let Some(e) = &a.elements {
-        if e.extension().and_then(|x| x.to_str()).map(|x| x.eq_ignore_ascii_case("vtu")) != Some(true) {
-            return Err(format!("{}: element meshes are written as .vtu", e.display()));
+        if FemFormat::from_extension(e).is_none() {
+            return Err(format!("{}: element meshes are written as .vtu, .msh or .inp", e.display()));
         }
+    }
+    if a.layers == 0 {
+        return Err("--layers must be at least 1".into());
+    }
+    if a.bem_elements.is_some() && bem_format(&a.output).is_none() {
+        return Err(format!("--bem-elements decimates a boundary mesh: give -o X.msh or X.vtu (not {})", a.output.display()));
     }
     let voids: VoidPolicy = a.voids.parse().map_err(|e| format!("--voids: {e}"))?;
     let mut steps = Vec::new();
@@ -905,6 +926,8 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         encoding,
         report: a.report.as_deref(),
         elements: a.elements.as_deref(),
+        layers: a.layers,
+        bem_elements: a.bem_elements,
         save_regions: a.save_regions.as_deref(),
         source: a.scan.display().to_string(),
         // A watermark lives in the polygons: asking for one asks for them.
@@ -1255,9 +1278,49 @@ impl ScanOut {
     }
 }
 
+/// The boundary-mesh format of `-o` (`.msh`, `.vtu`), if it names one.
+fn bem_format(path: &Path) -> Option<FemFormat> {
+    FemFormat::from_extension(path).filter(|f| f.holds_boundary())
+}
+
+/// Writes the BEM boundary mesh (`-o X.msh / X.vtu`): the full boundary (triangles, or the
+/// organized quads with `--faces polygons` where every face has at most 4 corners) or its
+/// area-equalising decimation. Returns a line for the summary.
+fn write_bem(batch: &mut Batch, rec: &orgmesh::Reconstruction, job: &Job<'_>, format: FemFormat, pb: &ProgressBar) -> CliResult<serde_json::Value> {
+    use orgmesh::solid::bem::{boundary_of, decimate, DecimateOptions};
+    let other = rec.other_sheet();
+    let (m, info) = match job.bem_elements {
+        Some(target) => {
+            let iv = rec.intervals();
+            let d = decimate(&rec.placement, iv.outer, iv.inner, rec.mode == Mode::Object, other, &DecimateOptions { target, quads: job.polygons })
+                .map_err(|e| format!("--bem-elements: {e}"))?;
+            let info = serde_json::json!({ "target": target, "faces": d.mesh.len(), "grid": [d.grid.0, d.grid.1], "area_max_over_min": d.area_ratio, "area_cv": d.area_cv });
+            (d.mesh, info)
+        }
+        None => {
+            let quads_fit = job.polygons && rec.mesh.faces.iter().all(|f| f.len() <= 4) && !rec.mesh.has_centred_faces();
+            let m = if quads_fit { boundary_of(&rec.mesh, &rec.placement, other) } else { boundary_of(&rec.mesh.triangulated(), &rec.placement, other) };
+            let faces = m.len();
+            (m, serde_json::json!({ "faces": faces }))
+        }
+    };
+    pb.set_message("writing the boundary mesh");
+    let work = orgmesh::io::fem::boundary_work(format, &m);
+    let bar = progress(work);
+    batch
+        .write(job.output, |w| orgmesh::io::fem::write_boundary(w, format, &m, &mut |n| bar.inc(n)))
+        .map_err(|e: std::io::Error| format!("{}: {e}", job.output.display()))?;
+    bar.finish_and_clear();
+    Ok(info)
+}
+
 fn run_job(job: Job<'_>) -> CliResult<()> {
     let t0 = Instant::now();
-    let format = output_format(job.output)?;
+    let bem = bem_format(job.output);
+    let format = match bem {
+        Some(_) => MeshFormat::Ply,
+        None => output_format(job.output)?,
+    };
     // 3MF records the unit; a scan unit it cannot name is refused before any work.
     let unit = match format {
         MeshFormat::ThreeMf => orgmesh::io::Unit::from_units(&job.scan.meta.units).map_err(|e| format!("{}: {e}", job.output.display()))?,
@@ -1275,7 +1338,13 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     let mut batch = Batch::new();
     let mut stl_offset = None;
     let polygons = job.polygons && !format.triangles_only();
-    let mesh = if format == MeshFormat::Stl {
+    let mut bem_info = None;
+    if let Some(f) = bem {
+        bem_info = Some(write_bem(&mut batch, &rec, &job, f, &pb)?);
+    }
+    let mesh = if bem.is_some() {
+        orgmesh::PolyMesh::default()
+    } else if format == MeshFormat::Stl {
         let mut tri = rec.mesh.triangulated();
         stl_offset = float32_placement(&mut tri, job.output, &rec.scan.meta.units, &mut warnings)?;
         tri
@@ -1288,12 +1357,21 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     } else {
         rec.mesh.triangulated()
     };
-    batch.write(job.output, |mut w| write_mesh_to(&mut w, &mesh, format, &wopts)).map_err(|e: MeshIoError| e.in_file(job.output, "write").to_string())?;
+    if bem.is_none() {
+        batch.write(job.output, |mut w| write_mesh_to(&mut w, &mesh, format, &wopts)).map_err(|e: MeshIoError| e.in_file(job.output, "write").to_string())?;
+    }
     pb.inc(1);
+    let mut element_info = None;
     if let Some(path) = job.elements {
         pb.set_message("writing the elements");
-        let el = rec.elements();
-        batch.write(path, |w| orgmesh::io::vtu::write_vtu(w, &el)).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
+        let ef = FemFormat::from_extension(path).ok_or_else(|| format!("{}: element meshes are written as .vtu, .msh or .inp", path.display()))?;
+        let el = rec.elements_with(job.layers).map_err(|e| e.to_string())?;
+        let bar = progress(orgmesh::io::fem::element_work(ef, &el));
+        batch.write(path, |w| orgmesh::io::fem::write_elements(w, ef, &el, &mut |n| bar.inc(n))).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
+        bar.finish_and_clear();
+        let (wedges, hexahedra) = el.counts();
+        let groups: serde_json::Map<String, serde_json::Value> = el.surfaces.iter().map(|s| (s.group.name().to_string(), serde_json::json!(s.faces.len()))).collect();
+        element_info = Some(serde_json::json!({ "layers": job.layers, "wedges": wedges, "hexahedra": hexahedra, "nodes": el.positions.len(), "groups": groups }));
     }
     if let Some(path) = job.save_regions {
         let map = rec.regions.as_ref().ok_or("--save-regions needs --mesh mixed")?;
@@ -1310,6 +1388,12 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     summary["warnings"] = serde_json::json!(warnings);
     if !job.operators.is_empty() {
         summary["operators"] = serde_json::json!(job.operators);
+    }
+    if let Some(info) = bem_info {
+        summary["boundary_mesh"] = info;
+    }
+    if let Some(info) = element_info {
+        summary["elements"] = info;
     }
     // What the file holds: its faces are the polygons (`faces`, `volume`, ...) or their
     // triangulation (`triangles`, `triangulated_volume`, ...).

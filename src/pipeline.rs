@@ -7,7 +7,7 @@ use crate::grid::Closure;
 use crate::mesh::PolyMesh;
 use crate::scan::voids::{fill_voids, VoidError, VoidPolicy, VoidStats};
 use crate::scan::{Limits, Placement, SampleStatus, Scan, ScanError};
-use crate::solid::elements::{elements, ElementMesh};
+use crate::solid::elements::{elements, ElementError, ElementMesh, ElementOptions, SurfaceGroup};
 use crate::solid::validity::{analyze_with, AnalyzeOptions, MeshReport};
 use crate::solid::{AssemblyError, CapStyle, Inner, IntervalError, IntervalSolid, Intervals, Mode, SolidOptions};
 use crate::topology::{MeshKind, Topology, TopologyError};
@@ -184,9 +184,29 @@ pub struct Reconstruction {
 impl Reconstruction {
     /// The volume elements (wedges or hexahedra), one per cell.
     pub fn elements(&self) -> ElementMesh {
+        // One layer always fits: the grid's own limits bound the node count.
+        self.elements_with(1).expect("one layer of elements fits the grid's node limit")
+    }
+    /// The volume elements in `layers` radial layers, with the boundary groups named for
+    /// this reconstruction's mode (object: measured outside; scene: measured inside, the
+    /// cut-off cylinder outside; an object-mode shell: its back inside).
+    pub fn elements_with(&self, layers: usize) -> Result<ElementMesh, ElementError> {
         let frame = CylFrame::new(&self.placement);
         let iv = self.intervals();
-        elements(&self.topology, &frame, &iv)
+        let opts = match self.mode {
+            Mode::Object => ElementOptions { layers, ..ElementOptions::default() },
+            Mode::Scene => ElementOptions { layers, outer: self.other_sheet(), inner: SurfaceGroup::Measured },
+        };
+        elements(&self.topology, &frame, &iv, &opts)
+    }
+    /// The boundary group of the radial sheet opposite the measured one: the cut-off cylinder
+    /// in scene mode (every outer radius at the cut-off), else the back of a shell or relief.
+    pub fn other_sheet(&self) -> SurfaceGroup {
+        let iv = self.intervals();
+        match (self.mode, self.cutoff) {
+            (Mode::Scene, Some(c)) if iv.outer.iter().all(|&r| r == c) => SurfaceGroup::Cutoff,
+            _ => SurfaceGroup::Back,
+        }
     }
     /// The per-sample radial intervals of the solid: `[axis, outer]` when its inner side is
     /// the axis everywhere (object mode), `[inner, outer]` otherwise (scene mode, shells).

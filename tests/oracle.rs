@@ -570,7 +570,7 @@ fn element_connectivity_follows_the_vtk_order() {
     use orgmesh::solid::elements::ElementKind;
     assert_eq!((ElementKind::Wedge.vtk_type(), ElementKind::Wedge.nodes()), (13, 6));
     assert_eq!((ElementKind::Hexahedron.vtk_type(), ElementKind::Hexahedron.nodes()), (12, 8));
-    let none = orgmesh::solid::elements::ElementMesh { positions: Vec::new(), kind: ElementKind::Wedge, connectivity: Vec::new() };
+    let none = orgmesh::solid::elements::ElementMesh { positions: Vec::new(), blocks: Vec::new(), surfaces: Vec::new() };
     assert_eq!((none.is_empty(), none.len()), (true, 0));
     let tet = |p: [[f64; 3]; 4]| {
         let u = [0, 1, 2].map(|k| p[1][k] - p[0][k]);
@@ -588,7 +588,8 @@ fn element_connectivity_follows_the_vtk_order() {
         for mode in [Mode::Object, Mode::Scene] {
             let el = reconstruct(&scan, &ReconstructOptions { mode, ..Default::default() }).unwrap().elements();
             assert_eq!((el.len(), el.is_empty()), ((rows - 1) * cell_cols, false));
-            assert_eq!(el.connectivity.len(), el.len() * el.kind.nodes());
+            assert_eq!(el.blocks.len(), 1);
+            assert_eq!(el.blocks[0].connectivity.len(), el.len() * el.blocks[0].kind.nodes());
             assert_eq!(el.positions.len(), if mode == Mode::Object { n + rows } else { 2 * n });
             for i in 0..rows - 1 {
                 for j in 0..cell_cols {
@@ -601,7 +602,7 @@ fn element_connectivity_follows_the_vtk_order() {
                             (vec![a, o(a), o(b), b, d, o(d), o(c), c], ElementKind::Hexahedron)
                         }
                     };
-                    assert_eq!(el.kind, kind);
+                    assert_eq!(el.get(k).0, kind);
                     assert_eq!(el.element(k), &want[..], "{l:?} {mode:?} cell ({i},{j})");
                     // Positive volume: the first three nodes and the one above the first.
                     let p = |x: u32| el.positions[x as usize];

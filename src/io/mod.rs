@@ -15,9 +15,12 @@
 pub mod atomic;
 pub mod cyberware;
 pub mod depth;
+pub mod fem;
 pub mod float32;
 pub mod import;
+pub mod inp;
 pub mod limits;
+pub mod msh;
 pub mod npy;
 pub mod obj;
 pub mod off;

@@ -12,6 +12,7 @@
 //!
 //! Later stages (Booleans, restoration parts, shells) are other intervals on the same grid.
 
+pub mod bem;
 pub mod elements;
 pub mod interval;
 pub mod validity;
