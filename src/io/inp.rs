@@ -56,9 +56,15 @@ pub fn write_inp(w: &mut dyn Write, m: &ElementMesh, tick: &mut dyn FnMut(u64)) 
         writeln!(w, "{}, {}, {}, {}", k + 1, p[0], p[1], p[2])?;
         t.one();
     }
+    // One *ELEMENT block per kind (readers such as meshio keep one block per type); the
+    // blocks are in kind order already (wedges are layer 0 only), so ids stay global indices.
     let mut id = 0;
+    let mut last = None;
     for b in m.blocks.iter().filter(|b| !b.is_empty()) {
-        writeln!(w, "*ELEMENT, TYPE={}", abaqus_type(b.kind))?;
+        if last != Some(b.kind) {
+            writeln!(w, "*ELEMENT, TYPE={}", abaqus_type(b.kind))?;
+            last = Some(b.kind);
+        }
         for e in b.connectivity.chunks_exact(b.kind.nodes()) {
             id += 1;
             write!(w, "{id}")?;

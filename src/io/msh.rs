@@ -196,8 +196,8 @@ pub fn write_boundary_msh(w: &mut dyn Write, m: &BoundaryMesh, tick: &mut dyn Fn
     }
     writeln!(w, "$Elements\n{} {} 1 {}", blocks.len(), m.len(), m.len())?;
     let mut tag = 0;
-    for (k, g, corners, n) in blocks {
-        writeln!(w, "2 {} {} {n}", k + 1, face_type(corners))?;
+    for (tag_of_group, g, corners, n) in blocks {
+        writeln!(w, "2 {tag_of_group} {} {n}", face_type(corners))?;
         for f in (0..m.len()).filter(|&f| m.groups[f] == g && m.face(f).len() == corners) {
             tag += 1;
             element_line(w, tag, m.face(f))?;
