@@ -1,7 +1,7 @@
 //! FEM volume meshes and BEM boundary meshes: element counts, positive volumes (Jacobians at
 //! every corner), totals equal to the solid's volume with bilinear sheet quads, boundary
 //! groups, closed outward boundary meshes and the decimation's counts and area spread.
-//! With `ORGMESH_FEM_DIR=DIR` every file is also written there with a sidecar
+//! Every file is also written to `target/fem-out/` (or `ORGMESH_FEM_DIR`) with a sidecar
 //! `FILE.fem.json` for `verify/check_fem.py` (meshio, gmsh, VTK, Abaqus' convention).
 
 use orgmesh::io::fem::{write_boundary, write_elements, FemFormat};
@@ -63,8 +63,11 @@ fn group_counts(el: &ElementMesh) -> BTreeMap<String, usize> {
 }
 
 fn dump(name: &str, format: FemFormat, write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>, sidecar: serde_json::Value) {
-    let Some(dir) = std::env::var_os("ORGMESH_FEM_DIR") else { return };
-    let dir = Path::new(&dir);
+    let dir = match std::env::var_os("ORGMESH_FEM_DIR") {
+        Some(d) => std::path::PathBuf::from(d),
+        None => Path::new(env!("CARGO_TARGET_TMPDIR")).parent().expect("target/tmp has a parent").join("fem-out"),
+    };
+    let dir = dir.as_path();
     std::fs::create_dir_all(dir).unwrap();
     let ext = match format {
         FemFormat::Msh => "msh",

@@ -3,8 +3,10 @@
 
 For every NAME.elements-MODE.vtu in DIR (written with the sibling mesh
 NAME.elements-MODE-quad.ply and its report):
-  * VTK reads it; every cell is a wedge (object mode) or a hexahedron (scene mode), and the cell
-    count is (rows-1) x (cols on a full turn, cols-1 on a sector) from the report;
+  * VTK reads it; every cell is a hexahedron, in object mode a wedge stored as a hexahedron
+    with its axis edge collapsed (nodes o0 a b o0 o1 d c o1: VTK 9.6 and 9.7 disagree on
+    VTK_WEDGE's orientation, see docs/EXCHANGE.md), and the cell count is (rows-1) x (cols on a
+    full turn, cols-1 on a sector) from the report;
   * vtkMeshQuality's signed volume of every cell is > 0 (VTK's own node-order convention: an
     inverted element is negative);
   * their sum equals the report volume once the convention for non-planar sheet quads is
@@ -27,7 +29,7 @@ import sys
 import meshio
 # Only the non-rendering VTK modules: no display or OpenGL library is needed.
 from vtkmodules.util.numpy_support import vtk_to_numpy
-from vtkmodules.vtkCommonDataModel import VTK_HEXAHEDRON, VTK_WEDGE
+from vtkmodules.vtkCommonDataModel import VTK_HEXAHEDRON
 from vtkmodules.vtkFiltersCore import vtkFeatureEdges
 from vtkmodules.vtkFiltersGeometry import vtkDataSetSurfaceFilter
 from vtkmodules.vtkFiltersVerdict import vtkMeshQuality
@@ -81,10 +83,9 @@ def check(path):
     want = (rep["rows"] - 1) * cell_cols
     if n != want:
         reasons.append("%d cells, expected %d" % (n, want))
-    want_type = VTK_WEDGE if mode == "object" else VTK_HEXAHEDRON
     types = {grid.GetCellType(k) for k in range(n)}
-    if types != {want_type}:
-        reasons.append("cell types %s, expected {%d}" % (sorted(types), want_type))
+    if types != {VTK_HEXAHEDRON}:
+        reasons.append("cell types %s, expected {%d}" % (sorted(types), VTK_HEXAHEDRON))
     q = vtkMeshQuality()
     q.SetInputData(grid)
     q.SetHexQualityMeasureToVolume()
@@ -97,6 +98,10 @@ def check(path):
     total = float(vols.sum())
     m = meshio.read(path)
     cells = np.vstack([c.data for c in m.cells])
+    if mode == "object":
+        collapsed = (cells[:, 0] == cells[:, 3]) & (cells[:, 4] == cells[:, 7])
+        if not collapsed.all():
+            reasons.append("%d object-mode cells are not collapsed-edge wedges" % int((~collapsed).sum()))
     rows_of = np.arange(len(cells)) // cell_cols
     first_bd = (rows_of % 2 == 0) if rep.get("sampling") == "interlaced" else np.zeros(len(cells), dtype=bool)
     expect = rep["volume"] + bilinear_correction(np.asarray(m.points, dtype=np.float64), cells, first_bd)
