@@ -115,8 +115,9 @@ pub fn boundary_of(mesh: &PolyMesh, placement: &Placement, other: SurfaceGroup) 
     let centroid = |f: &[u32]| {
         let mut c = [0.0; 3];
         for &v in f {
-            for k in 0..3 {
-                c[k] += mesh.positions[v as usize][k] / f.len() as f64;
+            let p = mesh.positions[v as usize];
+            for (ck, pk) in c.iter_mut().zip(p) {
+                *ck += pk / f.len() as f64;
             }
         }
         c
