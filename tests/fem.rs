@@ -201,6 +201,8 @@ fn decimation_reaches_the_target_with_even_areas() {
             report.push(format!("{name} target {target} {}: {} faces ({:+.1} %), grid {}x{}, measured area max/min {:.2}, CV {:.3}, volume {:+.2e} rel",
                 if quads { "quads" } else { "tris" }, m.len(), 100.0 * (m.len() as f64 / target as f64 - 1.0), d.grid.0, d.grid.1, d.area_ratio, d.area_cv, (v - rec.report.volume) / rec.report.volume));
             assert!(off < 0.1, "{name}: {} faces for a target of {target}", m.len());
+            // Rows and columns at equal area steps (measured CV 0.002–0.12, max/min ≤ 2.2).
+            assert!(d.area_cv < 0.15 && d.area_ratio < 2.5, "{name}: area CV {} max/min {}", d.area_cv, d.area_ratio);
             assert!(rel < 0.05, "{name}: decimated volume off by {rel}");
             assert!(groups_of(m).contains_key("measured"));
             let side = serde_json::json!({ "kind": "boundary", "case": name, "faces": m.len(), "volume": v, "groups": groups_of(m) });

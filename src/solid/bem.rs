@@ -291,8 +291,24 @@ pub fn decimate(
         }
         lens.len() as f64
     };
-    let ru: Vec<f64> = (0..nr).map(|k| place(&row_len, s_rows, k, nr - 1)).collect();
-    let cu: Vec<f64> = (0..nc).map(|k| place(&col_len, s_cols, k, if full { nc } else { nc - 1 })).collect();
+    // Rows and columns at equal steps of sheet area, not of arc length: every row band then
+    // holds the same area, split into the same number of columns, so a wide band's cells are
+    // shorter instead of larger (exactly equal cells when r(θ, z) separates as f(z)·g(θ)).
+    let cell_area = |i: usize, j: usize| {
+        let j1 = (j + 1) % cols;
+        let (a, b, c, d) = (pt(i, j, measured[i * cols + j]), pt(i, j1, measured[i * cols + j1]), pt(i + 1, j1, measured[(i + 1) * cols + j1]), pt(i + 1, j, measured[(i + 1) * cols + j]));
+        let cross = |u: [f64; 3], v: [f64; 3]| [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+        let sub = |u: [f64; 3], v: [f64; 3]| [u[0] - v[0], u[1] - v[1], u[2] - v[2]];
+        let n = cross(sub(c, a), sub(d, b));
+        0.5 * (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt()
+    };
+    let row_area: Vec<f64> = (0..rows - 1).map(|i| (0..col_steps).map(|j| cell_area(i, j)).sum()).collect();
+    let col_area: Vec<f64> = (0..col_steps).map(|j| (0..rows - 1).map(|i| cell_area(i, j)).sum()).collect();
+    let (a_rows, a_cols): (f64, f64) = (row_area.iter().sum(), col_area.iter().sum());
+    // A flat sheet (all area zero) falls back to arc length.
+    let (rw, rt, cw, ct) = if a_rows > 0.0 { (&row_area, a_rows, &col_area, a_cols) } else { (&row_len, s_rows, &col_len, s_cols) };
+    let ru: Vec<f64> = (0..nr).map(|k| place(rw, rt, k, nr - 1)).collect();
+    let cu: Vec<f64> = (0..nc).map(|k| place(cw, ct, k, if full { nc } else { nc - 1 })).collect();
     // Bilinear resampling of a radius grid at fractional (row u, column v), v in the even
     // rows' column frame (odd interlaced rows are offset by half a step).
     let sample = |r: &[f64], u: f64, v: f64| -> f64 {
