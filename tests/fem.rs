@@ -4,6 +4,8 @@
 //! Every file is also written to `target/fem-out/` (or `ORGMESH_FEM_DIR`) with a sidecar
 //! `FILE.fem.json` for `verify/check_fem.py` (meshio, gmsh, VTK, Abaqus' convention).
 
+mod common;
+
 use orgmesh::io::fem::{write_boundary, write_elements, FemFormat};
 use orgmesh::io::scan_file::{read_scan, MetaPatch};
 use orgmesh::mesh::FaceTag;
@@ -221,4 +223,26 @@ fn decimation_reaches_the_target_with_even_areas() {
 
 fn fixture_rec() -> Reconstruction {
     reconstruct(&fixture("revolution"), &ReconstructOptions::default()).unwrap()
+}
+
+// ---- the command line ----
+
+#[test]
+fn reconstruct_writes_elements_and_boundary_meshes_by_extension() {
+    use common::{tmpdir, Case};
+    let d = tmpdir("fem-cli");
+    let f = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/revolution.npy");
+    Case::new("fem_elements_inp_layers", &d, &["reconstruct", f, "-o", "b.msh", "--elements", "e.inp", "--layers", "3", "--report", "r.json"], 0).leaves(&["b.msh", "e.inp", "r.json"]).check();
+    let rep: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("r.json")).unwrap()).unwrap();
+    assert_eq!((rep["elements"]["wedges"].as_u64(), rep["elements"]["hexahedra"].as_u64()), (Some(2048), Some(4096)));
+    let inp = std::fs::read_to_string(d.join("e.inp")).unwrap();
+    assert!(inp.contains("TYPE=C3D6") && inp.contains("TYPE=C3D8"));
+    assert!(std::fs::read_to_string(d.join("b.msh")).unwrap().starts_with("$MeshFormat\n4.1 0 8\n"));
+    Case::new("fem_bem_decimated_vtu", &d, &["reconstruct", f, "-o", "b.vtu", "--bem-elements", "500", "--report", "rb.json"], 0).leaves(&["b.vtu"]).check();
+    let rep: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("rb.json")).unwrap()).unwrap();
+    let faces = rep["boundary_mesh"]["faces"].as_u64().unwrap();
+    assert!((450..=550).contains(&faces), "{faces}");
+    Case::new("fem_zero_layers", &d, &["reconstruct", f, "-o", "x.stl", "--elements", "x.msh", "--layers", "0"], 1).says(&["--layers must be at least 1"]).leaves_none(&["x.stl", "x.msh"]).check();
+    Case::new("fem_bem_elements_without_boundary_output", &d, &["reconstruct", f, "-o", "x.stl", "--bem-elements", "500"], 1).says(&["--bem-elements decimates a boundary mesh"]).leaves_none(&["x.stl"]).check();
+    Case::new("fem_elements_unknown_format", &d, &["reconstruct", f, "-o", "x.stl", "--elements", "x.unv"], 1).says(&["element meshes are written as .vtu, .msh or .inp"]).leaves_none(&["x.stl", "x.unv"]).check();
 }
