@@ -1346,7 +1346,8 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     };
     // 3MF and STEP record the unit; a scan unit they cannot name is refused before any work.
     let unit = match model {
-        ModelFormat::Mesh(MeshFormat::ThreeMf) | ModelFormat::Step => cli::step::unit(job.output, &job.scan.meta.units)?,
+        ModelFormat::Mesh(MeshFormat::ThreeMf) => orgmesh::io::Unit::from_units(&job.scan.meta.units).map_err(|e| format!("{}: {e}", job.output.display()))?,
+        ModelFormat::Step => cli::step::unit(job.output, &job.scan.meta.units)?,
         _ => orgmesh::io::Unit::default(),
     };
     // The STEP B-rep is built from the polygons; the format below only picks their form.

@@ -162,3 +162,18 @@ fn over_budget_and_unitless_step_is_refused_before_writing() {
     Case::new("step_inch_scan", &d, &["reconstruct", "inches.txt", "-o", "i.step"], 0).leaves(&["i.step"]).check();
     assert!(std::fs::read_to_string(d.join("i.step")).unwrap().contains("SI_UNIT(.MILLI.,.METRE.)"));
 }
+
+#[test]
+fn fragment_writes_one_step_solid_per_part() {
+    let d = tmpdir("step-fragment");
+    let f = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/revolution.npy");
+    Case::new("step_fragment_modify", &d, &["modify", f, "--at", "16,32", "--op", "sine:8x12:+0.2", "-o", "bump.npy"], 0).leaves(&["bump.npy"]).check();
+    Case::new("step_fragment", &d, &["fragment", "--original", f, "--restored", "bump.npy", "-o", "part.step", "--report", "part.json"], 0).leaves(&["part.step", "part.json"]).check();
+    let rep: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("part.json")).unwrap()).unwrap();
+    assert_eq!(rep["step"]["solids"], 1);
+    assert!(rel(rep["step"]["volume"].as_f64().unwrap(), rep["triangulated_volume"].as_f64().unwrap()) < 1e-12);
+    Case::new("fragment_refuses_fem_outputs", &d, &["fragment", "--original", f, "--restored", "bump.npy", "-o", "part.msh"], 1)
+        .says(&["FEM and BEM meshes are written by `reconstruct`"])
+        .leaves_none(&["part.msh"])
+        .check();
+}

@@ -74,6 +74,10 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
     let t0 = Instant::now();
     let step = crate::cli::step::is_step(&a.output);
     // A STEP B-rep is built from the fragment's polygons; the format only matters for meshes.
+    let ext = a.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if matches!(ext.as_deref(), Some("msh" | "vtu" | "inp")) {
+        return Err(format!("{}: a fragment is written as a mesh (.stl, .3mf, .obj, .ply, .off) or a STEP solid (.step, .stp); FEM and BEM meshes are written by `reconstruct`", a.output.display()));
+    }
     let format = if step { MeshFormat::Obj } else { output_format(&a.output)? };
     if step && a.step.kind == crate::cli::step::StepKind::Smooth {
         return Err(format!("{}: a fragment is written as a faceted STEP solid (its sheets are cut by the Boolean, so no single B-spline patch spans them); drop --step smooth", a.output.display()));
