@@ -26,20 +26,32 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 mod cli {
+    pub mod console;
     pub mod fragment;
     pub mod step;
 }
 
+const EXIT_CODES: &str = "Exit codes: 0 success; 1 an input or option error (nothing is written); 2 an input file \
+cannot be read (missing, unreadable, not in the format it claims); 3 not a valid solid (`check`).";
+
 #[derive(Parser)]
-#[command(name = "orgmesh", version, about = "Topology-first watertight solids from cylindrical range scans")]
+#[command(name = "orgmesh", version, about = "Topology-first watertight solids from cylindrical range scans", after_help = EXIT_CODES)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// No progress bars, notes or result line (warnings and errors are still said).
+    #[arg(long, short = 'q', global = true)]
+    quiet: bool,
+    /// Print the result as one JSON object on standard output (the command's report), and an
+    /// error as {"error": MESSAGE, "exit_code": N}.
+    #[arg(long, global = true)]
+    json: bool,
 }
 
 #[derive(Subcommand)]
 enum Command {
     /// Reconstruct the built-in demo scan (a lobed vase with a dropout, spikes and colour).
+    #[command(after_help = "Example:\n  orgmesh demo -o vase.ply --report vase.json")]
     Demo {
         /// Output mesh (.stl, .obj, .ply, .off or .3mf), or the BEM boundary mesh (.msh, .vtu).
         #[arg(short, long, default_value = "orgmesh-demo.ply")]
@@ -50,41 +62,56 @@ enum Command {
     },
     /// Reconstruct a scan (NPY or text matrix, Cyberware file, point cloud or depth image)
     /// into a watertight solid.
+    #[command(after_help = "Example:\n  orgmesh reconstruct fran_cut -o fran.stl --report fran.json\n  orgmesh reconstruct room.npy --mode scene -o room.step\n  orgmesh reconstruct vase.npy -o vase.msh --elements vase.inp --layers 3")]
     Reconstruct(Box<ReconstructArgs>),
     /// Virtually scan a mesh (STL, OBJ, PLY, OFF, 3MF) about an axis into a range matrix: writes
     /// SCAN.npy, its metadata sidecar SCAN.json (read back by `reconstruct`) and the axis frame
     /// SCAN.frame.json (reconstructions are in that frame; world = origin + x·e1 + y·e2 + z·e3).
+    #[command(after_help = "Example:\n  orgmesh scan bunny.ply --rows 256 --cols 512 -o bunny.npy")]
     Scan(Box<ScanArgs>),
     /// Convert a scanner file (Cyberware, PLY/XYZ/PTS/PCD point cloud, PNG/TIFF depth image,
     /// or a matrix) into a scan matrix SCAN.{npy,txt,png} with its SCAN.json sidecar (and
     /// SCAN.rgb.npy when there is colour, SCAN.counts.npy for point clouds).
+    #[command(after_help = "Example:\n  orgmesh import duck_pointcloud.ply --axis-fit -o duck.npy")]
     Import(Box<ImportArgs>),
     /// Clean a scan with matrix operators (spike removal, median, Gaussian, bilateral, user
     /// kernels; default: the denoise pipeline) and optionally inpaint its voids; writes the scan
     /// back with its sidecar and status mask (NAME.status.npy: which samples were replaced or
     /// filled). The face listing of any reconstruction is unchanged.
+    #[command(after_help = "Example:\n  orgmesh filter fran_cut -o fran-clean.npy")]
     Filter(Box<FilterArgs>),
     /// Edit a scan's shape with an operator matrix centred at a sample or position (e.g.
     /// lengthen a nose by 20 %), or graft a window of another scan there with a feathered mask.
+    #[command(after_help = "Example:\n  orgmesh modify fran-clean.npy --at-pos 187,172.8 --op sine:64x40:+0.2 -o nose.npy")]
     Modify(Box<ModifyArgs>),
     /// Fuse two scans of one object on compatible grids into one, weighted by each sample's
     /// status and each scan's confidence, feathered where a scan's coverage ends.
+    #[command(after_help = "Example:\n  orgmesh fuse left.npy right.npy -o both.npy")]
     Fuse(Box<FuseArgs>),
     /// The printable fragment a restored shape adds to a broken original scanned on the same
     /// axis: restored − original per ray, with a clearance for the fit, a minimum thickness,
     /// and each connected part on its own with --split.
+    #[command(after_help = "Example:\n  orgmesh fragment --original fran-clean.npy --restored nose.npy --clearance 0.1 -o nose-part.3mf")]
     Fragment(Box<cli::fragment::FragmentArgs>),
     /// Topology watermarks.
     #[command(subcommand)]
     Watermark(WatermarkCommand),
+    /// Print a shell completion script to standard output.
+    #[command(after_help = "Example:\n  orgmesh completions bash > ~/.local/share/bash-completion/completions/orgmesh\n  orgmesh completions zsh > ~/.zfunc/_orgmesh\n  orgmesh completions fish > ~/.config/fish/completions/orgmesh.fish")]
+    Completions {
+        /// The shell.
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
+    /// Print the manual page (roff) to standard output.
+    #[command(after_help = "Example:\n  orgmesh man > orgmesh.1 && man ./orgmesh.1")]
+    Man,
     /// Check a mesh file (STL, OBJ, PLY, OFF, 3MF) as a solid. Exit code 0: valid solid,
     /// 3: not a valid solid, 2: the file cannot be read.
+    #[command(after_help = "Example:\n  orgmesh check part.stl --json")]
     Check {
         /// Mesh file.
         file: PathBuf,
-        /// Print the full report as JSON.
-        #[arg(long)]
-        json: bool,
         #[command(flatten)]
         limits: LimitArgs,
         /// Faces thinner than this fraction of the bounding-box diagonal count as zero-area
@@ -97,6 +124,7 @@ enum Command {
 
 #[derive(Subcommand)]
 enum WatermarkCommand {
+    #[command(after_help = "Example:\n  orgmesh watermark read marked.ply")]
     /// Read the watermark of a polygon file (OBJ, PLY, OFF) written with --watermark; prints
     /// the payload as hex.
     Read {
@@ -490,7 +518,7 @@ impl ScanInput {
         };
         let (scan, imported) = read_scan_with(&self.scan, self.meta.as_deref(), &MetaPatch::default(), &opts).map_err(|e| e.to_string())?;
         if let Some(imp) = &imported {
-            eprintln!("{}", import_note(&self.scan, imp));
+            cli::console::note(&import_note(&self.scan, imp));
         }
         Ok(scan)
     }
@@ -644,7 +672,7 @@ fn run_named_steps(scan: Scan, steps: &[(String, Step)], source: &Path) -> CliRe
         let (next, r) = run_step(&cur, step).map_err(|e| format!("{}: {name}: {e}", source.display()))?;
         let secs = t0.elapsed().as_secs_f64();
         let spikes = r.spikes.map(|s| format!(", {} spikes replaced", s.detected)).unwrap_or_default();
-        eprintln!("{name}: {} samples changed (largest change {:.4}){spikes} in {secs:.2} s", r.changed, r.max_change);
+        cli::console::note(&format!("{name}: {} samples changed (largest change {:.4}){spikes} in {secs:.2} s", r.changed, r.max_change));
         let mut v = serde_json::to_value(r).map_err(|e| e.to_string())?;
         v["step"] = serde_json::json!(name);
         v["seconds"] = serde_json::json!(secs);
@@ -654,14 +682,19 @@ fn run_named_steps(scan: Scan, steps: &[(String, Step)], source: &Path) -> CliRe
     Ok((cur, log))
 }
 
-fn write_op_report(path: Option<&Path>, mut v: serde_json::Value, scan: &Scan) -> CliResult<()> {
-    let Some(path) = path else { return Ok(()) };
+/// Completes an operator command's report (the sample counts by status), writes it to
+/// `--report` and says the result (`line`, or the report under `--json`).
+fn finish_op(path: Option<&Path>, mut v: serde_json::Value, scan: &Scan, line: &str) -> CliResult<()> {
     for s in SampleStatus::ALL {
         v["samples"][s.name()] = serde_json::json!(scan.count(s));
     }
     v[REPORT_KEY] = serde_json::json!(1);
-    let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n";
-    orgmesh::io::atomic::write_atomic(path, |w| w.write_all(text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))
+    if let Some(path) = path {
+        let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n";
+        orgmesh::io::atomic::write_atomic(path, |w| w.write_all(text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
+    }
+    cli::console::done(line, &v);
+    Ok(())
 }
 
 fn op_files(input: &ScanInput, extra_inputs: &[(&str, &Path)], out: &ScanOut, report: Option<&Path>) -> CliResult<OutputSet> {
@@ -688,13 +721,13 @@ fn run_filter(a: &FilterArgs) -> CliResult<()> {
     let mut voids = None;
     if let Some(p) = policy {
         let (filled, stats) = fill_voids(&scan, p).map_err(|e| format!("{}: --inpaint: {e}", a.input.scan.display()))?;
-        eprintln!("--inpaint: {} voids filled", stats.filled);
+        cli::console::note(&format!("--inpaint: {} voids filled", stats.filled));
         scan = filled;
         voids = Some(stats);
     }
     let line = out.write(files, &scan, None, &a.input.scan)?;
-    println!("{} → {line}", a.input.scan.display());
-    write_op_report(a.report.as_deref(), serde_json::json!({ "input": a.input.scan.display().to_string(), "output": a.output.display().to_string(), "steps": log, "voids": voids }), &scan)
+    let v = serde_json::json!({ "input": a.input.scan.display().to_string(), "output": a.output.display().to_string(), "steps": log, "voids": voids });
+    finish_op(a.report.as_deref(), v, &scan, &format!("{} → {line}", a.input.scan.display()))
 }
 
 fn run_modify(a: &ModifyArgs) -> CliResult<()> {
@@ -733,14 +766,10 @@ fn run_modify(a: &ModifyArgs) -> CliResult<()> {
         _ => modify(&scan, &spec, at).map_err(|e| format!("{}: {e}", a.input.scan.display()))?,
     };
     let (changed, max_change) = changes(&scan, &result);
-    eprintln!("{}: {changed} samples changed (largest change {max_change:.4}) in {:.2} s", a.op, t0.elapsed().as_secs_f64());
+    cli::console::note(&format!("{}: {changed} samples changed (largest change {max_change:.4}) in {:.2} s", a.op, t0.elapsed().as_secs_f64()));
     let line = out.write(files, &result, None, &a.input.scan)?;
-    println!("{} → {line}", a.input.scan.display());
-    write_op_report(
-        a.report.as_deref(),
-        serde_json::json!({ "input": a.input.scan.display().to_string(), "output": a.output.display().to_string(), "op": a.op, "from": a.from.as_ref().map(|p| p.display().to_string()), "changed": changed, "max_change": max_change }),
-        &result,
-    )
+    let v = serde_json::json!({ "input": a.input.scan.display().to_string(), "output": a.output.display().to_string(), "op": a.op, "from": a.from.as_ref().map(|p| p.display().to_string()), "changed": changed, "max_change": max_change });
+    finish_op(a.report.as_deref(), v, &result, &format!("{} → {line}", a.input.scan.display()))
 }
 
 fn run_fuse(a: &FuseArgs) -> CliResult<()> {
@@ -759,12 +788,13 @@ fn run_fuse(a: &FuseArgs) -> CliResult<()> {
     let fo = FuseOptions { confidence_a: a.confidence_a, confidence_b: a.confidence_b, feather_sigma: a.feather, ..FuseOptions::default() };
     let (fused, stats) = fuse(&sa, &sb, &fo).map_err(|e| format!("{} + {}: {e}", a.a.display(), a.b.display()))?;
     let line = out.write(files, &fused, None, &a.a)?;
-    println!("{} + {} → {line}", a.a.display(), a.b.display());
-    write_op_report(a.report.as_deref(), serde_json::json!({ "a": a.a.display().to_string(), "b": a.b.display().to_string(), "output": a.output.display().to_string(), "fusion": stats }), &fused)
+    let v = serde_json::json!({ "a": a.a.display().to_string(), "b": a.b.display().to_string(), "output": a.output.display().to_string(), "fusion": stats });
+    finish_op(a.report.as_deref(), v, &fused, &format!("{} + {} → {line}", a.a.display(), a.b.display()))
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    cli::console::init(cli.quiet, cli.json);
     let result = match cli.command {
         Command::Demo { output, report } => run_demo(&output, report.as_deref()),
         Command::Reconstruct(args) => run_reconstruct(&args),
@@ -774,20 +804,26 @@ fn main() -> ExitCode {
         Command::Modify(args) => run_modify(&args),
         Command::Fuse(args) => run_fuse(&args),
         Command::Fragment(args) => cli::fragment::run(&args),
-        Command::Check { file, json, limits, zero_area_tolerance } => return run_check(&file, json, &limits.limits(), zero_area_tolerance),
+        Command::Check { file, limits, zero_area_tolerance } => return run_check(&file, cli.json, &limits.limits(), zero_area_tolerance),
         Command::Watermark(WatermarkCommand::Read { file, limits }) => run_watermark_read(&file, &limits.limits()),
+        Command::Completions { shell } => {
+            clap_complete::generate(shell, &mut <Cli as clap::CommandFactory>::command(), "orgmesh", &mut std::io::stdout());
+            Ok(())
+        }
+        Command::Man => clap_mangen::Man::new(<Cli as clap::CommandFactory>::command()).render(&mut std::io::stdout()).map_err(|e| format!("writing the manual page: {e}")),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            cli::console::error(&e, 1);
             ExitCode::from(1)
         }
     }
 }
 
 fn progress(stages: u64) -> ProgressBar {
-    let pb = ProgressBar::with_draw_target(Some(stages), ProgressDrawTarget::stderr());
+    let target = if cli::console::silent() { ProgressDrawTarget::hidden() } else { ProgressDrawTarget::stderr() };
+    let pb = ProgressBar::with_draw_target(Some(stages), target);
     if let Ok(style) = ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}") {
         pb.set_style(style);
     }
@@ -903,7 +939,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
     let limits = a.limits.limits();
     let (scan, imported) = read_scan_with(&a.scan, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(|e| e.to_string())?;
     if let Some(imp) = &imported {
-        eprintln!("{}", import_note(&a.scan, imp));
+        cli::console::note(&import_note(&a.scan, imp));
     }
     let mut warnings = Vec::new();
     let mode = choose_mode(a.mode, scan.meta.mode, a.meta.clone().or_else(|| sidecar_of(&a.scan)).as_deref(), &mut warnings);
@@ -1036,7 +1072,7 @@ fn announce_companions(main: &Path, json_sidecar: &Path, others: &[&Path]) -> Cl
         })?;
     }
     for p in std::iter::once(json_sidecar).chain(others.iter().copied()).filter(|p| p.exists()) {
-        eprintln!("warning: replacing {}, which belongs to an earlier {}", p.display(), main.display());
+        cli::console::warn(&format!("replacing {}, which belongs to an earlier {}", p.display(), main.display()));
     }
     Ok(())
 }
@@ -1199,12 +1235,14 @@ fn run_import(a: &ImportArgs) -> CliResult<()> {
     let counts = imported.as_ref().and_then(|i| i.counts.as_deref());
     let line = out.write(files, &scan, counts, &a.input)?;
     if let Some(imp) = &imported {
-        eprintln!("{}", import_note(&a.input, imp));
+        cli::console::note(&import_note(&a.input, imp));
         if let Some(w) = empty_bins_warning(&a.input, imp, a.input_args.axis_fit) {
-            eprintln!("warning: {w}");
+            cli::console::warn(&w);
         }
     }
-    println!("{} → {line}", a.input.display());
+    let v = serde_json::json!({ "input": a.input.display().to_string(), "output": a.output.display().to_string(), "rows": scan.rows(), "cols": scan.cols(),
+        "samples": SampleStatus::ALL.iter().map(|&s| (s.name().to_string(), serde_json::json!(scan.count(s)))).collect::<serde_json::Map<_, _>>() });
+    cli::console::done(&format!("{} → {line}", a.input.display()), &v);
     Ok(())
 }
 
@@ -1257,7 +1295,7 @@ impl ScanOut {
         announce_companions(out, &self.sidecar, &companions)?;
         for (stale, on, _) in has {
             if !on && stale.exists() {
-                eprintln!("warning: {} is left from an earlier run; it does not belong to the new {}", stale.display(), out.display());
+                cli::console::warn(&format!("{} is left from an earlier run; it does not belong to the new {}", stale.display(), out.display()));
             }
         }
         let mut side = MetaPatch::describing(&scan.meta, &placement);
@@ -1414,7 +1452,7 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     pb.inc(1);
     pb.finish_and_clear();
     for w in &warnings {
-        eprintln!("warning: {w}");
+        cli::console::warn(w);
     }
     let mut summary = serde_json::to_value(rec.summary()).map_err(|e| e.to_string())?;
     summary["warnings"] = serde_json::json!(warnings);
@@ -1447,7 +1485,7 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     }
     batch.commit().map_err(|e| e.to_string())?;
     let s = rec.summary();
-    println!(
+    let line = format!(
         "{}: {}×{} {} {} scan → {} ({} vertices, {} faces, volume {:.6} {}³, {:?}, {} voids filled) in {:.3} s",
         job.source,
         s.rows,
@@ -1463,6 +1501,7 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
         s.voids_filled,
         t0.elapsed().as_secs_f64()
     );
+    cli::console::done(&line, &summary);
     Ok(())
 }
 
@@ -1594,7 +1633,7 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
         batch.write(path, |w| w.write_all(text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
     }
     batch.commit().map_err(|e| e.to_string())?;
-    println!(
+    let line = format!(
         "{}: {}×{} {} scan → {} ({} hits, {} misses, {} spikes, {} dropouts) in {:.3} s",
         a.mesh.display(),
         a.rows,
@@ -1607,6 +1646,8 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
         v.stats.dropouts,
         t0.elapsed().as_secs_f64()
     );
+    let result = serde_json::json!({ "mesh": a.mesh.display().to_string(), "output": a.output.display().to_string(), "rows": a.rows, "cols": a.cols, "mode": opts.mode.name(), "stats": v.stats, "seconds": t0.elapsed().as_secs_f64() });
+    cli::console::done(&line, &result);
     Ok(())
 }
 
@@ -1626,14 +1667,10 @@ fn extent(mesh: &orgmesh::PolyMesh) -> String {
 fn run_watermark_read(file: &Path, limits: &ReadLimits) -> CliResult<()> {
     let mesh = read_mesh_with(file, limits).map_err(|e| e.to_string())?;
     let found = orgmesh::watermark::read(&mesh).map_err(|e| format!("{}: {e}", file.display()))?;
-    println!("{}", orgmesh::watermark::to_hex(&found.payload));
-    eprintln!(
-        "{}: {} hexagon slots, {} of {} valid frames carry this payload",
-        file.display(),
-        found.slots,
-        found.frames,
-        found.valid_frames
-    );
+    let hex = orgmesh::watermark::to_hex(&found.payload);
+    let v = serde_json::json!({ "file": file.display().to_string(), "payload": hex, "slots": found.slots, "frames": found.frames, "valid_frames": found.valid_frames });
+    cli::console::done(&hex, &v);
+    cli::console::note(&format!("{}: {} hexagon slots, {} of {} valid frames carry this payload", file.display(), found.slots, found.frames, found.valid_frames));
     Ok(())
 }
 
@@ -1641,7 +1678,7 @@ fn run_check(file: &Path, json: bool, limits: &ReadLimits, zero_area_tolerance: 
     let mut opts = orgmesh::AnalyzeOptions::default();
     if let Some(t) = zero_area_tolerance {
         if !(t.is_finite() && t >= 0.0) {
-            eprintln!("error: --zero-area-tolerance {t}: expected a finite fraction ≥ 0 of the bounding-box diagonal");
+            cli::console::error(&format!("--zero-area-tolerance {t}: expected a finite fraction ≥ 0 of the bounding-box diagonal"), 2);
             return ExitCode::from(2);
         }
         opts.zero_area_tolerance = t;
@@ -1649,7 +1686,7 @@ fn run_check(file: &Path, json: bool, limits: &ReadLimits, zero_area_tolerance: 
     let mesh = match read_mesh_with(file, limits) {
         Ok(m) => m,
         Err(e) => {
-            eprintln!("error: {e}");
+            cli::console::error(&e.to_string(), 2);
             return ExitCode::from(2);
         }
     };

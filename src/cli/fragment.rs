@@ -196,7 +196,7 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
     pb.inc(1);
     pb.finish_and_clear();
     for w in &warnings {
-        eprintln!("warning: {w}");
+        crate::cli::console::warn(w);
     }
     let r = &frag.report;
     let parts: Vec<serde_json::Value> = frag
@@ -258,7 +258,7 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
         batch.write(path, |w| std::io::Write::write_all(w, text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
     }
     batch.commit().map_err(|e| e.to_string())?;
-    println!(
+    let line = format!(
         "{} − {} → {} ({} part{}, volume {:.6} {units}³, contact area {:.4} {units}², {:?}) in {:.3} s",
         a.restored.display(),
         a.original.display(),
@@ -270,5 +270,6 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
         r.condition,
         t0.elapsed().as_secs_f64()
     );
+    crate::cli::console::done(&line, &report);
     Ok(())
 }
