@@ -11,6 +11,7 @@
 //! [`synth`] makes analytic test scans (the demo uses one); [`scanner`] (an operator) ray-casts
 //! a mesh into a scan.
 
+pub mod brep;
 pub mod geometry;
 pub mod grid;
 pub mod io;
