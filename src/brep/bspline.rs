@@ -588,10 +588,12 @@ pub fn deviation(sheet: &Sheet, s: &Samples<'_>) -> Deviation {
         .map(|i| {
             let curve = sheet.iso_v(s.z[i]);
             let (mut mx, mut sq, mut at, mut rmin, mut wmin) = (0.0f64, 0.0, 0, f64::INFINITY, f64::INFINITY);
+            // The parameter lags the angle by a slowly varying offset: start from the last one.
+            let mut lag = 0.0;
             for j in 0..s.cols {
                 let t = s.theta(i, j);
                 let (ct, st) = (t.cos(), t.sin());
-                let mut u = t;
+                let mut u = if s.period_start.is_none() { (t + lag).clamp(ua, ub) } else { ua + (t + lag - ua).rem_euclid(ub - ua) };
                 let mut r = 0.0;
                 let mut speed = 0.0;
                 for _ in 0..12 {
@@ -607,13 +609,20 @@ pub fn deviation(sheet: &Sheet, s: &Samples<'_>) -> Deviation {
                     }
                     let step = g / gd;
                     let next = if s.period_start.is_none() { (u - step).clamp(ua, ub) } else { ua + (u - step - ua).rem_euclid(ub - ua) };
-                    let done = (next - u).abs() <= 1e-15 * (1.0 + u.abs());
+                    // Newton converges quadratically: a step this small leaves an error far
+                    // below it, which the final evaluation takes up.
+                    let done = (next - u).abs() <= 1e-10 * (1.0 + u.abs());
                     u = next;
                     if done {
                         let (pt, _) = sheet.curve_eval(&curve, u);
                         r = ct * pt[0] + st * pt[1];
                         break;
                     }
+                }
+                let period = ub - ua;
+                lag = u - t;
+                if s.period_start.is_some() {
+                    lag -= period * (lag / period).round();
                 }
                 let e = (r - s.radii[i * s.cols + j]).abs();
                 if e > mx {
