@@ -75,13 +75,16 @@ fn ellipsoid_sector_volume(scan: &Scan) -> f64 {
     v
 }
 
+/// The exact volume of a case's smooth shape, given its reconstruction (the cut-off).
+type Exact = Box<dyn Fn(&orgmesh::Reconstruction) -> f64>;
+
 struct Case {
     name: &'static str,
     scan: Scan,
     mode: Mode,
     net: Option<(usize, usize)>,
     /// The exact volume of the smooth shape, when known (`None`: the polygon solid's is shown).
-    exact: Option<Box<dyn Fn(&orgmesh::Reconstruction) -> f64>>,
+    exact: Option<Exact>,
 }
 
 fn case(name: &str) -> Case {
@@ -98,7 +101,7 @@ fn case(name: &str) -> Case {
         "sector" | "sector-scene" => {
             let scan = fixture("fixtures/ellipsoid-sector.npy");
             let v = ellipsoid_sector_volume(&scan);
-            let (mode, exact): (Mode, Box<dyn Fn(&orgmesh::Reconstruction) -> f64>) = if name == "sector" {
+            let (mode, exact): (Mode, Exact) = if name == "sector" {
                 (Mode::Object, Box::new(move |_: &orgmesh::Reconstruction| v))
             } else {
                 let span = ((scan.cols() - 1) as f64 * scan.meta.theta_step_deg.unwrap_or(4.0)).to_radians();

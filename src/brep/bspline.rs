@@ -197,7 +197,7 @@ impl Banded {
                     s -= self.get(i, k) * self.get(j, k);
                 }
                 if i == j {
-                    if !(s > scale * 1e-13) {
+                    if s.is_nan() || s <= scale * 1e-13 {
                         return Err(SingularFit { what, index: i, pivot: s });
                     }
                     *self.at(i, i) = s.sqrt();
@@ -213,10 +213,10 @@ impl Banded {
         let (n, w) = (self.n, self.w);
         for i in 0..n {
             let mut s = b[i];
-            for k in i.saturating_sub(w)..i {
+            for (k, bk) in b.iter().enumerate().take(i).skip(i.saturating_sub(w)) {
                 let l = self.get(i, k);
                 for c in 0..D {
-                    s[c] -= l * b[k][c];
+                    s[c] -= l * bk[c];
                 }
             }
             let d = self.get(i, i);
@@ -224,10 +224,10 @@ impl Banded {
         }
         for i in (0..n).rev() {
             let mut s = b[i];
-            for k in i + 1..(i + w + 1).min(n) {
+            for (k, bk) in b.iter().enumerate().take((i + w + 1).min(n)).skip(i + 1) {
                 let l = self.get(k, i);
                 for c in 0..D {
-                    s[c] -= l * b[k][c];
+                    s[c] -= l * bk[c];
                 }
             }
             let d = self.get(i, i);
@@ -346,10 +346,10 @@ impl Normal {
         let n = self.basis.unknowns;
         let mut rhs = vec![[0.0; D]; n];
         for ((i0, v), f) in self.rows.iter().zip(values) {
-            for a in 0..=p {
+            for (a, va) in v.iter().enumerate().take(p + 1) {
                 let k = self.basis.unknown(i0 + a);
                 for c in 0..D {
-                    rhs[k][c] += v[a] * f[c];
+                    rhs[k][c] += va * f[c];
                 }
             }
         }
@@ -512,11 +512,11 @@ impl Sheet {
         let p = self.v.degree();
         let nu = self.u.unknowns();
         let mut out = vec![[0.0; 2]; nu];
-        for a in 0..=p {
+        for (a, wa) in nv.iter().enumerate().take(p + 1) {
             let row = &self.ctrl[(s - p + a) * nu..(s - p + a + 1) * nu];
             for (o, c) in out.iter_mut().zip(row) {
-                o[0] += nv[a] * c[0];
-                o[1] += nv[a] * c[1];
+                o[0] += wa * c[0];
+                o[1] += wa * c[1];
             }
         }
         out
@@ -547,12 +547,12 @@ impl Sheet {
         let (p, q) = (self.u.degree(), self.v.degree());
         let w = self.u.unknowns();
         let (mut x, mut y, mut z) = (0.0, 0.0, 0.0);
-        for b in 0..=q {
+        for (b, wb) in nv.iter().enumerate().take(q + 1) {
             let l = sv - q + b;
             let zl = self.ctrl_z(l);
-            for a in 0..=p {
+            for (a, wa) in nu.iter().enumerate().take(p + 1) {
                 let c = self.ctrl[l * w + self.u.unknown(su - p + a)];
-                let wgt = nu[a] * nv[b];
+                let wgt = wa * wb;
                 x += wgt * c[0];
                 y += wgt * c[1];
                 z += wgt * zl;
