@@ -7,7 +7,8 @@
 //! Cases: `vase` (2000 × 3000 synthetic vase, object mode, 200 × 400 net: the acceptance
 //! case), `vase-small` (200 × 300, default net), `vase-scene` (400 × 600, scene mode),
 //! `sector` and `sector-scene` (fixtures/ellipsoid-sector), `fran` (fixtures/real fran_cut,
-//! default net). Without cases: all of them.
+//! default net). Without cases: all of them. `--net RxC` and `--tolerance MM` override the
+//! cases' nets and set a tolerance.
 //!
 //! The STEP text is written with truck-stepio directly through a stand-in for
 //! `orgmesh::io::step::write_step` (a proper header, `ADVANCED_FACE` for `FACE_SURFACE`).
@@ -116,17 +117,39 @@ fn case(name: &str) -> Case {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    // `--net RxC` and `--tolerance MM` apply to every case named.
+    let mut net_arg = None;
+    let mut tolerance = None;
+    while let Some(k) = args.iter().position(|a| a == "--net" || a == "--tolerance") {
+        let v = args.get(k + 1).cloned().expect("a value after --net / --tolerance");
+        if args[k] == "--net" {
+            let (r, c) = v.split_once('x').expect("--net RxC");
+            net_arg = Some((r.parse().expect("net rows"), c.parse().expect("net cols")));
+        } else {
+            tolerance = Some(v.parse::<f64>().expect("tolerance"));
+        }
+        args.drain(k..k + 2);
+    }
     let out = PathBuf::from(args.first().cloned().unwrap_or_else(|| "target/smooth_step".into()));
     std::fs::create_dir_all(&out).expect("output folder");
     let names: Vec<String> = if args.len() > 1 { args[1..].to_vec() } else { ["vase", "vase-small", "vase-scene", "sector", "sector-scene", "fran"].map(String::from).to_vec() };
     for name in &names {
-        let c = case(name);
+        let mut c = case(name);
+        if net_arg.is_some() {
+            c.net = net_arg;
+        }
         let t = Instant::now();
         let rec = reconstruct(&c.scan, &ReconstructOptions { mode: c.mode, ..Default::default() }).expect("reconstruct");
         let t_rec = t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let brep = smooth_solid(&rec, &SmoothOptions { net: c.net, ..Default::default() }).unwrap_or_else(|e| panic!("{}: {e}", c.name));
+        let brep = match smooth_solid(&rec, &SmoothOptions { net: c.net, tolerance, ..Default::default() }) {
+            Ok(b) => b,
+            Err(e) => {
+                println!("{:12} {e}", c.name);
+                continue;
+            }
+        };
         let t_fit = t.elapsed().as_secs_f64();
         let path = out.join(format!("{}.step", c.name));
         let t = Instant::now();
@@ -139,14 +162,14 @@ fn main() {
             "name": c.name, "solids": 1, "faces": shell.faces.len(), "edges": shell.edges.len(), "vertices": shell.vertices.len(),
             "volume": f.volume, "exact_volume": exact, "polygon_volume": rec.report.volume,
             "scan": [c.scan.rows(), c.scan.cols()], "mode": rec.mode.name(), "net": [f.net.0, f.net.1], "control_points": f.control_points,
-            "max_dev": f.max_dev, "rms_dev": f.rms_dev, "max_at": [f.max_at.0, f.max_at.1], "cutoff": rec.cutoff,
+            "max_dev": f.max_dev, "rms_dev": f.rms_dev, "smoothing": f.smoothing, "refinements": f.refinements, "grid": [rec.placement.grid.rows(), rec.placement.grid.cols()], "max_at": [f.max_at.0, f.max_at.1], "cutoff": rec.cutoff,
             "bytes": bytes, "seconds": {"reconstruct": t_rec, "smooth_solid": t_fit, "write": t_write},
         });
         std::fs::write(out.join(format!("{}.expect.json", c.name)), serde_json::to_string_pretty(&expect).expect("json")).expect("write expect");
         let rel = |v: f64| exact.map(|e| format!("{:+.3e}", v / e - 1.0)).unwrap_or_else(|| "n/a".into());
         println!(
-            "{:12} scan {}x{} net {}x{} ({} ctrl pts): max dev {:.3e} rms {:.3e} | volume {:.6} (vs exact {}; polygon solid {:+.3e}) | {:.2} MB | fit+brep {:.3} s, write {:.3} s",
-            c.name, c.scan.rows(), c.scan.cols(), f.net.0, f.net.1, f.control_points, f.max_dev, f.rms_dev, f.volume, rel(f.volume), f.volume / rec.report.volume - 1.0, bytes as f64 / 1e6, t_fit, t_write
+            "{:12} scan {}x{} net {}x{} ({} ctrl pts, smoothing {:e}): max dev {:.3e} rms {:.3e} | volume {:.6} (vs exact {}; polygon solid {:+.3e}) | {:.2} MB | fit+brep {:.3} s, write {:.3} s",
+            c.name, c.scan.rows(), c.scan.cols(), f.net.0, f.net.1, f.control_points, f.smoothing, f.max_dev, f.rms_dev, f.volume, rel(f.volume), f.volume / rec.report.volume - 1.0, bytes as f64 / 1e6, t_fit, t_write
         );
     }
 }

@@ -301,6 +301,14 @@ fn fran_cut_default_net() {
     common::note(&format!("fran_cut net {}x{}: max dev {:.3e} at {:?}, rms {:.3e}, volume {:+.3e} vs the polygon solid", f.net.0, f.net.1, f.max_dev, f.max_at, f.rms_dev, f.volume / r.report.volume - 1.0));
     // Measured: max 21 mm (a depth jump at the ear), rms 1.6 mm, volume −5.5e-4.
     assert!(f.max_dev < 30.0 && f.rms_dev < 2.5 && (f.volume / r.report.volume - 1.0).abs() < 2e-3, "{f:?}");
+    assert_eq!(f.smoothing, 0.0);
+    // A 1 mm tolerance refines up to a net of as many rows as the scan has (314): plain least
+    // squares is numerically singular there, and the smallest fallback smoothing is used.
+    let b = smooth_solid(&r, &SmoothOptions { tolerance: Some(1.0), ..Default::default() }).unwrap();
+    let f = b.fit;
+    common::note(&format!("fran_cut tolerance 1 mm: net {}x{} after {} refinements, smoothing {:e}, max dev {:.3e}, rms {:.3e}", f.net.0, f.net.1, f.refinements, f.smoothing, f.max_dev, f.rms_dev));
+    assert!(f.max_dev <= 1.0 && f.net == (314, 512) && f.smoothing == 1e-10, "{f:?}");
+    check_orientation(&b.solid, Mode::Object, p.z0 + 0.5 * (p.grid.rows() - 1) as f64 * p.z_step);
 }
 
 /// The acceptance case: a 2000 × 3000 vase scan, 200 × 400 net (~8 MB of STEP).

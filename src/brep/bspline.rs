@@ -258,7 +258,10 @@ enum Solver {
 }
 
 impl Normal {
-    fn new(basis: &Basis, params: &[f64], fixed_ends: bool, what: &'static str) -> Result<Normal, SingularFit> {
+    /// `smoothing` > 0 adds `λ Σ |c_{k+1} − c_k|²` with `λ = smoothing ×` the largest diagonal
+    /// entry (a first-difference penalty: within the band for every degree, and a wrap entry
+    /// when periodic).
+    fn new(basis: &Basis, params: &[f64], fixed_ends: bool, what: &'static str, smoothing: f64) -> Result<Normal, SingularFit> {
         let p = basis.degree;
         let n = basis.unknowns;
         let rows: Vec<_> = params
@@ -284,6 +287,21 @@ impl Normal {
                     } else {
                         *entry.entry((hi, lo)).or_insert(0.0) += val;
                     }
+                }
+            }
+        }
+        if smoothing > 0.0 {
+            let lambda = smoothing * (0..n).map(|i| band.get(i, i)).fold(0.0f64, f64::max);
+            let pairs = if cyclic { n } else { n - 1 };
+            for k in 0..pairs {
+                let (i, j) = (k, (k + 1) % n);
+                *band.at(i, i) += lambda;
+                *band.at(j, j) += lambda;
+                let (hi, lo) = if i >= j { (i, j) } else { (j, i) };
+                if hi - lo <= p {
+                    *band.at(hi, lo) -= lambda;
+                } else {
+                    *entry.entry((hi, lo)).or_insert(0.0) -= lambda;
                 }
             }
         }
@@ -460,7 +478,12 @@ impl Samples<'_> {
 /// by least squares, separably: every data row in `u` (one factored normal matrix per angle
 /// set), then every coefficient column in `v`. On a tensor grid this is the exact tensor
 /// least-squares solution; interlaced rows (two angle sets) fit each row exactly in `u` first.
-pub fn fit_sheet(s: &Samples<'_>, degree: usize, rows: usize, cols: usize) -> Result<Sheet, SingularFit> {
+///
+/// `smoothing` (0 for a plain least-squares fit) adds a first-difference penalty on the control
+/// values of relative weight `smoothing` in both directions: the way to keep the normal
+/// equations definite when the net comes close to the samples (where they are numerically
+/// singular, though Schoenberg–Whitney holds).
+pub fn fit_sheet(s: &Samples<'_>, degree: usize, rows: usize, cols: usize, smoothing: f64) -> Result<Sheet, SingularFit> {
     let (z0, z1) = (s.z[0], s.z[s.rows - 1]);
     let ub = match s.period_start {
         Some(a) => Basis::periodic(degree, a, a + std::f64::consts::TAU, cols),
@@ -468,8 +491,8 @@ pub fn fit_sheet(s: &Samples<'_>, degree: usize, rows: usize, cols: usize) -> Re
     };
     let vb = Basis::clamped(degree, z0, z1, rows);
     let fixed = s.period_start.is_none();
-    let even = Normal::new(&ub, s.theta_even, fixed, "angle")?;
-    let odd = if std::ptr::eq(s.theta_even, s.theta_odd) || s.rows < 2 { None } else { Some(Normal::new(&ub, s.theta_odd, fixed, "angle")?) };
+    let even = Normal::new(&ub, s.theta_even, fixed, "angle", smoothing)?;
+    let odd = if std::ptr::eq(s.theta_even, s.theta_odd) || s.rows < 2 { None } else { Some(Normal::new(&ub, s.theta_odd, fixed, "angle", smoothing)?) };
     let nu = ub.unknowns();
     // Rows in u.
     let coef: Vec<Vec<[f64; 2]>> = (0..s.rows)
@@ -480,7 +503,7 @@ pub fn fit_sheet(s: &Samples<'_>, degree: usize, rows: usize, cols: usize) -> Re
         })
         .collect();
     // Columns in v.
-    let vn = Normal::new(&vb, s.z, false, "height")?;
+    let vn = Normal::new(&vb, s.z, false, "height", smoothing)?;
     let cols_fit: Vec<Vec<[f64; 2]>> = (0..nu).into_par_iter().map(|k| vn.fit(&coef.iter().map(|c| c[k]).collect::<Vec<_>>())).collect();
     let nv = vb.unknowns();
     let mut ctrl = vec![[0.0; 2]; nv * nu];
@@ -855,7 +878,7 @@ mod tests {
         let (rows, cols) = (30, 90);
         let (z, th, r, xy) = samples_of(rows, cols, |_, _| 5.0, true);
         let s = Samples { rows, cols, radii: &r, xy: &xy, z: &z, theta_even: &th, theta_odd: &th, period_start: Some(0.3) };
-        let sheet = fit_sheet(&s, 3, 6, 24).unwrap();
+        let sheet = fit_sheet(&s, 3, 6, 24, 0.0).unwrap();
         let d = deviation(&sheet, &s);
         assert!(d.max < 5e-5 && d.rms < 3e-5, "{d:?}");
         let v = enclosed_volume(&sheet);
@@ -868,7 +891,7 @@ mod tests {
         let (rows, cols) = (20, 40);
         let (z, th, r, xy) = samples_of(rows, cols, |t, z| 4.0 + (2.0 * t).sin() + 0.1 * z, false);
         let s = Samples { rows, cols, radii: &r, xy: &xy, z: &z, theta_even: &th, theta_odd: &th, period_start: None };
-        let sheet = fit_sheet(&s, 3, 10, 16).unwrap();
+        let sheet = fit_sheet(&s, 3, 10, 16, 0.0).unwrap();
         let nu = sheet.u.unknowns();
         for l in 0..sheet.v.unknowns() {
             for (k, t) in [(0, th[0]), (nu - 1, th[cols - 1])] {
@@ -887,7 +910,7 @@ mod tests {
         let (z, th, r, xy) = samples_of(rows, cols, |t, z| 3.0 + 0.5 * (3.0 * t).cos() + 0.2 * z, true);
         let s = Samples { rows, cols, radii: &r, xy: &xy, z: &z, theta_even: &th, theta_odd: &th, period_start: Some(0.3) };
         for n in [17, 20] {
-            let sheet = fit_sheet(&s, 3, 8, n).unwrap();
+            let sheet = fit_sheet(&s, 3, 8, n, 0.0).unwrap();
             let (a, b) = sheet.u.domain();
             let m = sheet.half_turn_cut();
             assert!((m - a - std::f64::consts::PI).abs() < 0.2);

@@ -46,11 +46,17 @@ pub struct SmoothOptions {
     /// Polynomial degree in both directions, 1 to 5. Default 3: cubic, curvature-continuous,
     /// what CAD systems expect of a free-form surface.
     pub degree: usize,
+    /// Smoothing weights tried, in order, when the plain least-squares normal equations are
+    /// numerically singular (a net close to the sample count: measured on fran_cut's rows at a
+    /// net of as many rows as samples). Default `[1e-10, 1e-8, 1e-6]`: relative to the normal
+    /// matrix's largest entry, far below what changes a well-posed fit, enough to make a
+    /// near-interpolating one definite.
+    pub fallback_smoothing: [f64; 3],
 }
 
 impl Default for SmoothOptions {
     fn default() -> Self {
-        SmoothOptions { net: None, tolerance: None, max_net: (400, 800), degree: 3 }
+        SmoothOptions { net: None, tolerance: None, max_net: (400, 800), degree: 3, fallback_smoothing: [1e-10, 1e-8, 1e-6] }
     }
 }
 
@@ -86,6 +92,9 @@ pub struct Fit {
     pub refinements: usize,
     /// Control points of the sheet's faces as written (the seam columns count twice).
     pub control_points: usize,
+    /// Relative weight of the first-difference smoothing the fit needed (0: plain least
+    /// squares; see [`SmoothOptions::fallback_smoothing`]).
+    pub smoothing: f64,
 }
 
 /// The smooth B-rep and its fit.
@@ -271,8 +280,15 @@ fn fit_data(data: &SheetData, opts: &SmoothOptions) -> Result<(Sheet, Fit), Smoo
     let cap = (opts.max_net.0.clamp(net.0, max_r), opts.max_net.1.clamp(net.1, max_c));
     let samples = data.samples();
     let mut refinements = 0;
+    let mut last_smoothing = 0.0;
     let (sheet, dev) = loop {
-        let sheet = fit_sheet(&samples, p, net.0, net.1)?;
+        // Plain least squares; where its normal equations are numerically singular (a net
+        // close to the samples), the smallest smoothing that makes them definite.
+        let (sheet, smoothing) = match fit_sheet(&samples, p, net.0, net.1, 0.0) {
+            Ok(s) => (s, 0.0),
+            Err(e) => opts.fallback_smoothing.iter().find_map(|&w| fit_sheet(&samples, p, net.0, net.1, w).ok().map(|s| (s, w))).ok_or(e)?,
+        };
+        last_smoothing = smoothing;
         let dev = deviation(&sheet, &samples);
         match opts.tolerance {
             Some(t) if dev.max > t => {
@@ -295,7 +311,7 @@ fn fit_data(data: &SheetData, opts: &SmoothOptions) -> Result<(Sheet, Fit), Smoo
             0.5 * r * r * (b - a) * (data.z[data.rows - 1] - data.z[0]) - inner
         }
     };
-    let fit = Fit { net, max_dev: dev.max, rms_dev: dev.rms, max_at: dev.at, volume, refinements, control_points: 0 };
+    let fit = Fit { net, max_dev: dev.max, rms_dev: dev.rms, max_at: dev.at, volume, refinements, control_points: 0, smoothing: last_smoothing };
     Ok((sheet, fit))
 }
 
