@@ -280,15 +280,13 @@ fn fit_data(data: &SheetData, opts: &SmoothOptions) -> Result<(Sheet, Fit), Smoo
     let cap = (opts.max_net.0.clamp(net.0, max_r), opts.max_net.1.clamp(net.1, max_c));
     let samples = data.samples();
     let mut refinements = 0;
-    let mut last_smoothing = 0.0;
-    let (sheet, dev) = loop {
+    let (sheet, dev, smoothing) = loop {
         // Plain least squares; where its normal equations are numerically singular (a net
         // close to the samples), the smallest smoothing that makes them definite.
         let (sheet, smoothing) = match fit_sheet(&samples, p, net.0, net.1, 0.0) {
             Ok(s) => (s, 0.0),
             Err(e) => opts.fallback_smoothing.iter().find_map(|&w| fit_sheet(&samples, p, net.0, net.1, w).ok().map(|s| (s, w))).ok_or(e)?,
         };
-        last_smoothing = smoothing;
         let dev = deviation(&sheet, &samples);
         match opts.tolerance {
             Some(t) if dev.max > t => {
@@ -299,7 +297,7 @@ fn fit_data(data: &SheetData, opts: &SmoothOptions) -> Result<(Sheet, Fit), Smoo
                 net = (grow(net.0, cap.0), grow(net.1, cap.1));
                 refinements += 1;
             }
-            _ => break (sheet, dev),
+            _ => break (sheet, dev, smoothing),
         }
     };
     star_shaped(&dev)?;
@@ -311,7 +309,7 @@ fn fit_data(data: &SheetData, opts: &SmoothOptions) -> Result<(Sheet, Fit), Smoo
             0.5 * r * r * (b - a) * (data.z[data.rows - 1] - data.z[0]) - inner
         }
     };
-    let fit = Fit { net, max_dev: dev.max, rms_dev: dev.rms, max_at: dev.at, volume, refinements, control_points: 0, smoothing: last_smoothing };
+    let fit = Fit { net, max_dev: dev.max, rms_dev: dev.rms, max_at: dev.at, volume, refinements, control_points: 0, smoothing };
     Ok((sheet, fit))
 }
 
