@@ -24,6 +24,9 @@ wrongly oriented faces on import and so cannot be the only referee:
   cylinder it integrates worst); the exact volume check is --cadquery's.
 --cadquery (the cadquery venv, OCCT 7.9): importers.importStep, one valid solid, volume by
   BRepGProp.VolumeProperties with a 1e-9 tolerance within 1e-6, read time.
+--selftest FILE.step (with numpy): each planted fault in a good file (a face's same_sense
+  flipped, a face bound's orientation flipped, one oriented edge reversed, a cap plane's normal
+  reversed, one face inverted whole, every face inverted) must fail the raw check, and the file itself must pass.
 --all: runs the three, each with its interpreter (RAW_PYTHON, default this one; FREECAD_PYTHON,
   default /usr/bin/python3; CAD_PYTHON, default verify/.venv-cad/bin/python).
 Prints one line per file and `check_step_smooth[_mode]: N passed, M failed`; exit 1 on a failure.
@@ -482,8 +485,57 @@ def cadquery_check(path, exp):
     return reasons, "read %.2f s, volume %.9g (%+.2e)" % (dt, v, v / exp["volume"] - 1 if exp else 0.0)
 
 
+def plant(text, what):
+    """The file with one fault planted (the first match of each pattern)."""
+    if what == "face same_sense":
+        return re.sub(r"(ADVANCED_FACE\('', \([^)]*\), #\d+, )\.T\.", r"\1.F.", text, count=1)
+    if what == "bound orientation":
+        return re.sub(r"(FACE_BOUND\('', #\d+, )\.T\.", r"\1.F.", text, count=1)
+    if what == "oriented edge":
+        return re.sub(r"(ORIENTED_EDGE\('', \*, \*, #\d+, )\.T\.", r"\1.F.", text, count=1)
+    if what == "plane normal":
+        m = re.search(r"PLANE\('', #(\d+)\)", text)
+        ax = re.search(r"#%s = AXIS2_PLACEMENT_3D\('', #\d+, #(\d+)" % m.group(1), text)
+        d = ax.group(1)
+        return re.sub(r"(#%s = DIRECTION\('', \()([^)]*)\)" % d,
+                      lambda g: g.group(1) + ", ".join(repr(-float(x)) for x in g.group(2).split(",")) + ")", text, count=1)
+    if what == "face inverted":  # normal and winding flipped together: inward, yet consistent
+        t = plant(text, "face same_sense")
+        return plant(t, "bound orientation")
+    if what == "solid inverted":  # every face inverted: edges and windings all consistent
+        t = re.sub(r"(ADVANCED_FACE\('', \([^)]*\), #\d+, )\.T\.", r"\1.F.", text)
+        return re.sub(r"(FACE_BOUND\('', #\d+, )\.T\.", r"\1.F.", t)
+    raise ValueError(what)
+
+
+def selftest(path):
+    import tempfile
+    exp = expect_of(path)
+    good, _ = raw_check(path, exp)
+    ok = not good
+    print("%s  unplanted %s" % ("ok  " if ok else "FAIL", "; ".join(good) or "passes"))
+    text = open(path, encoding="latin-1").read()
+    for what in ("face same_sense", "bound orientation", "oriented edge", "plane normal", "face inverted", "solid inverted"):
+        bad = plant(text, what)
+        if bad == text:
+            print("FAIL %s: nothing to plant" % what)
+            ok = False
+            continue
+        with tempfile.TemporaryDirectory() as d:
+            q = os.path.join(d, os.path.basename(path))
+            open(q, "w", encoding="latin-1").write(bad)
+            reasons, _ = raw_check(q, exp)
+        caught = bool(reasons)
+        ok &= caught
+        print("%s  %s: %s" % ("ok  " if caught else "FAIL", what, (reasons[0] if reasons else "NOT CAUGHT")[:150]))
+    print("check_step_smooth --selftest: %s" % ("passed" if ok else "FAILED"))
+    return 0 if ok else 1
+
+
 def main(argv):
     here = os.path.dirname(os.path.abspath(__file__))
+    if argv and argv[0] == "--selftest":
+        return max(selftest(p) for p in step_files(argv[1:]))
     mode = "raw"
     if argv and argv[0] in ("--raw", "--freecad", "--cadquery", "--all"):
         mode, argv = argv[0][2:], argv[1:]
