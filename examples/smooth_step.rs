@@ -5,7 +5,8 @@
 //! cargo run --release --example smooth_step -- OUT_DIR [CASE ...]
 //! ```
 //! Cases: `vase` (2000 × 3000 synthetic vase, object mode, 200 × 400 net: the acceptance
-//! case), `vase-small` (200 × 300, default net), `vase-scene` (400 × 600, scene mode),
+//! case), `vase-small` (200 × 300, default net), `interlaced` (400 × 600, interlaced rows,
+//! 60 × 120 net), `vase-scene` (400 × 600, scene mode, 60 × 120 net),
 //! `sector` and `sector-scene` (fixtures/ellipsoid-sector), `fran` (fixtures/real fran_cut,
 //! default net). Without cases: all of them. `--net RxC` and `--tolerance MM` override the
 //! cases' nets and set a tolerance.
@@ -41,6 +42,18 @@ const VASE: (f64, f64, f64, f64, f64) = (30.0, 12.0, 120.0, 0.08, 5.0);
 fn vase(rows: usize, cols: usize) -> Scan {
     let (r0, amp, h, eps, lobes) = VASE;
     synth::sample(rows, cols, 0.0, h, None, |t, z| synth::vase_radius(r0, amp, h, eps, lobes, t, z))
+}
+
+/// The vase sampled with interlaced rows (odd rows half a step further on).
+fn vase_interlaced(rows: usize, cols: usize) -> Scan {
+    let (r0, amp, h, eps, lobes) = VASE;
+    let (step, dz) = (360.0 / cols as f64, h / (rows - 1) as f64);
+    let meta = orgmesh::ScanMeta { theta_step_deg: Some(step), z_step: dz, sampling: orgmesh::Sampling::Interlaced, ..Default::default() };
+    Scan::from_fn(rows, cols, meta, |i, j| {
+        let t = ((j as f64 + if i % 2 == 1 { 0.5 } else { 0.0 }) * step).to_radians();
+        synth::vase_radius(r0, amp, h, eps, lobes, t, i as f64 * dz)
+    })
+    .expect("interlaced vase")
 }
 
 fn fixture(rel: &str) -> Scan {
@@ -98,6 +111,7 @@ fn case(name: &str) -> Case {
     match name {
         "vase" => Case { name: "vase", scan: vase(2000, 3000), mode: Mode::Object, net: Some((200, 400)), exact: Some(Box::new(vase_exact)) },
         "vase-small" => Case { name: "vase-small", scan: vase(200, 300), mode: Mode::Object, net: None, exact: Some(Box::new(vase_exact)) },
+        "interlaced" => Case { name: "interlaced", scan: vase_interlaced(400, 600), mode: Mode::Object, net: Some((60, 120)), exact: Some(Box::new(vase_exact)) },
         "vase-scene" => Case { name: "vase-scene", scan: vase(400, 600), mode: Mode::Scene, net: Some((60, 120)), exact: Some(Box::new(scene_exact)) },
         "sector" | "sector-scene" => {
             let scan = fixture("fixtures/ellipsoid-sector.npy");
@@ -112,7 +126,7 @@ fn case(name: &str) -> Case {
             Case { name: if name == "sector" { "sector" } else { "sector-scene" }, scan, mode, net: None, exact: Some(exact) }
         }
         "fran" => Case { name: "fran", scan: fixture("fixtures/real/cyberware-fran/fran_cut"), mode: Mode::Object, net: None, exact: None },
-        other => panic!("unknown case {other} (vase, vase-small, vase-scene, sector, sector-scene, fran)"),
+        other => panic!("unknown case {other} (vase, vase-small, interlaced, vase-scene, sector, sector-scene, fran)"),
     }
 }
 
@@ -133,7 +147,7 @@ fn main() {
     }
     let out = PathBuf::from(args.first().cloned().unwrap_or_else(|| "target/smooth_step".into()));
     std::fs::create_dir_all(&out).expect("output folder");
-    let names: Vec<String> = if args.len() > 1 { args[1..].to_vec() } else { ["vase", "vase-small", "vase-scene", "sector", "sector-scene", "fran"].map(String::from).to_vec() };
+    let names: Vec<String> = if args.len() > 1 { args[1..].to_vec() } else { ["vase", "vase-small", "interlaced", "vase-scene", "sector", "sector-scene", "fran"].map(String::from).to_vec() };
     for name in &names {
         let mut c = case(name);
         if net_arg.is_some() {

@@ -230,6 +230,22 @@ fn sectors_object_and_scene() {
 
 #[test]
 fn interlaced_full_turn() {
+    // The vase with odd rows half a step further on: each row is fitted at its own angles.
+    let (r0, amp, h, eps, lobes) = VASE;
+    let (rows, cols) = (200, 300);
+    let (step, dz) = (360.0 / cols as f64, h / (rows - 1) as f64);
+    let meta = ScanMeta { theta_step_deg: Some(step), z_step: dz, sampling: Sampling::Interlaced, ..ScanMeta::default() };
+    let scan = Scan::from_fn(rows, cols, meta, |i, j| {
+        let t = ((j as f64 + if i % 2 == 1 { 0.5 } else { 0.0 }) * step).to_radians();
+        synth::vase_radius(r0, amp, h, eps, lobes, t, i as f64 * dz)
+    })
+    .unwrap();
+    let b = smooth(&rec(&scan, Mode::Object), Some((40, 80)));
+    check_orientation(&b.solid, Mode::Object, 60.0);
+    let f = b.fit;
+    common::note(&format!("interlaced vase 200x300 net 40x80: max dev {:.3e}, rms {:.3e}, volume {:+.3e} vs exact", f.max_dev, f.rms_dev, f.volume / vase_exact() - 1.0));
+    assert!(f.max_dev < 3e-4 && (f.volume / vase_exact() - 1.0).abs() < 1e-7, "{f:?}");
+    // The fixture (with filled voids).
     let r = rec(&fixture("vase-interlaced.npy"), Mode::Object);
     let b = smooth(&r, None);
     assert_eq!(counts(&b), (4, 6, 4));
