@@ -299,7 +299,10 @@ fn radii_at_the_axis_are_refused_not_written() {
     // spiky-zeros has zero radii: the smooth surface would cross the axis.
     let r = rec(&fixture("spiky-zeros.npy"), Mode::Object);
     match smooth_solid(&r, &SmoothOptions::default()) {
-        Err(SmoothError::NotStarShaped { min_radius, min_angular_speed, .. }) => assert!(min_radius <= 0.0 || min_angular_speed <= 0.0),
+        Err(SmoothError::NotStarShaped { i, j, min_radius, min_angular_speed }) => {
+            common::note(&format!("spiky-zeros: refused at ({i}, {j}): radius {min_radius:e}, angular speed {min_angular_speed:e}"));
+            assert!(min_radius <= 0.0 || min_angular_speed <= 0.0)
+        }
         Ok(b) => check_orientation(&b.solid, Mode::Object, 0.0),
         Err(e) => panic!("{e}"),
     }

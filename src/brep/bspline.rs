@@ -599,6 +599,9 @@ pub struct Deviation {
     /// Smallest angular speed `dθ/du` met at the samples (≤ 0: the surface folds back on
     /// itself in angle, so it is not star-shaped about the axis).
     pub min_angular_speed: f64,
+    /// Sample `(row, column)` where the star-shape measure `min(radius / max_radius, speed)`
+    /// is smallest: where the surface comes closest to the axis or to turning back.
+    pub least_star_at: (usize, usize),
 }
 
 /// Where each sample's ray meets the sheet: at height `z_i` the iso-curve is intersected with
@@ -606,11 +609,15 @@ pub struct Deviation {
 /// search is one-dimensional). The deviation is the radius found minus the sample's.
 pub fn deviation(sheet: &Sheet, s: &Samples<'_>) -> Deviation {
     let (ua, ub) = sheet.u.domain();
-    let per_row: Vec<(f64, f64, usize, f64, f64)> = (0..s.rows)
+    // Radii are compared in units of the largest sample radius, so radius and speed share a scale.
+    let scale = s.radii.iter().fold(0.0f64, |m, &r| m.max(r.abs())).max(f64::MIN_POSITIVE);
+    type Row = (f64, f64, usize, f64, f64, (f64, usize));
+    let per_row: Vec<Row> = (0..s.rows)
         .into_par_iter()
         .map(|i| {
             let curve = sheet.iso_v(s.z[i]);
             let (mut mx, mut sq, mut at, mut rmin, mut wmin) = (0.0f64, 0.0, 0, f64::INFINITY, f64::INFINITY);
+            let mut least = (f64::INFINITY, 0);
             // The parameter lags the angle by a slowly varying offset: start from the last one.
             let mut lag = 0.0;
             for j in 0..s.cols {
@@ -655,13 +662,22 @@ pub fn deviation(sheet: &Sheet, s: &Samples<'_>) -> Deviation {
                 sq += e * e;
                 rmin = rmin.min(r);
                 wmin = wmin.min(speed);
+                let star = (r / scale).min(speed);
+                if star < least.0 {
+                    least = (star, j);
+                }
             }
-            (mx, sq, at, rmin, wmin)
+            (mx, sq, at, rmin, wmin, least)
         })
         .collect();
-    let mut d = Deviation { max: 0.0, rms: 0.0, at: (0, 0), min_radius: f64::INFINITY, min_angular_speed: f64::INFINITY };
+    let mut d = Deviation { max: 0.0, rms: 0.0, at: (0, 0), min_radius: f64::INFINITY, min_angular_speed: f64::INFINITY, least_star_at: (0, 0) };
     let mut sq = 0.0;
-    for (i, &(mx, s2, at, rmin, wmin)) in per_row.iter().enumerate() {
+    let mut least = f64::INFINITY;
+    for (i, &(mx, s2, at, rmin, wmin, (star, j))) in per_row.iter().enumerate() {
+        if star < least {
+            least = star;
+            d.least_star_at = (i, j);
+        }
         if mx >= d.max {
             d.max = mx;
             d.at = (i, at);

@@ -163,9 +163,9 @@ pub enum SmoothError {
     /// The fitted surface reaches the axis or turns back in angle, so it bounds no solid.
     #[error("the fitted surface is not star-shaped about the axis near sample (row {i}, column {j}) (radius {min_radius:e}, angular speed {min_angular_speed:e}): radii near zero or jumps the net cannot follow; use faceted STEP or a finer net")]
     NotStarShaped {
-        /// Row of the worst deviation.
+        /// Row of the sample nearest the axis or to turning back.
         i: usize,
-        /// Column of the worst deviation.
+        /// Its column.
         j: usize,
         /// Smallest surface radius on a sample ray.
         min_radius: f64,
@@ -317,7 +317,7 @@ fn star_shaped(d: &Deviation) -> Result<(), SmoothError> {
     if d.min_radius > 0.0 && d.min_angular_speed > 0.0 {
         Ok(())
     } else {
-        Err(SmoothError::NotStarShaped { i: d.at.0, j: d.at.1, min_radius: d.min_radius, min_angular_speed: d.min_angular_speed })
+        Err(SmoothError::NotStarShaped { i: d.least_star_at.0, j: d.least_star_at.1, min_radius: d.min_radius, min_angular_speed: d.min_angular_speed })
     }
 }
 
