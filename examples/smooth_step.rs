@@ -17,7 +17,6 @@
 use orgmesh::brep::{smooth_solid, SmoothOptions};
 use orgmesh::io::scan_file::{read_scan, MetaPatch};
 use orgmesh::{reconstruct, synth, Mode, ReconstructOptions, Scan};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use truck_modeling::{Curve, Point3, Surface};
@@ -25,15 +24,10 @@ use truck_topology::compress::CompressedSolid;
 
 /// Writes `solid` as AP214 STEP (stand-in for the library's writer).
 fn write_step(path: &Path, solid: &CompressedSolid<Point3, Curve, Surface>, name: &str) -> std::io::Result<u64> {
-    let model = truck_stepio::out::StepModel::from(solid);
-    let body = format!("{model}").replace(" = FACE_SURFACE(", " = ADVANCED_FACE(");
+    let meta = orgmesh::io::step::StepMeta { name: name.into(), file_name: format!("{name}.step"), ..Default::default() };
     let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
-    writeln!(w, "ISO-10303-21;\nHEADER;\nFILE_DESCRIPTION((''),'2;1');")?;
-    writeln!(w, "FILE_NAME('{name}.step','',(''),(''),'orgmesh smooth_step','orgmesh','');")?;
-    writeln!(w, "FILE_SCHEMA(('AUTOMOTIVE_DESIGN {{ 1 0 10303 214 1 1 1 1 }}'));\nENDSEC;\nDATA;")?;
-    w.write_all(body.as_bytes())?;
-    writeln!(w, "ENDSEC;\nEND-ISO-10303-21;")?;
-    w.flush()?;
+    orgmesh::io::step::write_step(&mut w, solid, &meta)?;
+    drop(w);
     Ok(std::fs::metadata(path)?.len())
 }
 

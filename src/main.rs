@@ -885,11 +885,15 @@ fn run_demo(output: &Path, report: Option<&Path>) -> CliResult<()> {
     }
     files.check().map_err(|e| e.to_string())?;
     let opts = ReconstructOptions::default();
-    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, layers: 1, bem_elements: None, save_regions: None, step: cli::step::StepArgs { kind: cli::step::StepKind::Faceted, step_faces: orgmesh::brep::FacetedOptions::default().max_faces }, source: "built-in demo scan".into(), polygons: false, warnings: Vec::new(), operators: Vec::new() })
+    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, layers: 1, bem_elements: None, save_regions: None, step: cli::step::StepArgs::faceted(), source: "built-in demo scan".into(), polygons: false, warnings: Vec::new(), operators: Vec::new() })
 }
 
 fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
-    model_format(&a.output)?;
+    let model = model_format(&a.output)?;
+    a.step.smooth_options()?;
+    if model != ModelFormat::Step && (a.step.kind == cli::step::StepKind::Smooth || a.step.step_faces != orgmesh::brep::FacetedOptions::default().max_faces) {
+        return Err(format!("--step and --step-faces shape a STEP output; {} is not .step or .stp", a.output.display()));
+    }
     if let Some(e) = &a.elements {
         if FemFormat::from_extension(e).is_none() {
             return Err(format!("{}: element meshes are written as .vtu, .msh or .inp", e.display()));
@@ -1412,7 +1416,8 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
         orgmesh::PolyMesh::default()
     } else if model == ModelFormat::Step {
         let name = job.output.file_stem().map_or("orgmesh solid".into(), |s| s.to_string_lossy().into_owned());
-        step_entry = Some(cli::step::write(&mut batch, job.output, &rec.mesh, &job.step, unit, &name)?);
+        pb.set_message(if job.step.kind == cli::step::StepKind::Smooth { "fitting the smooth B-rep" } else { "building the B-rep" });
+        step_entry = Some(cli::step::write(&mut batch, job.output, cli::step::StepSource::Reconstruction(&rec), &job.step, unit, &name, &mut warnings)?);
         orgmesh::PolyMesh::default()
     } else if format == MeshFormat::Stl {
         let mut tri = rec.mesh.triangulated();

@@ -177,3 +177,26 @@ fn fragment_writes_one_step_solid_per_part() {
         .leaves_none(&["part.msh"])
         .check();
 }
+
+#[test]
+fn smooth_step_from_the_command_line() {
+    let d = tmpdir("step-smooth-cli");
+    let f = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/ellipsoid-sector.npy");
+    Case::new("step_smooth", &d, &["reconstruct", f, "-o", "s.step", "--step", "smooth", "--net", "15x28", "--report", "s.json"], 0).leaves(&["s.step", "s.json"]).check();
+    let rep: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("s.json")).unwrap()).unwrap();
+    let s = &rep["step"];
+    assert_eq!((s["kind"].as_str(), s["net"][0].as_u64(), s["net"][1].as_u64(), s["faces"].as_u64()), (Some("smooth"), Some(15), Some(28), Some(5)));
+    // Sheet, two caps, two sector walls; the fit is close (measured 2.2e-3 mm on this 30×55 scan).
+    assert!(s["max_dev"].as_f64().unwrap() < 5e-3, "{s}");
+    assert!(rel(s["volume"].as_f64().unwrap(), rep["volume"].as_f64().unwrap()) < 1e-2);
+    let text = std::fs::read_to_string(d.join("s.step")).unwrap();
+    assert!(text.contains("B_SPLINE_SURFACE_WITH_KNOTS") && !text.contains("FACE_SURFACE"));
+    // A coarse fit of a scan with depth jumps is said; --tolerance bounds it.
+    let fran = common::real("cyberware-fran/fran_cut");
+    let fran = fran.to_str().unwrap();
+    Case::new("step_smooth_coarse_warns", &d, &["reconstruct", fran, "-o", "f.step", "--step", "smooth"], 0).says(&["warning: f.step: the smooth surface deviates up to", "give --tolerance MM"]).leaves(&["f.step"]).check();
+    Case::new("step_smooth_flags_without_smooth", &d, &["reconstruct", f, "-o", "x.step", "--net", "10x20"], 1).says(&["add --step smooth"]).leaves_none(&["x.step"]).check();
+    Case::new("step_smooth_bad_net", &d, &["reconstruct", f, "-o", "x.step", "--step", "smooth", "--net", "10"], 1).says(&["--net 10: expected ROWSxCOLS"]).leaves_none(&["x.step"]).check();
+    Case::new("step_smooth_not_step_output", &d, &["reconstruct", f, "-o", "x.stl", "--step", "smooth"], 1).says(&["x.stl is not .step or .stp"]).leaves_none(&["x.stl"]).check();
+    Case::new("step_smooth_bad_tolerance", &d, &["reconstruct", f, "-o", "x.step", "--step", "smooth", "--tolerance", "-1"], 1).says(&["--tolerance -1: expected a length > 0"]).leaves_none(&["x.step"]).check();
+}

@@ -149,7 +149,11 @@ fn counts(b: &SmoothBrep) -> (usize, usize, usize) {
 /// The STEP text as truck-stepio writes it (the library's writer adds the header and
 /// `ADVANCED_FACE`; this checks what the B-rep hands it).
 fn step_text(b: &SmoothBrep) -> String {
-    format!("{}", truck_stepio::out::StepModel::from(&b.solid))
+    let mut out = Vec::new();
+    orgmesh::io::step::write_step(&mut out, &b.solid, &orgmesh::io::step::StepMeta::default()).unwrap();
+    let text = String::from_utf8(out).unwrap();
+    assert!(!text.contains("FACE_SURFACE") && text.contains("AUTOMOTIVE_DESIGN"));
+    text
 }
 
 #[test]

@@ -33,6 +33,7 @@ import re
 import sys
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 FACETED_TOL = 1e-6
 RAW_TOL = 1e-9
 
@@ -317,8 +318,13 @@ def raw_check(path, exp):
 # ---------------------------------------------------------------------------------------
 # OCCT readers
 
-def vol_tol(exp):
-    return FACETED_TOL if exp.get("kind") == "faceted" else 5e-4
+def vol_tol(exp, reader):
+    """Faceted: exact planes, 1e-6 everywhere. Smooth: the report's volume is the B-rep's
+    exact quadrature; cadquery's BRepGProp at 1e-9 agrees to < 1e-6, FreeCAD 0.20 has only
+    OCCT's default integration (off by up to 5e-3 on a rational cylinder): a sanity bound."""
+    if exp.get("kind") == "faceted":
+        return FACETED_TOL
+    return 1e-2 if reader == "freecad" else 1e-6
 
 
 def freecad_check(path, exp):
@@ -340,7 +346,7 @@ def freecad_check(path, exp):
                 reasons.append("FreeCAD: a shell is open")
     vol = sum(s.Volume for s in solids)
     v = exp["volume"]
-    if abs(vol - v) > vol_tol(exp) * abs(v):
+    if abs(vol - v) > vol_tol(exp, "freecad") * abs(v):
         reasons.append("FreeCAD volume %.10g, report %.10g (rel %.2e)" % (vol, v, abs(vol - v) / abs(v)))
     return reasons, {"read_s": round(dt, 3), "volume": vol}
 
@@ -364,7 +370,7 @@ def cadquery_check(path, exp):
         BRepGProp.VolumeProperties_s(s.wrapped, props, 1e-9)
         vol += props.Mass()
     v = exp["volume"]
-    if abs(vol - v) > vol_tol(exp) * abs(v):
+    if abs(vol - v) > vol_tol(exp, "cadquery") * abs(v):
         reasons.append("cadquery volume %.10g, report %.10g (rel %.2e)" % (vol, v, abs(vol - v) / abs(v)))
     return reasons, {"read_s": round(dt, 3), "volume": vol}
 
@@ -442,7 +448,12 @@ def main(argv):
             failed += 1
             continue
         try:
-            if mode is None:
+            if mode is None and exp.get("kind") == "smooth":
+                # B-spline faces: check_step_smooth.py's reading (normals from the control
+                # net against the loop winding, divergence volume along x, y and z).
+                import check_step_smooth
+                reasons, info = check_step_smooth.raw_check(path, {"volume": exp["volume"], "solids": exp.get("solids", 1), "faces": exp.get("faces")})
+            elif mode is None:
                 reasons, info = raw_check(path, exp)
             elif mode == "freecad":
                 reasons, info = freecad_check(path, exp)

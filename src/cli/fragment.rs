@@ -175,7 +175,7 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
     for (path, group) in outputs.iter().zip(&groups) {
         if step {
             let name = path.file_stem().map_or("orgmesh fragment".into(), |s| s.to_string_lossy().into_owned());
-            step_entries.push(crate::cli::step::write(&mut batch, path, group[0], &a.step, unit, &name)?);
+            step_entries.push(crate::cli::step::write(&mut batch, path, crate::cli::step::StepSource::Mesh(group[0]), &a.step, unit, &name, &mut warnings)?);
             continue;
         }
         let mut tris: Vec<orgmesh::PolyMesh> = group.iter().map(|m| m.triangulated()).collect();
