@@ -31,8 +31,11 @@ fn rows3<'py, T: numpy::Element>(py: Python<'py>, flat: Vec<T>) -> PyResult<Boun
     Ok(a)
 }
 
+/// Vertex positions (n×3 float64) and optional colours (n×3 uint8) as numpy arrays.
+pub type MeshArrays = (Py<PyArray2<f64>>, Option<Py<PyArray2<u8>>>);
+
 /// Positions and colours as numpy arrays that own the library's buffers.
-pub fn mesh_arrays(py: Python<'_>, positions: Vec<[f64; 3]>, colors: Option<Vec<[u8; 3]>>) -> PyResult<(Py<PyArray2<f64>>, Option<Py<PyArray2<u8>>>)> {
+pub fn mesh_arrays(py: Python<'_>, positions: Vec<[f64; 3]>, colors: Option<Vec<[u8; 3]>>) -> PyResult<MeshArrays> {
     let v = rows3(py, flatten(positions))?.unbind();
     let c = colors.map(|c| rows3(py, flatten(c)).map(Bound::unbind)).transpose()?;
     Ok((v, c))

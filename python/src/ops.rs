@@ -38,9 +38,14 @@ fn limits(max_bytes: Option<u64>, max_samples: Option<u64>) -> ReadLimits {
     ReadLimits { max_bytes: max_bytes.unwrap_or(d.max_bytes), max_samples: max_samples.unwrap_or(d.max_samples), ..d }
 }
 
+/// `(radii, meta, status)`: rows×cols float64 radii, the metadata dict, rows×cols uint8 codes.
+type ScanTuple<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyDict>, Bound<'py, PyArray2<u8>>);
+/// `(radii, status, log)` of an operator.
+type OpResult<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<u8>>, Py<PyAny>);
+
 /// `(radii, meta, status)` of a scan; `meta` holds `rgb` too, so `reconstruct(radii,
 /// mask=status, **meta)` rebuilds the scan.
-fn scan_tuple<'py>(py: Python<'py>, scan: &Scan) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyDict>, Bound<'py, PyArray2<u8>>)> {
+fn scan_tuple<'py>(py: Python<'py>, scan: &Scan) -> PyResult<ScanTuple<'py>> {
     let radii = matrix(py, scan.rows(), scan.cols(), scan.radii().to_vec())?;
     let meta = meta_dict(py, &scan.meta)?;
     meta.set_item("rgb", rgb_array(py, scan)?)?;
@@ -75,7 +80,7 @@ fn read_scan<'py>(
     format: Option<&str>,
     max_bytes: Option<u64>,
     max_samples: Option<u64>,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyDict>, Bound<'py, PyArray2<u8>>)> {
+) -> PyResult<ScanTuple<'py>> {
     let opts = ImportOptions { format: format.map(input_format).transpose()?, limits: limits(max_bytes, max_samples), ..ImportOptions::default() };
     let (scan, _) = py.detach(|| read_scan_with(&path, meta.as_deref(), &MetaPatch::default(), &opts)).map_err(scan_file_err)?;
     scan_tuple(py, &scan)
@@ -233,7 +238,7 @@ fn step_of(op: &Bound<'_, PyAny>) -> PyResult<(String, Step)> {
     if let Ok(spec) = op.extract::<String>() {
         if let Some(file) = spec.trim().strip_prefix("kernel:") {
             let path = Path::new(file);
-            let m = orgmesh::io::read_matrix_with(path, &ReadLimits::default()).map_err(|e| user_err(e))?;
+            let m = orgmesh::io::read_matrix_with(path, &ReadLimits::default()).map_err(user_err)?;
             let k = UserKernel::new(m.rows, m.cols, m.data).map_err(|e| user_err(format!("{}: {e}", path.display())))?;
             return Ok((spec, Step::Kernel(Kernel::User(k))));
         }
@@ -261,7 +266,7 @@ fn filter<'py>(
     rgb: Option<PyReadonlyArray3<'py, u8>>,
     mask: Option<PyReadonlyArray2<'py, u8>>,
     meta: Option<&Bound<'py, PyDict>>,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<u8>>, Py<PyAny>)> {
+) -> PyResult<OpResult<'py>> {
     let (patch, _) = patch_from_kwargs(meta)?;
     let steps: Vec<(String, Step)> = match ops {
         None => vec![("denoise".into(), "denoise".parse::<Step>().map_err(user_err)?)],
@@ -308,7 +313,7 @@ fn modify<'py>(
     rgb: Option<PyReadonlyArray3<'py, u8>>,
     mask: Option<PyReadonlyArray2<'py, u8>>,
     meta: Option<&Bound<'py, PyDict>>,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<u8>>, Py<PyAny>)> {
+) -> PyResult<OpResult<'py>> {
     let (patch, _) = patch_from_kwargs(meta)?;
     let spec: ModifySpec = op.parse().map_err(|e| user_err(format!("op: {e}")))?;
     let target = match (at, at_pos) {
