@@ -26,7 +26,10 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 mod cli {
+    pub mod compare;
     pub mod fragment;
+    pub mod picture;
+    pub mod render;
     pub mod step;
 }
 
@@ -74,6 +77,15 @@ enum Command {
     /// axis: restored − original per ray, with a clearance for the fit, a minimum thickness,
     /// and each connected part on its own with --split.
     Fragment(Box<cli::fragment::FragmentArgs>),
+    /// Render a model or scan to PNG: shaded, perspective or orthographic, with polygon
+    /// wireframes, per-vertex colour or status colours; several views make a contact sheet.
+    Render(Box<cli::render::RenderArgs>),
+    /// The range matrix of a scan as a PNG picture, voids and replaced samples marked, with a
+    /// legend of the radius range.
+    Picture(Box<cli::picture::PictureArgs>),
+    /// Compare two models or scans: exact per-sample radial differences on one grid, else
+    /// closest-point distances both ways (Hausdorff); figures, a report, deviation pictures.
+    Compare(Box<cli::compare::CompareArgs>),
     /// Topology watermarks.
     #[command(subcommand)]
     Watermark(WatermarkCommand),
@@ -774,6 +786,9 @@ fn main() -> ExitCode {
         Command::Modify(args) => run_modify(&args),
         Command::Fuse(args) => run_fuse(&args),
         Command::Fragment(args) => cli::fragment::run(&args),
+        Command::Render(args) => cli::render::run(&args),
+        Command::Picture(args) => cli::picture::run(&args),
+        Command::Compare(args) => cli::compare::run(&args),
         Command::Check { file, json, limits, zero_area_tolerance } => return run_check(&file, json, &limits.limits(), zero_area_tolerance),
         Command::Watermark(WatermarkCommand::Read { file, limits }) => run_watermark_read(&file, &limits.limits()),
     };
