@@ -9,7 +9,7 @@ use orgmesh::io::outputs::OutputSet;
 use orgmesh::io::scan_file::{read_scan_with, sidecar_of, MetaPatch};
 use orgmesh::io::{read_mesh_with, MeshFormat};
 use orgmesh::render::picture::StatusColors;
-use orgmesh::render::{contact_sheet, render, render_with_colors, Image, Projection, RenderError, RenderOptions, SheetOptions, View};
+use orgmesh::render::{contact_sheet, model_bounds, render, render_with_colors, Image, Projection, RenderError, RenderOptions, SheetOptions, View};
 use orgmesh::{reconstruct, MeshKind, PolyMesh, ReconstructOptions, Reconstruction, Scan};
 use std::path::{Path, PathBuf};
 
@@ -71,9 +71,11 @@ impl ViewArgs {
 
 #[derive(clap::Args)]
 pub struct RenderArgs {
-    /// Model (.stl, .obj, .ply, .off, .3mf) or scan (anything `reconstruct` reads; it is
-    /// reconstructed with the default options, or --mesh and --mode).
-    input: PathBuf,
+    /// Models (.stl, .obj, .ply, .off, .3mf) or scans (anything `reconstruct` reads; each is
+    /// reconstructed with the default options, or --mesh and --mode). Several are drawn side by
+    /// side, labelled by file name and framed at one scale (e.g. before and after an edit).
+    #[arg(required = true, num_args = 1..)]
+    inputs: Vec<PathBuf>,
     /// Output picture (.png).
     #[arg(short, long)]
     output: PathBuf,
@@ -167,21 +169,36 @@ pub fn status_colors(rec: &Reconstruction, marks: &StatusColors) -> CliResult<Ve
     Ok((0..rec.mesh.positions.len()).map(|k| st.get(k).map_or(marks.valid, |&s| marks.of(s))).collect())
 }
 
-/// Renders `views` of `mesh` (coloured by `colors` when given) into one picture: a single
-/// view, or a labelled contact sheet.
-pub fn render_views(mesh: &PolyMesh, colors: Option<&[[u8; 3]]>, views: &[View], opts: &RenderOptions) -> Result<Image, RenderError> {
+/// The panels of `views` of `mesh` (coloured by `colors` when given), each labelled
+/// `prefix` and the view's name (the name alone without a prefix).
+pub fn view_panels(mesh: &PolyMesh, colors: Option<&[[u8; 3]]>, views: &[View], opts: &RenderOptions, prefix: &str) -> Result<Vec<(String, Image)>, RenderError> {
     let mut panels = Vec::with_capacity(views.len());
     for v in views {
         let r = match colors {
             Some(c) => render_with_colors(mesh, c, v, opts)?,
             None => render(mesh, v, opts)?,
         };
-        panels.push((v.label(), r.image));
+        let label = match (prefix.is_empty(), views.len()) {
+            (true, _) => v.label(),
+            (false, 1) => prefix.to_string(),
+            (false, _) => format!("{prefix} {}", v.label()),
+        };
+        panels.push((label, r.image));
     }
+    Ok(panels)
+}
+
+/// One picture of panels: a single one as it is, several as a labelled contact sheet.
+pub fn sheet(mut panels: Vec<(String, Image)>) -> Image {
     if panels.len() == 1 {
-        return Ok(panels.remove(0).1);
+        return panels.remove(0).1;
     }
-    Ok(contact_sheet(&panels, &SheetOptions::default()))
+    contact_sheet(&panels, &SheetOptions::default())
+}
+
+/// [`view_panels`] of one model as one picture.
+pub fn render_views(mesh: &PolyMesh, colors: Option<&[[u8; 3]]>, views: &[View], opts: &RenderOptions) -> Result<Image, RenderError> {
+    Ok(sheet(view_panels(mesh, colors, views, opts, "")?))
 }
 
 /// Writes a PNG atomically.
@@ -201,32 +218,55 @@ pub fn run(a: &RenderArgs) -> CliResult<()> {
     let t0 = std::time::Instant::now();
     check_png(&a.output, "-o")?;
     let mut files = OutputSet::new();
-    files.input("the input", &a.input).output("-o", &a.output);
+    for p in &a.inputs {
+        files.input("the input", p);
+    }
+    files.output("-o", &a.output);
     files.check().map_err(|e| e.to_string())?;
     let (views, mut opts) = a.view.options()?;
+    let panels_n = views.len() * a.inputs.len();
+    if panels_n > MAX_VIEWS {
+        return Err(format!("{} models × {} views make {panels_n} panels; at most {MAX_VIEWS} fit one contact sheet", a.inputs.len(), views.len()));
+    }
+    opts.limits.check(u64::from(opts.width) * panels_n as u64, u64::from(opts.height), &format!("{panels_n} panels of {}x{}", opts.width, opts.height)).map_err(|e| format!("--size: {e}"))?;
     opts.wireframe = a.wireframe;
     let mut warnings = Vec::new();
-    let model = load(&a.input, &a.limits, a.mesh.kind(), a.mode, &mut warnings)?;
-    let colors = match (&model, a.status) {
-        (Model::Scan(s), true) => Some(status_colors(&s.1, &StatusColors::default())?),
-        (Model::Mesh(_), true) => return Err(format!("--status: {} is a mesh file; the status mask belongs to scans (render the scan itself)", a.input.display())),
-        _ => None,
-    };
-    if a.color {
-        if model.mesh().colors.is_some() && colors.is_none() {
-            opts.vertex_colors = true;
-        } else if colors.is_none() {
-            warnings.push(format!("--color: {} has no per-vertex colours; drawn in the surface colour", a.input.display()));
-        } else {
-            warnings.push("--color: --status colours win".into());
-        }
+    let mut models = Vec::with_capacity(a.inputs.len());
+    for p in &a.inputs {
+        models.push(load(p, &a.limits, a.mesh.kind(), a.mode, &mut warnings)?);
     }
-    let img = render_views(model.mesh(), colors.as_deref(), &views, &opts).map_err(|e| e.to_string())?;
+    if models.len() > 1 {
+        opts.frame = models.iter().filter_map(|m| model_bounds(m.mesh())).reduce(|x, y| x.union(&y));
+    }
+    let mut panels = Vec::new();
+    let (mut nv, mut nf) = (0, 0);
+    for (p, model) in a.inputs.iter().zip(&models) {
+        let colors = match (model, a.status) {
+            (Model::Scan(s), true) => Some(status_colors(&s.1, &StatusColors::default())?),
+            (Model::Mesh(_), true) => return Err(format!("--status: {} is a mesh file; the status mask belongs to scans (render the scan itself)", p.display())),
+            _ => None,
+        };
+        let mut o = opts;
+        if a.color {
+            if model.mesh().colors.is_some() && colors.is_none() {
+                o.vertex_colors = true;
+            } else if colors.is_none() {
+                warnings.push(format!("--color: {} has no per-vertex colours; drawn in the surface colour", p.display()));
+            } else {
+                warnings.push("--color: --status colours win".into());
+            }
+        }
+        let prefix = if a.inputs.len() > 1 { p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default() } else { String::new() };
+        panels.extend(view_panels(model.mesh(), colors.as_deref(), &views, &o, &prefix).map_err(|e| format!("{}: {e}", p.display()))?);
+        nv += model.mesh().positions.len();
+        nf += model.mesh().faces.len();
+    }
+    let img = sheet(panels);
     write_png(&a.output, &img)?;
     for w in &warnings {
         eprintln!("warning: {w}");
     }
-    let m = model.mesh();
-    println!("rendered {} ({} vertices, {} faces) to {} ({}x{}, {} view{}) in {:.2} s", a.input.display(), m.positions.len(), m.faces.len(), a.output.display(), img.width, img.height, views.len(), if views.len() == 1 { "" } else { "s" }, t0.elapsed().as_secs_f64());
+    let names: Vec<String> = a.inputs.iter().map(|p| p.display().to_string()).collect();
+    println!("rendered {} ({nv} vertices, {nf} faces) to {} ({}x{}, {panels_n} panel{}) in {:.2} s", names.join(", "), a.output.display(), img.width, img.height, if panels_n == 1 { "" } else { "s" }, t0.elapsed().as_secs_f64());
     Ok(())
 }

@@ -225,6 +225,9 @@ pub struct RenderOptions {
     pub crease_cos: f64,
     /// Lighting.
     pub light: Light,
+    /// Frame this box instead of the model's own (several models side by side, at one
+    /// scale). Default `None`: the model's bounding box.
+    pub frame: Option<Bounds>,
     /// Size caps.
     pub limits: ImageLimits,
 }
@@ -246,6 +249,7 @@ impl Default for RenderOptions {
             edge_depth_tolerance_px: 3.0,
             crease_cos: 0.5,
             light: Light::default(),
+            frame: None,
             limits: ImageLimits::default(),
         }
     }
@@ -341,6 +345,27 @@ pub fn polygon_edges(mesh: &PolyMesh) -> Vec<[u32; 2]> {
     e.into_iter().map(|k| [(k >> 32) as u32, k as u32]).collect()
 }
 
+/// The bounding box of the vertices faces use (finite ones), `None` when there are none.
+pub fn model_bounds(mesh: &PolyMesh) -> Option<Bounds> {
+    let mut used = vec![false; mesh.positions.len()];
+    for f in mesh.faces.iter() {
+        for &v in f {
+            if let Some(u) = used.get_mut(v as usize) {
+                *u = true;
+            }
+        }
+    }
+    let pts: Vec<[f64; 3]> = mesh.positions.iter().zip(&used).filter(|(_, &u)| u).map(|(p, _)| *p).collect();
+    Bounds::of(&pts)
+}
+
+impl Bounds {
+    /// The box holding both.
+    pub fn union(&self, other: &Bounds) -> Bounds {
+        Bounds { min: [0, 1, 2].map(|k| self.min[k].min(other.min[k])), max: [0, 1, 2].map(|k| self.max[k].max(other.max[k])) }
+    }
+}
+
 fn render_impl(mesh: &PolyMesh, colors: Option<&[[u8; 3]]>, view: &View, opts: &RenderOptions) -> Result<Rendered, RenderError> {
     opts.check()?;
     let nv = mesh.positions.len();
@@ -351,15 +376,13 @@ fn render_impl(mesh: &PolyMesh, colors: Option<&[[u8; 3]]>, view: &View, opts: &
     let tris: Vec<[u32; 3]> = tri.faces.iter().filter(|f| f.len() == 3).map(|f| [f[0], f[1], f[2]]).collect();
     // Curved faces share smooth normals; planar caps and walls keep their own.
     let smooth: Vec<bool> = tri.faces.iter().zip(tri.tags.iter()).filter(|(f, _)| f.len() == 3).map(|(_, t)| !matches!(t, FaceTag::Cap | FaceTag::Wall)).collect();
-    let mut used = vec![false; nv];
-    for t in &tris {
-        for &v in t {
-            used[v as usize] = true;
-        }
+    if tris.is_empty() {
+        return Err(RenderError::Empty);
     }
-    let pts: Vec<[f64; 3]> = mesh.positions.iter().zip(&used).filter(|(_, &u)| u).map(|(p, _)| *p).collect();
-    let bounds = Bounds::of(&pts).ok_or(RenderError::Empty)?;
-    drop(pts);
+    let bounds = match opts.frame {
+        Some(b) => b,
+        None => model_bounds(mesh).ok_or(RenderError::Empty)?,
+    };
     let s = opts.supersample;
     let (w, h) = ((opts.width * s) as usize, (opts.height * s) as usize);
     let cam = Camera::framing(&bounds, view, opts.projection, w as u32, h as u32, opts.margin, opts.zoom);
