@@ -135,9 +135,9 @@ impl Bounds {
     pub fn of(points: &[[f64; 3]]) -> Option<Bounds> {
         let mut b = Bounds { min: [f64::INFINITY; 3], max: [f64::NEG_INFINITY; 3] };
         for p in points.iter().filter(|p| p.iter().all(|x| x.is_finite())) {
-            for k in 0..3 {
-                b.min[k] = b.min[k].min(p[k]);
-                b.max[k] = b.max[k].max(p[k]);
+            for ((lo, hi), &x) in b.min.iter_mut().zip(b.max.iter_mut()).zip(p) {
+                *lo = lo.min(x);
+                *hi = hi.max(x);
             }
         }
         (b.min[0] <= b.max[0]).then_some(b)

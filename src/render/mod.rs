@@ -106,7 +106,7 @@ impl ImageLimits {
     /// Parses `WxH` (also `W×H`, `W,H`) and checks it.
     pub fn parse_size(&self, text: &str) -> Result<(u32, u32), RenderError> {
         let bad = || RenderError::BadSize { text: text.to_string(), max_side: self.max_side, max_pixels: self.max_pixels };
-        let t = text.trim().to_ascii_lowercase().replace('×', "x").replace(',', "x");
+        let t = text.trim().to_ascii_lowercase().replace(['×', ','], "x");
         let (a, b) = t.split_once('x').ok_or_else(bad)?;
         let (w, h): (u64, u64) = (a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?);
         self.check(w, h, text)?;
@@ -460,7 +460,7 @@ fn render_impl(mesh: &PolyMesh, colors: Option<&[[u8; 3]]>, view: &View, opts: &
     let (mut edges, mut edges_drawn) = (0, 0);
     if opts.wireframe {
         let e = polygon_edges(mesh);
-        let (mask, drawn) = raster::edge_mask(&screen, &e, &vis, &cam, w, h, s as usize, opts.edge_depth_tolerance_px);
+        let (mask, drawn) = raster::edge_mask(&screen, &e, &vis, &cam, (w, h), s as usize, opts.edge_depth_tolerance_px);
         for (c, &m) in color.iter_mut().zip(&mask) {
             if m != 0 {
                 *c = opts.edge_color;

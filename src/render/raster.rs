@@ -45,7 +45,7 @@ pub(crate) fn weights(s: [Screen; 3], px: f64, py: f64) -> Option<[f64; 3]> {
         std::mem::swap(&mut a, &mut b);
         area = -area;
     }
-    if !(area > 0.0) {
+    if area.is_nan() || area <= 0.0 {
         return None;
     }
     let w0 = edge(b, c, px, py);
@@ -70,6 +70,12 @@ pub(crate) fn depth_at(l: [f64; 3], z: [f64; 3], perspective: bool) -> f64 {
     }
 }
 
+/// A vertex in front of the eye with a finite picture position.
+#[inline]
+fn usable(v: Screen) -> bool {
+    v[2] > 0.0 && v[0].is_finite() && v[1].is_finite()
+}
+
 /// The visibility buffer of `tris` over `screen` vertices on a `w × h` picture: per pixel
 /// `(depth f32 bits) << 32 | triangle`, or [`EMPTY`]. Triangles with a vertex at or behind
 /// the eye (depth ≤ 0) or not finite are skipped: the framing keeps every model in front.
@@ -79,7 +85,7 @@ pub(crate) fn visibility(screen: &[Screen], tris: &[[u32; 3]], w: usize, h: usiz
         for (k, t) in ts.iter().enumerate() {
             let id = (chunk * 4096 + k) as u64;
             let s = [screen[t[0] as usize], screen[t[1] as usize], screen[t[2] as usize]];
-            if s.iter().any(|v| !(v[2] > 0.0) || !v[0].is_finite() || !v[1].is_finite()) {
+            if !s.iter().all(|&v| usable(v)) {
                 continue;
             }
             let (x0, x1) = (s[0][0].min(s[1][0]).min(s[2][0]), s[0][0].max(s[1][0]).max(s[2][0]));
@@ -95,7 +101,7 @@ pub(crate) fn visibility(screen: &[Screen], tris: &[[u32; 3]], w: usize, h: usiz
                 for px in i0 as usize..=i1 as usize {
                     let Some(l) = weights(s, px as f64 + 0.5, py as f64 + 0.5) else { continue };
                     let d = depth_at(l, z, perspective) as f32;
-                    if !(d > 0.0) {
+                    if d.is_nan() || d <= 0.0 {
                         continue;
                     }
                     let key = (u64::from(d.to_bits()) << 32) | id;
@@ -118,7 +124,7 @@ pub(crate) fn key_depth(key: u64) -> f64 {
 /// `tolerance_px` pixel footprints (a segment on the surface is at its depth up to the
 /// facets' slopes; one behind it is a model's thickness away). Returns the mask and the
 /// number of segments with at least one pixel drawn.
-pub(crate) fn edge_mask(screen: &[Screen], edges: &[[u32; 2]], vis: &[u64], cam: &Camera, w: usize, h: usize, width: usize, tolerance_px: f64) -> (Vec<u8>, usize) {
+pub(crate) fn edge_mask(screen: &[Screen], edges: &[[u32; 2]], vis: &[u64], cam: &Camera, (w, h): (usize, usize), width: usize, tolerance_px: f64) -> (Vec<u8>, usize) {
     let perspective = matches!(cam.projection, super::camera::Projection::Perspective { .. });
     let mask: Vec<AtomicU8> = (0..w * h).into_par_iter().map(|_| AtomicU8::new(0)).collect();
     let half = (width as isize - 1) / 2;
@@ -126,7 +132,7 @@ pub(crate) fn edge_mask(screen: &[Screen], edges: &[[u32; 2]], vis: &[u64], cam:
         .par_iter()
         .map(|e| {
             let (a, b) = (screen[e[0] as usize], screen[e[1] as usize]);
-            if !(a[2] > 0.0 && b[2] > 0.0) || !a[0].is_finite() || !b[0].is_finite() || !a[1].is_finite() || !b[1].is_finite() {
+            if !usable(a) || !usable(b) {
                 return 0;
             }
             // Liang–Barsky clip to the picture.
