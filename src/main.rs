@@ -26,8 +26,11 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 mod cli {
+    pub mod compare;
     pub mod console;
     pub mod fragment;
+    pub mod picture;
+    pub mod render;
     pub mod step;
 }
 
@@ -93,6 +96,15 @@ enum Command {
     /// and each connected part on its own with --split.
     #[command(after_help = "Example:\n  orgmesh fragment --original fran-clean.npy --restored nose.npy --clearance 0.1 -o nose-part.3mf")]
     Fragment(Box<cli::fragment::FragmentArgs>),
+    /// Render a model or scan to PNG: shaded, perspective or orthographic, with polygon
+    /// wireframes, per-vertex colour or status colours; several views make a contact sheet.
+    Render(Box<cli::render::RenderArgs>),
+    /// The range matrix of a scan as a PNG picture, voids and replaced samples marked, with a
+    /// legend of the radius range.
+    Picture(Box<cli::picture::PictureArgs>),
+    /// Compare two models or scans: exact per-sample radial differences on one grid, else
+    /// closest-point distances both ways (Hausdorff); figures, a report, deviation pictures.
+    Compare(Box<cli::compare::CompareArgs>),
     /// Topology watermarks.
     #[command(subcommand)]
     Watermark(WatermarkCommand),
@@ -804,6 +816,9 @@ fn main() -> ExitCode {
         Command::Modify(args) => run_modify(&args),
         Command::Fuse(args) => run_fuse(&args),
         Command::Fragment(args) => cli::fragment::run(&args),
+        Command::Render(args) => cli::render::run(&args),
+        Command::Picture(args) => cli::picture::run(&args),
+        Command::Compare(args) => cli::compare::run(&args),
         Command::Check { file, limits, zero_area_tolerance } => return run_check(&file, cli.json, &limits.limits(), zero_area_tolerance),
         Command::Watermark(WatermarkCommand::Read { file, limits }) => run_watermark_read(&file, &limits.limits()),
         Command::Completions { shell } => {
