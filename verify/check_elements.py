@@ -117,7 +117,15 @@ def check(path):
     fe.FeatureEdgesOff()
     fe.ManifoldEdgesOff()
     fe.Update()
-    open_edges = fe.GetOutput().GetNumberOfCells()
+    # Zero-length edges do not count: a collapsed hexahedron's cap face (o0 a b o0) has one
+    # (o0-o0), which bounds no area and which the feature filter reports as a boundary edge.
+    fo = fe.GetOutput()
+    open_edges = 0
+    for k in range(fo.GetNumberOfCells()):
+        c = fo.GetCell(k)
+        p0, p1 = fo.GetPoint(c.GetPointId(0)), fo.GetPoint(c.GetPointId(1))
+        if p0 != p1:
+            open_edges += 1
     if open_edges:
         reasons.append("exterior surface has %d boundary/non-manifold edges" % open_edges)
     surf.Update()
