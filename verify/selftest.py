@@ -488,7 +488,11 @@ def test_elements():
 
     def case(name, pts, cells, vol):
         path = os.path.join(d, "%s.elements-object.vtu" % name)
-        meshio.write(path, meshio.Mesh(pts, [("wedge", cells)]))
+        # orgmesh writes object-mode wedges as hexahedra with the axis edge collapsed,
+        # o0 a b o0 o1 d c o1 (a before b counter-clockwise from above), which VTK 9.6, 9.7 and
+        # meshio all read positive; wedge_ring lists (o0, b, a, o1, c, d), the pre-9.7 order.
+        hexes = [[w[0], w[2], w[1], w[0], w[3], w[5], w[4], w[3]] for w in cells]
+        meshio.write(path, meshio.Mesh(pts, [("hexahedron", hexes)]))
         with open(os.path.join(d, "%s.elements-object-quad.ply.report.json" % name), "w") as fh:
             json.dump({"rows": 2, "cols": 6, "closure": "full", "volume": vol,
                        "sampling": "sequential"}, fh)
