@@ -9,8 +9,8 @@ trimesh's closest points on the same triangles must give the same distances to 1
 and the same closest points to 1e-6 wherever the nearest point is unique (a distance tie
 between two triangles may pick either point; then only the distance is judged), and the
 Hausdorff distance must be the larger of trimesh's two maxima to 1e-6.
-trimesh.proximity.closest_point is used when its R-tree (the rtree package) is installed; the
-verify venv does not pin rtree, so otherwise every point is tested against every triangle
+trimesh.proximity.closest_point is used when its R-tree (the rtree package, pinned in
+verify/requirements.txt) is installed; otherwise every point is tested against every triangle
 with trimesh.triangles.closest_point, the exact kernel proximity.closest_point itself runs on
 its candidates (same answer, no index).
 Run with the verify venv python (numpy, trimesh).
