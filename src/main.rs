@@ -507,7 +507,49 @@ struct ScanArgs {
     limits: LimitArgs,
 }
 
-type CliResult<T> = Result<T, String>;
+/// A command's failure: the sentence said and the exit code it ends with (see [`EXIT_CODES`]).
+#[derive(Debug)]
+pub struct CliError {
+    /// 1 an input or option error, 2 an input file cannot be read.
+    pub code: u8,
+    /// The sentence, naming the offending file or flag.
+    pub message: String,
+}
+
+impl From<String> for CliError {
+    /// An input or option error (exit code 1).
+    fn from(message: String) -> CliError {
+        CliError { code: 1, message }
+    }
+}
+
+impl From<&str> for CliError {
+    /// An input or option error (exit code 1).
+    fn from(message: &str) -> CliError {
+        CliError { code: 1, message: message.into() }
+    }
+}
+
+impl std::fmt::Display for CliError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl CliError {
+    /// The same failure with `prefix` (a flag, a file) before its sentence; the code stays.
+    fn prefixed(self, prefix: &str) -> CliError {
+        CliError { code: self.code, message: format!("{prefix}: {}", self.message) }
+    }
+}
+
+/// An input file that cannot be read: missing, unreadable, malformed, not the format it claims
+/// (exit code 2).
+pub fn unreadable(message: impl std::fmt::Display) -> CliError {
+    CliError { code: 2, message: message.to_string() }
+}
+
+type CliResult<T> = Result<T, CliError>;
 
 /// The scan an operator command reads: the file, its metadata and limits.
 #[derive(clap::Args)]
@@ -528,7 +570,7 @@ impl ScanInput {
             Some(a) => a.options(&self.limits)?,
             None => ImportOptions { limits: self.limits.limits(), ..ImportOptions::default() },
         };
-        let (scan, imported) = read_scan_with(&self.scan, self.meta.as_deref(), &MetaPatch::default(), &opts).map_err(|e| e.to_string())?;
+        let (scan, imported) = read_scan_with(&self.scan, self.meta.as_deref(), &MetaPatch::default(), &opts).map_err(unreadable)?;
         if let Some(imp) = &imported {
             cli::console::note(&import_note(&self.scan, imp));
         }
@@ -639,11 +681,11 @@ struct FuseArgs {
 fn parse_step(spec: &str, limits: &ReadLimits) -> CliResult<Step> {
     if let Some(file) = spec.trim().strip_prefix("kernel:") {
         let path = Path::new(file);
-        let m = read_matrix_with(path, limits).map_err(|e| e.to_string())?;
+        let m = read_matrix_with(path, limits).map_err(unreadable)?;
         let k = UserKernel::new(m.rows, m.cols, m.data).map_err(|e| format!("{}: {e}", path.display()))?;
         return Ok(Step::Kernel(Kernel::User(k)));
     }
-    spec.parse().map_err(|e: OpError| e.to_string())
+    spec.parse().map_err(|e: OpError| e.to_string().into())
 }
 
 /// The steps of `filter`: --spikes, then the --op list (default: denoise).
@@ -670,7 +712,7 @@ fn filter_steps(a: &FilterArgs) -> CliResult<Vec<(String, Step)>> {
         if spec.trim().eq_ignore_ascii_case("none") {
             continue;
         }
-        steps.push((spec.clone(), parse_step(spec, &limits).map_err(|e| format!("--op: {e}"))?));
+        steps.push((spec.clone(), parse_step(spec, &limits).map_err(|e| e.prefixed("--op"))?));
     }
     Ok(steps)
 }
@@ -767,11 +809,11 @@ fn run_modify(a: &ModifyArgs) -> CliResult<()> {
                 PatchSamplingArg::Index => PatchSampling::Index,
             };
             let opts = ImportOptions { limits: a.input.limits.limits(), ..ImportOptions::default() };
-            let (donor, _) = read_scan_with(from, None, &MetaPatch::default(), &opts).map_err(|e| e.to_string())?;
+            let (donor, _) = read_scan_with(from, None, &MetaPatch::default(), &opts).map_err(unreadable)?;
             let opts = GraftOptions { sampling, offset, ..GraftOptions::default() };
             let (pr, pc) = patch_size(&scan, &donor, &window, &opts).map_err(|e| format!("{} ← {}: {e}", a.input.scan.display(), from.display()))?;
             if (spec.rows, spec.cols) != (pr, pc) {
-                return Err(format!("--op {}: the blend mask must be the patch's size: the window {w} is {pr}×{pc} samples on this grid, so give {}:{pr}x{pc}:{}", a.op, a.op.split(':').next().unwrap_or("flat"), a.op.rsplit(':').next().unwrap_or("1")));
+                return Err(format!("--op {}: the blend mask must be the patch's size: the window {w} is {pr}×{pc} samples on this grid, so give {}:{pr}x{pc}:{}", a.op, a.op.split(':').next().unwrap_or("flat"), a.op.rsplit(':').next().unwrap_or("1")).into());
             }
             graft(&scan, &donor, &window, &spec, at, &opts).map_err(|e| format!("{} ← {}: {e}", a.input.scan.display(), from.display()))?
         }
@@ -795,7 +837,7 @@ fn run_fuse(a: &FuseArgs) -> CliResult<()> {
     }
     files.check().map_err(|e| e.to_string())?;
     let opts = ImportOptions { limits: a.limits.limits(), ..ImportOptions::default() };
-    let read = |p: &Path| read_scan_with(p, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(|e| e.to_string());
+    let read = |p: &Path| read_scan_with(p, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(unreadable);
     let (sa, sb) = (read(&a.a)?, read(&a.b)?);
     let fo = FuseOptions { confidence_a: a.confidence_a, confidence_b: a.confidence_b, feather_sigma: a.feather, ..FuseOptions::default() };
     let (fused, stats) = fuse(&sa, &sb, &fo).map_err(|e| format!("{} + {}: {e}", a.a.display(), a.b.display()))?;
@@ -805,7 +847,15 @@ fn run_fuse(a: &FuseArgs) -> CliResult<()> {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // clap's own exit code for a usage error is 2; here that code means an unreadable input
+    // file, so an unknown flag or a bad value ends with 1 (help and --version with 0).
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 1 } else { 0 });
+        }
+    };
     cli::console::init(cli.quiet, cli.json);
     let result = match cli.command {
         Command::Demo { output, report } => run_demo(&output, report.as_deref()),
@@ -825,13 +875,13 @@ fn main() -> ExitCode {
             clap_complete::generate(shell, &mut <Cli as clap::CommandFactory>::command(), "orgmesh", &mut std::io::stdout());
             Ok(())
         }
-        Command::Man => clap_mangen::Man::new(<Cli as clap::CommandFactory>::command()).render(&mut std::io::stdout()).map_err(|e| format!("writing the manual page: {e}")),
+        Command::Man => clap_mangen::Man::new(<Cli as clap::CommandFactory>::command()).render(&mut std::io::stdout()).map_err(|e| format!("writing the manual page: {e}").into()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            cli::console::error(&e, 1);
-            ExitCode::from(1)
+            cli::console::error(&e.message, e.code);
+            ExitCode::from(e.code)
         }
     }
 }
@@ -847,7 +897,7 @@ fn progress(stages: u64) -> ProgressBar {
 
 fn output_format(path: &Path) -> CliResult<MeshFormat> {
     MeshFormat::from_extension(path)
-        .ok_or_else(|| format!("{}: unknown output format (use .stl, .obj, .ply, .off, .3mf, .step, .stp, .msh or .vtu)", path.display()))
+        .ok_or_else(|| format!("{}: unknown output format (use .stl, .obj, .ply, .off, .3mf, .step, .stp, .msh or .vtu)", path.display()).into())
 }
 
 /// What a model output is written as.
@@ -907,29 +957,29 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
     let model = model_format(&a.output)?;
     a.step.smooth_options()?;
     if model != ModelFormat::Step && (a.step.kind == cli::step::StepKind::Smooth || a.step.step_faces != orgmesh::brep::FacetedOptions::default().max_faces) {
-        return Err(format!("--step and --step-faces shape a STEP output; {} is not .step or .stp", a.output.display()));
+        return Err(format!("--step and --step-faces shape a STEP output; {} is not .step or .stp", a.output.display()).into());
     }
     if let Some(e) = &a.elements {
         if FemFormat::from_extension(e).is_none() {
-            return Err(format!("{}: element meshes are written as .vtu, .msh or .inp", e.display()));
+            return Err(format!("{}: element meshes are written as .vtu, .msh or .inp", e.display()).into());
         }
     }
     if a.layers == 0 {
         return Err("--layers must be at least 1".into());
     }
     if a.bem_elements.is_some() && bem_format(&a.output).is_none() {
-        return Err(format!("--bem-elements decimates a boundary mesh: give -o X.msh or X.vtu (not {})", a.output.display()));
+        return Err(format!("--bem-elements decimates a boundary mesh: give -o X.msh or X.vtu (not {})", a.output.display()).into());
     }
     let voids: VoidPolicy = a.voids.parse().map_err(|e| format!("--voids: {e}"))?;
     let mut steps = Vec::new();
     for spec in &a.filters {
-        steps.push((spec.clone(), parse_step(spec, &a.limits.limits()).map_err(|e| format!("--filter: {e}"))?));
+        steps.push((spec.clone(), parse_step(spec, &a.limits.limits()).map_err(|e| e.prefixed("--filter"))?));
     }
     for spec in &a.modifications {
         match spec.parse::<Step>() {
             Ok(step @ Step::Modify(..)) => steps.push((spec.clone(), step)),
-            Ok(_) => return Err(format!("--modify: '{spec}' is not a located modification (PROFILE:RxC:AMOUNT@I,J or PROFILE:RxC:AMOUNT@pos:THETA,Z); filters go in --filter")),
-            Err(e) => return Err(format!("--modify: {e}")),
+            Ok(_) => return Err(format!("--modify: '{spec}' is not a located modification (PROFILE:RxC:AMOUNT@I,J or PROFILE:RxC:AMOUNT@pos:THETA,Z); filters go in --filter").into()),
+            Err(e) => return Err(format!("--modify: {e}").into()),
         }
     }
     if a.save_regions.is_some() && !matches!(a.mesh, MeshArg::Mixed) {
@@ -956,7 +1006,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         ..MetaPatch::default()
     };
     let limits = a.limits.limits();
-    let (scan, imported) = read_scan_with(&a.scan, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(|e| e.to_string())?;
+    let (scan, imported) = read_scan_with(&a.scan, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(unreadable)?;
     if let Some(imp) = &imported {
         cli::console::note(&import_note(&a.scan, imp));
     }
@@ -982,7 +1032,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         (Some(_), Some(_)) => return Err("give either --regions or --hex-below, not both".into()),
         (Some(path), None) => Some(orgmesh::Regions::Map(region_labels(path, &limits, &mut warnings)?)),
         (None, Some(t)) if t.is_finite() && t >= 0.0 => Some(orgmesh::Regions::HexBelowCurvature(t)),
-        (None, Some(t)) => return Err(format!("--hex-below: the curvature threshold must be a finite number ≥ 0 (1/length), got {t}")),
+        (None, Some(t)) => return Err(format!("--hex-below: the curvature threshold must be a finite number ≥ 0 (1/length), got {t}").into()),
         (None, None) => None,
     };
     let opts = ReconstructOptions {
@@ -1078,7 +1128,7 @@ fn check_reconstruct_files(a: &ReconstructArgs) -> CliResult<()> {
     if let Some(side) = sidecar_path(&a.scan) {
         files.reserve(&side, format!("that is the sidecar name of {}, so the next run would read it as the scan's metadata", a.scan.display()));
     }
-    files.check().map_err(|e| e.to_string())
+    files.check().map_err(|e| e.to_string().into())
 }
 
 /// Files beside a main output that this run replaces (a sidecar, colour, counts or frame
@@ -1176,9 +1226,9 @@ fn flag_warnings(a: &ReconstructArgs, mode: Mode, input: Option<InputFormat>, ha
 /// A region map: 0 = quad, any other integer = hexagon (maps saved by numpy are often int64
 /// or bool); labels other than 0 and 1 are accepted and announced, non-finite ones refused.
 fn region_labels(path: &Path, limits: &ReadLimits, warnings: &mut Vec<String>) -> CliResult<Vec<u8>> {
-    let m = orgmesh::io::npy::read_npy_labels_with(path, limits).map_err(|e| e.to_string())?;
+    let m = orgmesh::io::npy::read_npy_labels_with(path, limits).map_err(unreadable)?;
     if let Some(k) = m.data.iter().position(|x| !x.is_finite()) {
-        return Err(format!("{}: region label at (row {}, column {}) is {}; labels are 0 (quad) or 1 (hexagon)", path.display(), k / m.cols, k % m.cols, m.data[k]));
+        return Err(format!("{}: region label at (row {}, column {}) is {}; labels are 0 (quad) or 1 (hexagon)", path.display(), k / m.cols, k % m.cols, m.data[k]).into());
     }
     let others: std::collections::BTreeSet<String> = m.data.iter().filter(|&&x| x != 0.0 && x != 1.0).map(|x| x.to_string()).collect();
     if !others.is_empty() {
@@ -1250,7 +1300,7 @@ fn run_import(a: &ImportArgs) -> CliResult<()> {
     out.register(&mut files);
     files.check().map_err(|e| e.to_string())?;
     let overrides = MetaPatch { theta_step_deg: a.theta_step, z_step: a.z_step, ..MetaPatch::default() };
-    let (scan, imported) = read_scan_with(&a.input, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(|e| e.to_string())?;
+    let (scan, imported) = read_scan_with(&a.input, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(unreadable)?;
     let counts = imported.as_ref().and_then(|i| i.counts.as_deref());
     let line = out.write(files, &scan, counts, &a.input)?;
     if let Some(imp) = &imported {
@@ -1282,7 +1332,7 @@ impl ScanOut {
     fn new(out: &Path) -> CliResult<ScanOut> {
         let ext = out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
         if !matches!(ext.as_str(), "npy" | "txt" | "png") {
-            return Err(format!("{}: unknown scan output format (use .npy, .txt or .png)", out.display()));
+            return Err(format!("{}: unknown scan output format (use .npy, .txt or .png)", out.display()).into());
         }
         let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("scan").to_string();
         let companion = |what: &str| out.with_file_name(format!("{stem}.{what}.npy"));
@@ -1555,7 +1605,7 @@ fn float32_placement(tri: &mut orgmesh::PolyMesh, out: &Path, units: &str, warni
         r2.merged,
         r2.non_finite,
         r2.volume_change()
-    ))
+    ).into())
 }
 
 /// 3MF stores decimal text, so the file holds the doubles exactly and STL's float32 guard does
@@ -1581,7 +1631,7 @@ fn numbers(flag: &str, text: &str, counts: &[usize]) -> CliResult<Vec<f64>> {
         .map(|x| x.trim().parse::<f64>().map_err(|_| format!("{flag}: '{x}' is not a number")))
         .collect::<Result<_, _>>()?;
     if !counts.contains(&v.len()) || v.iter().any(|x| !x.is_finite()) {
-        return Err(format!("{flag}: expected {} finite comma-separated numbers, got '{text}'", counts.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(" or ")));
+        return Err(format!("{flag}: expected {} finite comma-separated numbers, got '{text}'", counts.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(" or ")).into());
     }
     Ok(v)
 }
@@ -1589,7 +1639,7 @@ fn numbers(flag: &str, text: &str, counts: &[usize]) -> CliResult<Vec<f64>> {
 fn run_scan(a: &ScanArgs) -> CliResult<()> {
     let t0 = Instant::now();
     if a.output.extension().and_then(|x| x.to_str()).map(|x| x.eq_ignore_ascii_case("npy")) != Some(true) {
-        return Err(format!("{}: scans are written as .npy", a.output.display()));
+        return Err(format!("{}: scans are written as .npy", a.output.display()).into());
     }
     let limits = a.limits.limits();
     limits.check_grid("--rows × --cols", a.rows as u64, a.cols as u64).map_err(|e| e.to_string())?;
@@ -1599,9 +1649,9 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
     files.output("-o", &a.output).output("the sidecar", &sidecar_file).output("the frame file", &frame_file);
     files.check().map_err(|e| e.to_string())?;
     announce_companions(&a.output, &sidecar_file, &[&frame_file])?;
-    let mut mesh = read_mesh_with(&a.mesh, &limits).map_err(|e| e.to_string())?;
+    let mut mesh = read_mesh_with(&a.mesh, &limits).map_err(unreadable)?;
     if !(a.scale.is_finite() && a.scale > 0.0) {
-        return Err(format!("--scale must be a positive finite number, got {}", a.scale));
+        return Err(format!("--scale must be a positive finite number, got {}", a.scale).into());
     }
     if a.scale != 1.0 {
         for p in &mut mesh.positions {
@@ -1634,7 +1684,7 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
             a.mesh.display(),
             v.stats.misses,
             extent(&mesh)
-        ));
+        ).into());
     }
     // The scan must be one `reconstruct` can place (heights and steps in the usable range).
     let placement = v.scan.placement().map_err(|e| format!("{}: {e}", a.mesh.display()))?;
@@ -1685,7 +1735,7 @@ fn extent(mesh: &orgmesh::PolyMesh) -> String {
 }
 
 fn run_watermark_read(file: &Path, limits: &ReadLimits) -> CliResult<()> {
-    let mesh = read_mesh_with(file, limits).map_err(|e| e.to_string())?;
+    let mesh = read_mesh_with(file, limits).map_err(unreadable)?;
     let found = orgmesh::watermark::read(&mesh).map_err(|e| format!("{}: {e}", file.display()))?;
     let hex = orgmesh::watermark::to_hex(&found.payload);
     let v = serde_json::json!({ "file": file.display().to_string(), "payload": hex, "slots": found.slots, "frames": found.frames, "valid_frames": found.valid_frames });
@@ -1698,8 +1748,8 @@ fn run_check(file: &Path, json: bool, limits: &ReadLimits, zero_area_tolerance: 
     let mut opts = orgmesh::AnalyzeOptions::default();
     if let Some(t) = zero_area_tolerance {
         if !(t.is_finite() && t >= 0.0) {
-            cli::console::error(&format!("--zero-area-tolerance {t}: expected a finite fraction ≥ 0 of the bounding-box diagonal"), 2);
-            return ExitCode::from(2);
+            cli::console::error(&format!("--zero-area-tolerance {t}: expected a finite fraction ≥ 0 of the bounding-box diagonal"), 1);
+            return ExitCode::from(1);
         }
         opts.zero_area_tolerance = t;
     }

@@ -85,7 +85,7 @@ fn zero_area_faces_are_degenerate() {
     let text = boxes_obj(&[([0.0; 3], 1.0)]).replace("f 1 2 6 5\n", "f 1 2 6 9 5\nf 6 5 9\n").replacen("f ", "v 0.5 0 1\nf ", 1);
     write(&d, "sliver.obj", &text);
     Case::new("check-zero-area-face", &d, &["check", "sliver.obj"], 3).says(&["not a solid (irregular)", "1 degenerate faces (1 zero-area"]).check();
-    Case::new("check-bad-zero-area-tolerance", &d, &["check", "sliver.obj", "--zero-area-tolerance=-1"], 2).says(&["--zero-area-tolerance"]).check();
+    Case::new("check-bad-zero-area-tolerance", &d, &["check", "sliver.obj", "--zero-area-tolerance=-1"], 1).says(&["--zero-area-tolerance"]).check();
 }
 
 #[test]

@@ -249,7 +249,7 @@ fn scanner_files_above_the_sample_limit() {
         .says(&["--rows × --cols 100000×100000 has 10000000000 samples, more than the limit of 4194304 (raise it with --max-samples)"])
         .leaves_none(&["v.npy", "v.json", "v.frame.json"])
         .check();
-    Case::new("max-samples-not-a-count", &d, &["reconstruct", "s.txt", "--max-samples", "lots", "-o", "out2.ply"], 2)
+    Case::new("max-samples-not-a-count", &d, &["reconstruct", "s.txt", "--max-samples", "lots", "-o", "out2.ply"], 1)
         .says(&["'lots' is not a count"])
         .leaves_none(&["out2.ply"])
         .check();

@@ -88,7 +88,7 @@ pub fn run(a: &CompareArgs) -> CliResult<()> {
             let (sa, sb) = (read_scan(&a.a, &a.limits)?, read_scan(&a.b, &a.limits)?);
             match same_grid(&sa, &sb, &CompareOptions::default()) {
                 Ok(()) => Some((sa, sb)),
-                Err(e) if m == Method::Grid => return Err(format!("{} and {}: {e}", a.a.display(), a.b.display())),
+                Err(e) if m == Method::Grid => return Err(format!("{} and {}: {e}", a.a.display(), a.b.display()).into()),
                 Err(e) => {
                     warnings.push(format!("{e}; comparing by closest points"));
                     None
@@ -142,7 +142,7 @@ pub fn run(a: &CompareArgs) -> CliResult<()> {
             }
             if let Some(p) = &a.output {
                 let model = load(&a.b, &a.limits, MeshKind::Quad, None, &mut warnings)?;
-                let Model::Scan(s) = &model else { return Err(format!("{}: expected a scan", a.b.display())) };
+                let Model::Scan(s) = &model else { return Err(format!("{}: expected a scan", a.b.display()).into()) };
                 let rec = &s.1;
                 // Vertex k < rows·cols of the reconstruction is sample k of the trimmed grid.
                 let (tb, tl, rc) = (rec.voids.trimmed_bottom, rec.voids.trimmed_left, rec.scan.cols());

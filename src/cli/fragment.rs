@@ -1,6 +1,6 @@
 //! `orgmesh fragment`: the printable part a restored shape adds to a broken original.
 
-use crate::{choose_mode, float32_placement, float32_readers, output_format, progress, scan_inputs, CliResult, LimitArgs, MeshArg, ModeArg};
+use crate::{choose_mode, float32_placement, float32_readers, output_format, progress, scan_inputs, unreadable, CliResult, LimitArgs, MeshArg, ModeArg};
 use orgmesh::io::atomic::Batch;
 use orgmesh::io::import::ImportOptions;
 use orgmesh::io::outputs::OutputSet;
@@ -76,21 +76,21 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
     // A STEP B-rep is built from the fragment's polygons; the format only matters for meshes.
     let ext = a.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if matches!(ext.as_deref(), Some("msh" | "vtu" | "inp")) {
-        return Err(format!("{}: a fragment is written as a mesh (.stl, .3mf, .obj, .ply, .off) or a STEP solid (.step, .stp); FEM and BEM meshes are written by `reconstruct`", a.output.display()));
+        return Err(format!("{}: a fragment is written as a mesh (.stl, .3mf, .obj, .ply, .off) or a STEP solid (.step, .stp); FEM and BEM meshes are written by `reconstruct`", a.output.display()).into());
     }
     let format = if step { MeshFormat::Obj } else { output_format(&a.output)? };
     if step && a.step.kind == crate::cli::step::StepKind::Smooth {
-        return Err(format!("{}: a fragment is written as a faceted STEP solid (its sheets are cut by the Boolean, so no single B-spline patch spans them); drop --step smooth", a.output.display()));
+        return Err(format!("{}: a fragment is written as a faceted STEP solid (its sheets are cut by the Boolean, so no single B-spline patch spans them); drop --step smooth", a.output.display()).into());
     }
     let voids: VoidPolicy = a.voids.parse().map_err(|e| format!("--voids: {e}"))?;
     let opts = ImportOptions { limits: a.limits.limits(), ..ImportOptions::default() };
-    let read = |p: &Path| read_scan_with(p, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(|e| e.to_string());
+    let read = |p: &Path| read_scan_with(p, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(unreadable);
     let (sa, sb) = (read(&a.original)?, read(&a.restored)?);
     let mut warnings = Vec::new();
     let mode = choose_mode(a.mode, sa.meta.mode, sidecar_of(&a.original).as_deref(), &mut warnings);
     if let (Some(ma), Some(mb)) = (sa.meta.mode, sb.meta.mode) {
         if ma != mb {
-            return Err(format!("{} was scanned in {} mode and {} in {} mode: a fragment needs both scans of one kind", a.original.display(), ma.name(), a.restored.display(), mb.name()));
+            return Err(format!("{} was scanned in {} mode and {} in {} mode: a fragment needs both scans of one kind", a.original.display(), ma.name(), a.restored.display(), mb.name()).into());
         }
     }
     let fo = FragmentOptions {
@@ -110,7 +110,7 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
             a.restored.display(),
             a.original.display(),
             if a.min_thickness > 0.0 || a.clearance > 0.0 { " once the clearance and minimum thickness are applied" } else { "" }
-        ));
+        ).into());
     }
     // Outputs: one file, or one per part; checked before anything is written.
     let outputs: Vec<PathBuf> = if a.split { (1..=frag.parts.len()).map(|k| part_path(&a.output, k)).collect() } else { vec![a.output.clone()] };

@@ -1,7 +1,7 @@
 //! `orgmesh render`: a shaded picture of any model or scan, and the model loader that
 //! `render` and `compare` share.
 
-use crate::{choose_mode, CliResult, LimitArgs, MeshArg, ModeArg};
+use crate::{choose_mode, unreadable, CliResult, LimitArgs, MeshArg, ModeArg};
 use clap::ValueEnum;
 use orgmesh::io::atomic::write_atomic;
 use orgmesh::io::import::ImportOptions;
@@ -52,7 +52,7 @@ impl ViewArgs {
     pub fn options(&self) -> CliResult<(Vec<View>, RenderOptions)> {
         let views = View::parse_list(&self.view).map_err(|e| format!("--view: {e}"))?;
         if views.len() > MAX_VIEWS {
-            return Err(format!("--view: {} views given, at most {MAX_VIEWS} fit one contact sheet", views.len()));
+            return Err(format!("--view: {} views given, at most {MAX_VIEWS} fit one contact sheet", views.len()).into());
         }
         let mut o = RenderOptions::default();
         let (w, h) = o.limits.parse_size(&self.size).map_err(|e| format!("--size: {e}"))?;
@@ -143,14 +143,14 @@ pub fn is_mesh_file(path: &Path) -> bool {
 /// Reads a scan as is (voids kept, status mask from its sidecar).
 pub fn read_scan(path: &Path, limits: &LimitArgs) -> CliResult<Scan> {
     let opts = ImportOptions { limits: limits.limits(), ..ImportOptions::default() };
-    read_scan_with(path, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(|e| e.to_string())
+    read_scan_with(path, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(unreadable)
 }
 
 /// Reads a model: a mesh file as its polygons, a scan reconstructed (default options but
 /// `kind` and the mode).
 pub fn load(path: &Path, limits: &LimitArgs, kind: MeshKind, mode: Option<ModeArg>, warnings: &mut Vec<String>) -> CliResult<Model> {
     if is_mesh_file(path) {
-        return read_mesh_with(path, &limits.limits()).map(Model::Mesh).map_err(|e| e.to_string());
+        return read_mesh_with(path, &limits.limits()).map(Model::Mesh).map_err(unreadable);
     }
     let scan = read_scan(path, limits)?;
     let mode = choose_mode(mode, scan.meta.mode, sidecar_of(path).as_deref(), warnings);
@@ -203,13 +203,13 @@ pub fn render_views(mesh: &PolyMesh, colors: Option<&[[u8; 3]]>, views: &[View],
 
 /// Writes a PNG atomically.
 pub fn write_png(path: &Path, img: &Image) -> CliResult<()> {
-    write_atomic(path, |w| img.write_png(w).map_err(|e| std::io::Error::other(e.to_string()))).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))
+    write_atomic(path, |w| img.write_png(w).map_err(|e| std::io::Error::other(e.to_string()))).map_err(|e: std::io::Error| format!("{}: {e}", path.display()).into())
 }
 
 /// Refuses an output that is not a .png before any work.
 pub fn check_png(path: &Path, flag: &str) -> CliResult<()> {
     if !path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("png")) {
-        return Err(format!("{flag} {}: pictures are written as PNG; name the file NAME.png", path.display()));
+        return Err(format!("{flag} {}: pictures are written as PNG; name the file NAME.png", path.display()).into());
     }
     Ok(())
 }
@@ -226,7 +226,7 @@ pub fn run(a: &RenderArgs) -> CliResult<()> {
     let (views, mut opts) = a.view.options()?;
     let panels_n = views.len() * a.inputs.len();
     if panels_n > MAX_VIEWS {
-        return Err(format!("{} models × {} views make {panels_n} panels; at most {MAX_VIEWS} fit one contact sheet", a.inputs.len(), views.len()));
+        return Err(format!("{} models × {} views make {panels_n} panels; at most {MAX_VIEWS} fit one contact sheet", a.inputs.len(), views.len()).into());
     }
     opts.limits.check(u64::from(opts.width) * panels_n as u64, u64::from(opts.height), &format!("{panels_n} panels of {}x{}", opts.width, opts.height)).map_err(|e| format!("--size: {e}"))?;
     opts.wireframe = a.wireframe;
@@ -243,7 +243,7 @@ pub fn run(a: &RenderArgs) -> CliResult<()> {
     for (p, model) in a.inputs.iter().zip(&models) {
         let colors = match (model, a.status) {
             (Model::Scan(s), true) => Some(status_colors(&s.1, &StatusColors::default())?),
-            (Model::Mesh(_), true) => return Err(format!("--status: {} is a mesh file; the status mask belongs to scans (render the scan itself)", p.display())),
+            (Model::Mesh(_), true) => return Err(format!("--status: {} is a mesh file; the status mask belongs to scans (render the scan itself)", p.display()).into()),
             _ => None,
         };
         let mut o = opts;

@@ -62,7 +62,7 @@ impl StepArgs {
         }
         if let Some(t) = self.tolerance {
             if !(t.is_finite() && t > 0.0) {
-                return Err(format!("--tolerance {t}: expected a length > 0"));
+                return Err(format!("--tolerance {t}: expected a length > 0").into());
             }
             o.tolerance = Some(t);
         }
@@ -90,7 +90,7 @@ pub fn is_step(path: &Path) -> bool {
 /// name there.
 pub fn unit(path: &Path, units: &str) -> CliResult<Unit> {
     let names: Vec<&str> = Unit::ALL.iter().map(|u| u.symbol()).collect();
-    Unit::from_units(units).map_err(|_| format!("{}: units {units:?} have no STEP length unit (the scan's units must be one of {})", path.display(), names.join(", ")))
+    Unit::from_units(units).map_err(|_| format!("{}: units {units:?} have no STEP length unit (the scan's units must be one of {})", path.display(), names.join(", ")).into())
 }
 
 /// The header time stamp: now in UTC, or `SOURCE_DATE_EPOCH` when set (reproducible builds'
@@ -142,7 +142,7 @@ pub fn write(batch: &mut Batch, path: &Path, source: StepSource<'_>, args: &Step
             v
         }
         (StepKind::Smooth, StepSource::Mesh(_)) => {
-            return Err(format!("{}: --step smooth fits a reconstruction's sheet; this output has only polygons (write it faceted)", path.display()));
+            return Err(format!("{}: --step smooth fits a reconstruction's sheet; this output has only polygons (write it faceted)", path.display()).into());
         }
         (StepKind::Faceted, source) => {
             let mesh = match source {
