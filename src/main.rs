@@ -56,10 +56,14 @@ enum Command {
     /// Reconstruct the built-in demo scan (a lobed vase with a dropout, spikes and colour).
     #[command(after_help = "Example:\n  orgmesh demo -o vase.ply --report vase.json")]
     Demo {
-        /// Output mesh (.stl, .obj, .ply, .off or .3mf), or the BEM boundary mesh (.msh, .vtu).
+        /// Output mesh (.stl, .obj, .ply, .off or .3mf), or the BEM boundary mesh (.msh, .vtu);
+        /// `-` writes it to standard output in the `--output-format` given.
         #[arg(short, long, default_value = "orgmesh-demo.ply")]
         output: PathBuf,
-        /// Also write the report JSON here.
+        /// The model's format, needed for `-o -` (else taken from the extension).
+        #[arg(long, value_enum)]
+        output_format: Option<ModelFormatArg>,
+        /// Also write the report JSON here (`-`: to standard output).
         #[arg(long)]
         report: Option<PathBuf>,
     },
@@ -426,12 +430,16 @@ struct ReconstructArgs {
     #[arg(long, value_enum)]
     faces: Option<FacesArg>,
     /// Output model: a mesh (.stl, .obj, .ply, .off, .3mf), a STEP solid (.step, .stp) or the
-    /// BEM boundary mesh (.msh, .vtu).
+    /// BEM boundary mesh (.msh, .vtu); `-` writes it to standard output in the `--output-format` given.
     #[arg(short, long)]
     output: PathBuf,
+    /// The model's format, needed for `-o -` (else taken from the extension; `--format` is
+    /// the input's).
+    #[arg(long, value_enum)]
+    output_format: Option<ModelFormatArg>,
     #[command(flatten)]
     step: cli::step::StepArgs,
-    /// Write the report JSON here.
+    /// Write the report JSON here (`-`: to standard output, with the model in a file).
     #[arg(long)]
     report: Option<PathBuf>,
     /// Also write the volume elements (wedges or hexahedra) as .vtu, .msh (Gmsh 4.1) or .inp
@@ -858,7 +866,7 @@ fn main() -> ExitCode {
     };
     cli::console::init(cli.quiet, cli.json);
     let result = match cli.command {
-        Command::Demo { output, report } => run_demo(&output, report.as_deref()),
+        Command::Demo { output, output_format, report } => run_demo(&output, output_format, report.as_deref()),
         Command::Reconstruct(args) => run_reconstruct(&args),
         Command::Scan(args) => run_scan(&args),
         Command::Import(args) => run_import(&args),
@@ -909,6 +917,51 @@ enum ModelFormat {
     Bem(FemFormat),
 }
 
+/// `--output-format`: what `-o -` is written as (standard output has no extension to tell it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum ModelFormatArg {
+    Stl,
+    Obj,
+    Ply,
+    Off,
+    #[value(name = "3mf")]
+    ThreeMf,
+    Step,
+}
+
+impl ModelFormatArg {
+    fn model(self) -> ModelFormat {
+        match self {
+            ModelFormatArg::Stl => ModelFormat::Mesh(MeshFormat::Stl),
+            ModelFormatArg::Obj => ModelFormat::Mesh(MeshFormat::Obj),
+            ModelFormatArg::Ply => ModelFormat::Mesh(MeshFormat::Ply),
+            ModelFormatArg::Off => ModelFormat::Mesh(MeshFormat::Off),
+            ModelFormatArg::ThreeMf => ModelFormat::Mesh(MeshFormat::ThreeMf),
+            ModelFormatArg::Step => ModelFormat::Step,
+        }
+    }
+}
+
+/// The model format of `-o path`: `--output-format` when given (it must agree with a file's
+/// extension), else the extension; `-o -` needs `--output-format`.
+fn model_format_of(path: &Path, format: Option<ModelFormatArg>) -> CliResult<ModelFormat> {
+    match format {
+        Some(f) if orgmesh::io::outputs::is_stdout(path) => Ok(f.model()),
+        Some(f) => {
+            let by_name = model_format(path)?;
+            if by_name != f.model() {
+                let name = clap::ValueEnum::to_possible_value(&f).map_or_else(String::new, |v| v.get_name().to_string());
+                return Err(format!("--output-format {name} disagrees with -o {} (give one, or make them agree)", path.display()).into());
+            }
+            Ok(by_name)
+        }
+        None if orgmesh::io::outputs::is_stdout(path) => {
+            Err("-o - writes the model to standard output, which has no extension to tell the format: give --output-format stl|obj|ply|off|3mf|step".into())
+        }
+        None => model_format(path),
+    }
+}
+
 fn model_format(path: &Path) -> CliResult<ModelFormat> {
     if cli::step::is_step(path) {
         return Ok(ModelFormat::Step);
@@ -923,6 +976,8 @@ struct Job<'a> {
     scan: Scan,
     opts: ReconstructOptions,
     output: &'a Path,
+    /// `--output-format` (needed for `-o -`).
+    format: Option<ModelFormatArg>,
     encoding: Encoding,
     report: Option<&'a Path>,
     elements: Option<&'a Path>,
@@ -941,20 +996,20 @@ struct Job<'a> {
     operators: Vec<serde_json::Value>,
 }
 
-fn run_demo(output: &Path, report: Option<&Path>) -> CliResult<()> {
-    model_format(output)?;
+fn run_demo(output: &Path, format: Option<ModelFormatArg>, report: Option<&Path>) -> CliResult<()> {
+    model_format_of(output, format)?;
     let mut files = OutputSet::new();
-    files.output("-o", output);
+    files.output_or_stdout("-o", output);
     if let Some(r) = report {
-        files.output("--report", r);
+        files.output_or_stdout("--report", r);
     }
     files.check().map_err(|e| e.to_string())?;
     let opts = ReconstructOptions::default();
-    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, layers: 1, bem_elements: None, save_regions: None, step: cli::step::StepArgs::faceted(), source: "built-in demo scan".into(), polygons: false, warnings: Vec::new(), operators: Vec::new() })
+    run_job(Job { scan: synth::demo_scan(), opts, output, format, encoding: Encoding::Binary, report, elements: None, layers: 1, bem_elements: None, save_regions: None, step: cli::step::StepArgs::faceted(), source: "built-in demo scan".into(), polygons: false, warnings: Vec::new(), operators: Vec::new() })
 }
 
 fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
-    let model = model_format(&a.output)?;
+    let model = model_format_of(&a.output, a.output_format)?;
     a.step.smooth_options()?;
     if model != ModelFormat::Step && (a.step.kind == cli::step::StepKind::Smooth || a.step.step_faces != orgmesh::brep::FacetedOptions::default().max_faces) {
         return Err(format!("--step and --step-faces shape a STEP output; {} is not .step or .stp", a.output.display()).into());
@@ -1050,6 +1105,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         scan,
         opts,
         output: &a.output,
+        format: a.output_format,
         encoding,
         report: a.report.as_deref(),
         elements: a.elements.as_deref(),
@@ -1119,8 +1175,11 @@ fn check_reconstruct_files(a: &ReconstructArgs) -> CliResult<()> {
     if let Some(p) = &a.regions {
         files.input("--regions", p);
     }
-    files.output("-o", &a.output);
-    for (flag, path) in [("--report", &a.report), ("--elements", &a.elements), ("--save-regions", &a.save_regions)] {
+    files.output_or_stdout("-o", &a.output);
+    if let Some(p) = &a.report {
+        files.output_or_stdout("--report", p);
+    }
+    for (flag, path) in [("--elements", &a.elements), ("--save-regions", &a.save_regions)] {
         if let Some(p) = path {
             files.output(flag, p);
         }
@@ -1446,7 +1505,8 @@ fn write_bem(batch: &mut Batch, rec: &orgmesh::Reconstruction, job: &Job<'_>, fo
 
 fn run_job(job: Job<'_>) -> CliResult<()> {
     let t0 = Instant::now();
-    let model = model_format(job.output)?;
+    let model = model_format_of(job.output, job.format)?;
+    let to_stdout = [Some(job.output), job.report].into_iter().flatten().any(orgmesh::io::outputs::is_stdout);
     let bem = match model {
         ModelFormat::Bem(f) => Some(f),
         _ => None,
@@ -1480,7 +1540,7 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
         bem_info = Some(write_bem(&mut batch, &rec, &job, f, &pb)?);
         orgmesh::PolyMesh::default()
     } else if model == ModelFormat::Step {
-        let name = job.output.file_stem().map_or("orgmesh solid".into(), |s| s.to_string_lossy().into_owned());
+        let name = job.output.file_stem().filter(|_| !orgmesh::io::outputs::is_stdout(job.output)).map_or("orgmesh solid".into(), |s| s.to_string_lossy().into_owned());
         pb.set_message(if job.step.kind == cli::step::StepKind::Smooth { "fitting the smooth B-rep" } else { "building the B-rep" });
         step_entry = Some(cli::step::write(&mut batch, job.output, cli::step::StepSource::Reconstruction(&rec), &job.step, unit, &name, &mut warnings)?);
         orgmesh::PolyMesh::default()
@@ -1550,8 +1610,15 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     summary["units"] = serde_json::json!(rec.scan.meta.units);
     summary[REPORT_KEY] = serde_json::json!(1);
     if let Some(path) = job.report {
-        let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+        let mut text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+        if orgmesh::io::outputs::is_stdout(path) {
+            text.push('\n');
+        }
         batch.write(path, |w| w.write_all(text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
+    }
+    if to_stdout {
+        // Standard output carries the file: the result line goes to standard error.
+        cli::console::stdout_is_data();
     }
     batch.commit().map_err(|e| e.to_string())?;
     let s = rec.summary();

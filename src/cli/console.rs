@@ -5,8 +5,11 @@
 //! errors. `--quiet` drops the progress bars, the notes and the result line (warnings and
 //! errors stay: they are about the user's files); `--json` replaces the result line with the
 //! object and an error with `{"error": MESSAGE, "exit_code": N}` on standard output (the
-//! message also goes to standard error), so a script reads one object either way.
+//! message also goes to standard error), so a script reads one object either way. When a
+//! command writes a file to standard output (`-o -`, `--report -`), the result line or object
+//! goes to standard error instead, so the pipe carries only the file.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::OnceLock;
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -16,6 +19,19 @@ struct Settings {
 }
 
 static SETTINGS: OnceLock<Settings> = OnceLock::new();
+
+/// Standard output carries a file of the run.
+static STDOUT_IS_DATA: AtomicBool = AtomicBool::new(false);
+
+/// Says that standard output carries a file: the result and error objects go to standard
+/// error from now on.
+pub fn stdout_is_data() {
+    STDOUT_IS_DATA.store(true, Ordering::Relaxed);
+}
+
+fn data_on_stdout() -> bool {
+    STDOUT_IS_DATA.load(Ordering::Relaxed)
+}
 
 fn settings() -> Settings {
     SETTINGS.get().copied().unwrap_or_default()
@@ -53,17 +69,18 @@ pub fn warn(line: &str) {
 /// `--quiet`.
 pub fn done(line: &str, value: &serde_json::Value) {
     let s = settings();
-    if s.json {
-        println!("{}", serde_json::to_string_pretty(value).unwrap_or_else(|_| "{}".into()));
-    } else if !s.quiet {
-        println!("{line}");
+    let text = if s.json { serde_json::to_string_pretty(value).unwrap_or_else(|_| "{}".into()) } else if !s.quiet { line.to_string() } else { return };
+    if data_on_stdout() {
+        eprintln!("{text}");
+    } else {
+        println!("{text}");
     }
 }
 
 /// An error: always on standard error; under `--json` also as an object on standard output.
 pub fn error(message: &str, code: u8) {
     eprintln!("error: {message}");
-    if json() {
+    if json() && !data_on_stdout() {
         println!("{}", serde_json::json!({ "error": message, "exit_code": code }));
     }
 }

@@ -4,7 +4,9 @@
 //!
 //! [`Batch`] does the same for the several files of one command (a mesh and its report, a
 //! scan and its sidecar): every file is written completely before any is renamed into place,
-//! so a failure in any of them leaves none of them behind.
+//! so a failure in any of them leaves none of them behind. One file of a batch may be
+//! standard output (the path `-`, see [`super::outputs::is_stdout`]): it is held in memory and
+//! written only after every rename succeeded, so a failed run puts nothing on the pipe.
 
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -91,6 +93,8 @@ pub struct CommitError {
 #[derive(Debug, Default)]
 pub struct Batch {
     staged: Vec<Staged>,
+    /// The bytes for standard output, written last.
+    stdout: Option<Vec<u8>>,
 }
 
 impl Batch {
@@ -105,6 +109,15 @@ impl Batch {
         E: From<std::io::Error>,
         F: FnOnce(&mut dyn Write) -> Result<(), E>,
     {
+        if super::outputs::is_stdout(path) {
+            if self.stdout.is_some() {
+                return Err(std::io::Error::other("standard output (-) is already taken by another output of this run").into());
+            }
+            let mut bytes = Vec::new();
+            f(&mut bytes)?;
+            self.stdout = Some(bytes);
+            return Ok(());
+        }
         self.staged.push(stage(path, f)?);
         Ok(())
     }
@@ -135,6 +148,10 @@ impl Batch {
                 return Err(CommitError { path: target, error });
             }
             done.push((target, backup, existed));
+        }
+        if let Some(bytes) = self.stdout {
+            let mut out = std::io::stdout().lock();
+            out.write_all(&bytes).and_then(|()| out.flush()).map_err(|error| CommitError { path: PathBuf::from(super::outputs::STDOUT), error })?;
         }
         Ok(())
     }

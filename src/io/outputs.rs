@@ -6,7 +6,8 @@
 //! sidecar `NAME.json` of the scan being read) are refused as outputs. Files are compared
 //! as files, not as strings: the canonical folder plus the file name (outputs need not exist
 //! yet), the canonical target of a symbolic link, and device and inode (hard links). The
-//! writing itself is [`super::atomic::Batch`]'s.
+//! writing itself is [`super::atomic::Batch`]'s. The path `-` is standard output where a
+//! command offers it ([`OutputSet::output_or_stdout`]) and is refused elsewhere.
 
 use std::path::{Path, PathBuf};
 
@@ -42,6 +43,17 @@ pub enum OutputError {
     /// The output would be read as something else by a later run.
     #[error("{what} {}: {why}; give another name", .path.display())]
     Reserved { what: String, path: PathBuf, why: String },
+    /// `-` (standard output) given for an output that is always a file.
+    #[error("{what} -: this output is written to a file, not to standard output; give a file name")]
+    NoStdout { what: String },
+}
+
+/// The path that names standard output.
+pub const STDOUT: &str = "-";
+
+/// True for `-`, which names standard output (never a file called `-`).
+pub fn is_stdout(path: &Path) -> bool {
+    path.as_os_str() == STDOUT
 }
 
 /// A file as named by the user.
@@ -49,6 +61,8 @@ pub enum OutputError {
 struct Named {
     what: String,
     path: PathBuf,
+    /// `-` may name standard output here.
+    stdout_ok: bool,
 }
 
 /// The identities of a path: every way two paths can name the same file.
@@ -111,13 +125,20 @@ impl OutputSet {
 
     /// A file the command reads (`what`: how to name it in a message, e.g. "the input scan").
     pub fn input(&mut self, what: impl Into<String>, path: &Path) -> &mut Self {
-        self.inputs.push(Named { what: what.into(), path: path.to_path_buf() });
+        self.inputs.push(Named { what: what.into(), path: path.to_path_buf(), stdout_ok: false });
         self
     }
 
     /// A file the command writes (`what`: the flag or role, e.g. "--report").
     pub fn output(&mut self, what: impl Into<String>, path: &Path) -> &mut Self {
-        self.outputs.push(Named { what: what.into(), path: path.to_path_buf() });
+        self.outputs.push(Named { what: what.into(), path: path.to_path_buf(), stdout_ok: false });
+        self
+    }
+
+    /// An output that may be standard output (`-`): then none of the file checks apply, only
+    /// that no other output is standard output too.
+    pub fn output_or_stdout(&mut self, what: impl Into<String>, path: &Path) -> &mut Self {
+        self.outputs.push(Named { what: what.into(), path: path.to_path_buf(), stdout_ok: true });
         self
     }
 
@@ -139,7 +160,18 @@ impl OutputSet {
         let input_keys: Vec<FileKey> = self.inputs.iter().map(|n| FileKey::of(&n.path)).collect();
         let reserved_keys: Vec<FileKey> = self.reserved.iter().map(|(p, _)| FileKey::of(p)).collect();
         let mut earlier: Vec<(&Named, FileKey)> = Vec::with_capacity(self.outputs.len());
-        for out in &self.outputs {
+        let mut stdout: Option<&Named> = None;
+        for out in self.outputs.iter() {
+            if is_stdout(&out.path) {
+                if !out.stdout_ok {
+                    return Err(OutputError::NoStdout { what: out.what.clone() });
+                }
+                if let Some(other) = stdout {
+                    return Err(OutputError::SameOutput { what: other.what.clone(), path: other.path.clone(), other_what: out.what.clone(), other: out.path.clone() });
+                }
+                stdout = Some(out);
+                continue;
+            }
             writable(out)?;
             let key = FileKey::of(&out.path);
             if let Some(k) = input_keys.iter().position(|i| i.same(&key)) {
