@@ -34,8 +34,10 @@ mod cli {
     pub mod step;
 }
 
-const EXIT_CODES: &str = "Exit codes: 0 success; 1 an input or option error (nothing is written); 2 an input file \
-cannot be read (missing, unreadable, not in the format it claims); 3 not a valid solid (`check`).";
+const EXIT_CODES: &str = "Exit codes (every command): 0 success; 1 an input or option error (nothing is written); \
+2 an input file cannot be read (missing, unreadable, malformed, not in the format it claims); 3 not a valid solid \
+(`check`). `-` names standard output for `-o` (with --output-format) and --report of reconstruct and demo, and \
+standard input for an NPY scan.";
 
 #[derive(Parser)]
 #[command(name = "orgmesh", version, about = "Topology-first watertight solids from cylindrical range scans", after_help = EXIT_CODES)]
@@ -339,7 +341,8 @@ struct ImportArgs {
 #[derive(clap::Args)]
 struct ReconstructArgs {
     /// Scan: NPY (f32/f64, 2-D) or text matrix (`nan` = void), Cyberware file, point cloud
-    /// (PLY, XYZ/PTS, PCD) or 16-bit PNG/TIFF depth image.
+    /// (PLY, XYZ/PTS, PCD) or 16-bit PNG/TIFF depth image; `-` reads an NPY scan from standard
+    /// input (NPY only: it says its own shape; metadata by --meta or the flags).
     scan: PathBuf,
     #[command(flatten)]
     input_args: InputArgs,
@@ -557,13 +560,23 @@ pub fn unreadable(message: impl std::fmt::Display) -> CliError {
     CliError { code: 2, message: message.to_string() }
 }
 
+/// A scan input that failed: unreadable (code 2) unless the file was read and what it says,
+/// with its metadata and the flags, is not a scan (a zero step, too few rows: code 1).
+pub fn scan_unreadable(e: orgmesh::io::scan_file::ScanFileError) -> CliError {
+    match e {
+        orgmesh::io::scan_file::ScanFileError::Scan { .. } => CliError::from(e.to_string()),
+        e => unreadable(e),
+    }
+}
+
 type CliResult<T> = Result<T, CliError>;
 
 /// The scan an operator command reads: the file, its metadata and limits.
 #[derive(clap::Args)]
 struct ScanInput {
     /// Scan: NPY/text matrix (with its NAME.json sidecar and status file), Cyberware file,
-    /// point cloud or depth image.
+    /// point cloud or depth image; `-` reads an NPY scan from standard input (NPY only: it says
+    /// its own shape; metadata by --meta).
     scan: PathBuf,
     #[command(flatten)]
     limits: LimitArgs,
@@ -578,7 +591,7 @@ impl ScanInput {
             Some(a) => a.options(&self.limits)?,
             None => ImportOptions { limits: self.limits.limits(), ..ImportOptions::default() },
         };
-        let (scan, imported) = read_scan_with(&self.scan, self.meta.as_deref(), &MetaPatch::default(), &opts).map_err(unreadable)?;
+        let (scan, imported) = read_scan_with(&self.scan, self.meta.as_deref(), &MetaPatch::default(), &opts).map_err(scan_unreadable)?;
         if let Some(imp) = &imported {
             cli::console::note(&import_note(&self.scan, imp));
         }
@@ -817,7 +830,7 @@ fn run_modify(a: &ModifyArgs) -> CliResult<()> {
                 PatchSamplingArg::Index => PatchSampling::Index,
             };
             let opts = ImportOptions { limits: a.input.limits.limits(), ..ImportOptions::default() };
-            let (donor, _) = read_scan_with(from, None, &MetaPatch::default(), &opts).map_err(unreadable)?;
+            let (donor, _) = read_scan_with(from, None, &MetaPatch::default(), &opts).map_err(scan_unreadable)?;
             let opts = GraftOptions { sampling, offset, ..GraftOptions::default() };
             let (pr, pc) = patch_size(&scan, &donor, &window, &opts).map_err(|e| format!("{} ← {}: {e}", a.input.scan.display(), from.display()))?;
             if (spec.rows, spec.cols) != (pr, pc) {
@@ -845,7 +858,7 @@ fn run_fuse(a: &FuseArgs) -> CliResult<()> {
     }
     files.check().map_err(|e| e.to_string())?;
     let opts = ImportOptions { limits: a.limits.limits(), ..ImportOptions::default() };
-    let read = |p: &Path| read_scan_with(p, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(unreadable);
+    let read = |p: &Path| read_scan_with(p, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(scan_unreadable);
     let (sa, sb) = (read(&a.a)?, read(&a.b)?);
     let fo = FuseOptions { confidence_a: a.confidence_a, confidence_b: a.confidence_b, feather_sigma: a.feather, ..FuseOptions::default() };
     let (fused, stats) = fuse(&sa, &sb, &fo).map_err(|e| format!("{} + {}: {e}", a.a.display(), a.b.display()))?;
@@ -1061,7 +1074,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         ..MetaPatch::default()
     };
     let limits = a.limits.limits();
-    let (scan, imported) = read_scan_with(&a.scan, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(unreadable)?;
+    let (scan, imported) = read_scan_with(&a.scan, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(scan_unreadable)?;
     if let Some(imp) = &imported {
         cli::console::note(&import_note(&a.scan, imp));
     }
@@ -1359,7 +1372,7 @@ fn run_import(a: &ImportArgs) -> CliResult<()> {
     out.register(&mut files);
     files.check().map_err(|e| e.to_string())?;
     let overrides = MetaPatch { theta_step_deg: a.theta_step, z_step: a.z_step, ..MetaPatch::default() };
-    let (scan, imported) = read_scan_with(&a.input, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(unreadable)?;
+    let (scan, imported) = read_scan_with(&a.input, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(scan_unreadable)?;
     let counts = imported.as_ref().and_then(|i| i.counts.as_deref());
     let line = out.write(files, &scan, counts, &a.input)?;
     if let Some(imp) = &imported {

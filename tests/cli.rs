@@ -54,7 +54,10 @@ fn malformed_inputs_give_one_clear_error_and_no_output() {
         }
         let o = bin().args(&args).output().unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success(), "{name}: should fail, stderr {err}");
+        // Exit code 2: the file cannot be read as what it claims to be; 1: it was read, and with
+        // its metadata and the flags it is not a scan that reconstructs.
+        let want = if matches!(name, "all-void.txt" | "zstep.txt" | "tstep.txt" | "overlap.txt" | "one-row.txt" | "voids-error.txt") { 1 } else { 2 };
+        assert_eq!(o.status.code(), Some(want), "{name}: stderr {err}");
         assert_eq!(err.trim().lines().count(), 1, "{name}: one line expected, got {err}");
         assert!(err.starts_with("error: "), "{name}: {err}");
         assert!(err.contains(needle), "{name}: '{needle}' not in: {err}");
@@ -69,7 +72,7 @@ fn unknown_output_format_is_refused_before_work() {
     let d = tmpdir("fmt");
     std::fs::write(d.join("s.txt"), "1 1 1\n1 1 1\n").unwrap();
     let o = run(&["reconstruct", d.join("s.txt").to_str().unwrap(), "-o", d.join("s.xyz").to_str().unwrap()]);
-    assert!(!o.status.success());
+    assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown output format"));
 }
 

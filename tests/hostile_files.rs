@@ -158,13 +158,13 @@ fn a_report_is_never_taken_for_a_sidecar() {
     Case::new("report-beside-is-fine", &d, &["reconstruct", "s.npy", "-o", "out.ply", "--report", "r.json"], 0).leaves(&["out.ply", "r.json"]).check();
     let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("r.json")).unwrap()).unwrap();
     assert_eq!(r["orgmesh_report"], 1);
-    Case::new("report-given-as-meta", &d, &["reconstruct", "s.npy", "--meta", "r.json", "-o", "x.ply"], 1)
+    Case::new("report-given-as-meta", &d, &["reconstruct", "s.npy", "--meta", "r.json", "-o", "x.ply"], 2)
         .says(&["r.json: this is an orgmesh report, not scan metadata"])
         .leaves_none(&["x.ply"])
         .check();
     std::fs::copy(d.join("r.json"), d.join("t.json")).unwrap();
     scan_npy(&d, "t.npy");
-    Case::new("report-lying-as-sidecar", &d, &["reconstruct", "t.npy", "-o", "x.ply"], 1)
+    Case::new("report-lying-as-sidecar", &d, &["reconstruct", "t.npy", "-o", "x.ply"], 2)
         .says(&["t.json: this is an orgmesh report, not scan metadata"])
         .leaves_none(&["x.ply"])
         .check();
@@ -249,7 +249,7 @@ fn a_scene_scan_reconstructs_as_a_scene() {
     assert!(o.stdout.contains("full object scan"), "{}", o.stdout);
     let o = Case::new("mode-flag-agreeing-with-the-sidecar", &d, &["reconstruct", "s.npy", "--mode", "scene", "-o", "o.ply"], 0).check();
     assert!(!o.stderr.contains("warning: --mode"), "{}", o.stderr);
-    Case::new("frame-given-as-meta", &d, &["reconstruct", "s.npy", "--meta", "s.frame.json", "-o", "f.ply"], 1)
+    Case::new("frame-given-as-meta", &d, &["reconstruct", "s.npy", "--meta", "s.frame.json", "-o", "f.ply"], 2)
         .says(&["s.frame.json: this is an orgmesh axis-frame file, not scan metadata"])
         .leaves_none(&["f.ply"])
         .check();

@@ -155,7 +155,7 @@ fn cylinder_cloud(n: usize) -> String {
 fn images_declaring_huge_sizes_are_refused_from_the_header() {
     let d = tmpdir("hr-images");
     write(&d, "big.png", png_declaring(16384, 16384));
-    Case::new("png-declares-16384x16384", &d, &["reconstruct", "big.png", "-o", "out.stl"], 1)
+    Case::new("png-declares-16384x16384", &d, &["reconstruct", "big.png", "-o", "out.stl"], 2)
         .says(&["big.png: PNG image 16384×16384 has 268435456 samples, more than the limit of 4194304 (raise it with --max-samples)"])
         .leaves_none(&["out.stl"])
         .check();
@@ -163,13 +163,13 @@ fn images_declaring_huge_sizes_are_refused_from_the_header() {
     let real = png_real(4096, 2048);
     assert!(real.len() < 200_000, "{} bytes", real.len());
     write(&d, "wide.png", real);
-    Case::new("png-real-4096x2048", &d, &["reconstruct", "wide.png", "-o", "out.stl"], 1)
+    Case::new("png-real-4096x2048", &d, &["reconstruct", "wide.png", "-o", "out.stl"], 2)
         .says(&["PNG image 4096×2048 has 8388608 samples, more than the limit of 4194304", "--max-samples"])
         .leaves_none(&["out.stl"])
         .check();
-    Case::new("png-import-declares-huge", &d, &["import", "big.png", "-o", "s.npy"], 1).says(&["268435456 samples"]).leaves_none(&["s.npy", "s.json"]).check();
+    Case::new("png-import-declares-huge", &d, &["import", "big.png", "-o", "s.npy"], 2).says(&["268435456 samples"]).leaves_none(&["s.npy", "s.json"]).check();
     write(&d, "big.tif", tiff_declaring(20000, 30000));
-    Case::new("tiff-declares-20000x30000", &d, &["import", "big.tif", "-o", "s.npy"], 1)
+    Case::new("tiff-declares-20000x30000", &d, &["import", "big.tif", "-o", "s.npy"], 2)
         .says(&["big.tif: TIFF image 20000×30000 has 600000000 samples, more than the limit of 4194304 (raise it with --max-samples)"])
         .leaves_none(&["s.npy", "s.json"])
         .check();
@@ -180,11 +180,11 @@ fn big_npy_is_refused_by_size_then_by_shape_before_its_data_is_read() {
     let d = tmpdir("hr-npy");
     let header = npy("<f8", "(30000, 30000)", &[]);
     sparse(&d, "big.npy", &header, header.len() as u64 + 7_200_000_000);
-    Case::new("npy-7gb-over-byte-limit", &d, &["reconstruct", "big.npy", "-o", "out.stl"], 1)
+    Case::new("npy-7gb-over-byte-limit", &d, &["reconstruct", "big.npy", "-o", "out.stl"], 2)
         .says(&["big.npy: file has 7200000128 bytes, more than the limit of 536870912 (raise it with --max-bytes)"])
         .leaves_none(&["out.stl"])
         .check();
-    Case::new("npy-7gb-max-bytes-raised", &d, &["reconstruct", "big.npy", "--max-bytes", "8G", "-o", "out.stl"], 1)
+    Case::new("npy-7gb-max-bytes-raised", &d, &["reconstruct", "big.npy", "--max-bytes", "8G", "-o", "out.stl"], 2)
         .says(&["big.npy: header: shape (30000, 30000) has 900000000 samples, more than the limit of 4194304 (raise it with --max-samples)"])
         .leaves_none(&["out.stl"])
         .check();
@@ -207,10 +207,10 @@ fn mesh_headers_above_the_limits_are_refused_before_reading() {
         .says(&["tris.stl: binary STL header declares 20000000 faces, more than the limit of 16777216 (raise it with --max-faces)"])
         .check();
     write(&d, "t.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 2\n");
-    Case::new("off-faces-over-flag", &d, &["watermark", "read", "t.off", "--max-faces", "3"], 1)
+    Case::new("off-faces-over-flag", &d, &["watermark", "read", "t.off", "--max-faces", "3"], 2)
         .says(&["t.off: line 2: header declares 4 faces, more than the limit of 3 (raise it with --max-faces)"])
         .check();
-    Case::new("off-vertices-over-flag", &d, &["scan", "t.off", "--rows", "4", "--cols", "8", "--max-vertices", "3", "-o", "s.npy"], 1)
+    Case::new("off-vertices-over-flag", &d, &["scan", "t.off", "--rows", "4", "--cols", "8", "--max-vertices", "3", "-o", "s.npy"], 2)
         .says(&["header declares 4 vertices, more than the limit of 3 (raise it with --max-vertices)"])
         .leaves_none(&["s.npy", "s.json", "s.frame.json"])
         .check();
@@ -222,7 +222,7 @@ fn scanner_files_above_the_sample_limit() {
     let mut cyb = b"Cyberware Digitizer Data\nNAME=t\nSPACE=CYLINDRICAL\nNLG=40\nLGINCR=157080\nNLT=40\nLTINCR=1000\nRSHIFT=0\nDATA=\n".to_vec();
     cyb.extend(std::iter::repeat_n(1000i16.to_be_bytes(), 1600).flatten());
     write(&d, "head.cyb", &cyb);
-    Case::new("cyberware-over-max-samples", &d, &["reconstruct", "head.cyb", "--max-samples", "1000", "-o", "out.ply"], 1)
+    Case::new("cyberware-over-max-samples", &d, &["reconstruct", "head.cyb", "--max-samples", "1000", "-o", "out.ply"], 2)
         .says(&["head.cyb: header: NLT×NLG 40×40 has 1600 samples, more than the limit of 1000 (raise it with --max-samples)"])
         .leaves_none(&["out.ply"])
         .check();
@@ -230,17 +230,17 @@ fn scanner_files_above_the_sample_limit() {
     let pts = cylinder_cloud(100);
     let pcd = format!("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 100\nHEIGHT 1\nPOINTS 100\nDATA ascii\n{pts}");
     write(&d, "c.pcd", pcd);
-    Case::new("pcd-points-over-max-vertices", &d, &["import", "c.pcd", "--max-vertices", "99", "-o", "s.npy"], 1)
+    Case::new("pcd-points-over-max-vertices", &d, &["import", "c.pcd", "--max-vertices", "99", "-o", "s.npy"], 2)
         .says(&["c.pcd: header: POINTS declares 100 vertices, more than the limit of 99 (raise it with --max-vertices)"])
         .leaves_none(&["s.npy", "s.json"])
         .check();
     write(&d, "c.xyz", cylinder_cloud(5000));
-    Case::new("cloud-bins-over-max-samples", &d, &["import", "c.xyz", "--theta-step", "1", "--z-step", "0.1", "--max-samples", "10000", "-o", "s.npy"], 1)
+    Case::new("cloud-bins-over-max-samples", &d, &["import", "c.xyz", "--theta-step", "1", "--z-step", "0.1", "--max-samples", "10000", "-o", "s.npy"], 2)
         .says(&["binning gives 200×360 samples, more than the limit of 10000", "--max-samples"])
         .leaves_none(&["s.npy", "s.json"])
         .check();
     write(&d, "s.txt", cylinder_text(40, 40));
-    Case::new("text-over-max-samples", &d, &["reconstruct", "s.txt", "--max-samples", "1599", "-o", "out.ply"], 1)
+    Case::new("text-over-max-samples", &d, &["reconstruct", "s.txt", "--max-samples", "1599", "-o", "out.ply"], 2)
         .says(&["s.txt: text matrix has more than 1599 samples, the limit (raise it with --max-samples)"])
         .leaves_none(&["out.ply"])
         .check();
@@ -265,16 +265,16 @@ fn dev_zero_is_refused_from_its_first_bytes() {
         return;
     }
     write(&d, "s.txt", cylinder_text(4, 8));
-    Case::new("dev-zero-reconstruct", &d, &["reconstruct", "/dev/zero", "-o", "out.stl"], 1)
+    Case::new("dev-zero-reconstruct", &d, &["reconstruct", "/dev/zero", "-o", "out.stl"], 2)
         .says(&["/dev/zero line 1: byte 1 is the control character 0x00: binary data, not a text matrix"])
         .leaves_none(&["out.stl"])
         .check();
     Case::new("dev-zero-check", &d, &["check", "/dev/zero"], 2).says(&["/dev/zero: format is not recognised from content or extension"]).check();
-    Case::new("dev-zero-scan-mesh", &d, &["scan", "/dev/zero", "--rows", "4", "--cols", "8", "-o", "v.npy"], 1).says(&["format is not recognised"]).leaves_none(&["v.npy"]).check();
-    Case::new("dev-zero-as-png", &d, &["import", "/dev/zero", "--format", "png", "-o", "v.npy"], 1).says(&["/dev/zero: PNG decoding failed"]).leaves_none(&["v.npy"]).check();
-    Case::new("dev-zero-as-npy", &d, &["reconstruct", "/dev/zero", "--format", "npy", "-o", "out.stl"], 1).says(&["does not start with the NPY magic"]).leaves_none(&["out.stl"]).check();
-    Case::new("dev-zero-as-cloud", &d, &["import", "/dev/zero", "--format", "ply", "-o", "v.npy"], 1).says(&["expected 'ply'"]).leaves_none(&["v.npy"]).check();
-    Case::new("dev-zero-as-sidecar", &d, &["reconstruct", "s.txt", "--meta", "/dev/zero", "-o", "out.stl"], 1)
+    Case::new("dev-zero-scan-mesh", &d, &["scan", "/dev/zero", "--rows", "4", "--cols", "8", "-o", "v.npy"], 2).says(&["format is not recognised"]).leaves_none(&["v.npy"]).check();
+    Case::new("dev-zero-as-png", &d, &["import", "/dev/zero", "--format", "png", "-o", "v.npy"], 2).says(&["/dev/zero: PNG decoding failed"]).leaves_none(&["v.npy"]).check();
+    Case::new("dev-zero-as-npy", &d, &["reconstruct", "/dev/zero", "--format", "npy", "-o", "out.stl"], 2).says(&["does not start with the NPY magic"]).leaves_none(&["out.stl"]).check();
+    Case::new("dev-zero-as-cloud", &d, &["import", "/dev/zero", "--format", "ply", "-o", "v.npy"], 2).says(&["expected 'ply'"]).leaves_none(&["v.npy"]).check();
+    Case::new("dev-zero-as-sidecar", &d, &["reconstruct", "s.txt", "--meta", "/dev/zero", "-o", "out.stl"], 2)
         .says(&["/dev/zero line 1, column 1:"])
         .leaves_none(&["out.stl"])
         .check();
@@ -284,25 +284,25 @@ fn dev_zero_is_refused_from_its_first_bytes() {
 fn huge_and_endless_text_is_cut_off() {
     let d = tmpdir("hr-endless");
     sparse(&d, "huge.txt", b"1 2 3\n", 10 << 30);
-    Case::new("text-10gb-over-byte-limit", &d, &["reconstruct", "huge.txt", "-o", "out.stl"], 1)
+    Case::new("text-10gb-over-byte-limit", &d, &["reconstruct", "huge.txt", "-o", "out.stl"], 2)
         .says(&["huge.txt: file has 10737418240 bytes, more than the limit of 536870912 (raise it with --max-bytes)"])
         .leaves_none(&["out.stl"])
         .check();
     // A FIFO of endless valid rows: the streaming parser stops at the sample limit (32 MB).
     fifo(&d, "rows.txt", Vec::new(), b"1 1 1 1 1 1 1 1\n".repeat(512));
-    Case::new("fifo-endless-rows", &d, &["reconstruct", "rows.txt", "-o", "out.stl"], 1)
+    Case::new("fifo-endless-rows", &d, &["reconstruct", "rows.txt", "-o", "out.stl"], 2)
         .says(&["rows.txt: text matrix has more than 4194304 samples, the limit (raise it with --max-samples)"])
         .leaves_none(&["out.stl"])
         .check();
     // Endless blanks hold nothing but still end at the byte limit.
     fifo(&d, "blank.txt", Vec::new(), vec![b' '; 1 << 16]);
-    Case::new("fifo-endless-blanks", &d, &["reconstruct", "blank.txt", "--max-bytes", "16M", "-o", "out.stl"], 1)
+    Case::new("fifo-endless-blanks", &d, &["reconstruct", "blank.txt", "--max-bytes", "16M", "-o", "out.stl"], 2)
         .says(&["blank.txt: input has more than 16777216 bytes, the limit (raise it with --max-bytes)"])
         .leaves_none(&["out.stl"])
         .check();
     // Digits with no separator: one token, refused after 1 KiB.
     fifo(&d, "digits.txt", Vec::new(), vec![b'7'; 1 << 16]);
-    Case::new("fifo-endless-token", &d, &["reconstruct", "digits.txt", "-o", "out.stl"], 1).says(&["digits.txt line 1 field 1:", "is not a number"]).leaves_none(&["out.stl"]).check();
+    Case::new("fifo-endless-token", &d, &["reconstruct", "digits.txt", "-o", "out.stl"], 2).says(&["digits.txt line 1 field 1:", "is not a number"]).leaves_none(&["out.stl"]).check();
     // A mesh stream is held in memory up to the byte limit (here lowered), then refused.
     fifo(&d, "endless.obj", Vec::new(), b"v 0 0 0\n".repeat(8192));
     Case::new("fifo-endless-obj", &d, &["check", "endless.obj", "--max-bytes", "64M"], 2)
@@ -310,14 +310,14 @@ fn huge_and_endless_text_is_cut_off() {
         .check();
     // An NPY stream whose header declares more than the limit is refused before its data.
     fifo(&d, "wide.npy", npy("<f8", "(2048, 4096)", &[]), vec![0; 1 << 16]);
-    Case::new("fifo-npy-over-max-samples", &d, &["reconstruct", "wide.npy", "-o", "out.stl"], 1)
+    Case::new("fifo-npy-over-max-samples", &d, &["reconstruct", "wide.npy", "-o", "out.stl"], 2)
         .says(&["wide.npy: header: shape (2048, 4096) has 8388608 samples, more than the limit of 4194304 (raise it with --max-samples)"])
         .leaves_none(&["out.stl"])
         .check();
     let mut v2 = b"\x93NUMPY\x02\x00".to_vec();
     v2.extend(u32::MAX.to_le_bytes());
     fifo(&d, "long-header.npy", v2, vec![b' '; 1 << 16]);
-    Case::new("fifo-npy-4gb-header", &d, &["reconstruct", "long-header.npy", "-o", "out.stl"], 1)
+    Case::new("fifo-npy-4gb-header", &d, &["reconstruct", "long-header.npy", "-o", "out.stl"], 2)
         .says(&["long-header.npy header: header length 4294967295 is more than 65535 bytes"])
         .leaves_none(&["out.stl"])
         .check();

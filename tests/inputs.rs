@@ -167,7 +167,7 @@ fn malformed_scanner_files_give_one_line_errors() {
         let out = d.join(format!("{name}.stl"));
         let o = run(&["reconstruct", input.to_str().unwrap(), "-o", out.to_str().unwrap()]);
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success(), "{name}: should fail");
+        assert_eq!(o.status.code(), Some(2), "{name}: a malformed scanner file is unreadable");
         assert_eq!(err.trim().lines().count(), 1, "{name}: {err}");
         assert!(err.starts_with("error: ") && err.contains(name) && err.contains(needle), "{name}: {needle:?} not in {err}");
         assert!(!out.exists());

@@ -1,6 +1,6 @@
 //! `orgmesh fragment`: the printable part a restored shape adds to a broken original.
 
-use crate::{choose_mode, float32_placement, float32_readers, output_format, progress, scan_inputs, unreadable, CliResult, LimitArgs, MeshArg, ModeArg};
+use crate::{choose_mode, float32_placement, float32_readers, output_format, progress, scan_inputs, scan_unreadable, CliResult, LimitArgs, MeshArg, ModeArg};
 use orgmesh::io::atomic::Batch;
 use orgmesh::io::import::ImportOptions;
 use orgmesh::io::outputs::OutputSet;
@@ -84,7 +84,7 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
     }
     let voids: VoidPolicy = a.voids.parse().map_err(|e| format!("--voids: {e}"))?;
     let opts = ImportOptions { limits: a.limits.limits(), ..ImportOptions::default() };
-    let read = |p: &Path| read_scan_with(p, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(unreadable);
+    let read = |p: &Path| read_scan_with(p, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(scan_unreadable);
     let (sa, sb) = (read(&a.original)?, read(&a.restored)?);
     let mut warnings = Vec::new();
     let mode = choose_mode(a.mode, sa.meta.mode, sidecar_of(&a.original).as_deref(), &mut warnings);

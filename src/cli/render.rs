@@ -1,7 +1,7 @@
 //! `orgmesh render`: a shaded picture of any model or scan, and the model loader that
 //! `render` and `compare` share.
 
-use crate::{choose_mode, unreadable, CliResult, LimitArgs, MeshArg, ModeArg};
+use crate::{choose_mode, scan_unreadable, unreadable, CliResult, LimitArgs, MeshArg, ModeArg};
 use clap::ValueEnum;
 use orgmesh::io::atomic::write_atomic;
 use orgmesh::io::import::ImportOptions;
@@ -143,7 +143,7 @@ pub fn is_mesh_file(path: &Path) -> bool {
 /// Reads a scan as is (voids kept, status mask from its sidecar).
 pub fn read_scan(path: &Path, limits: &LimitArgs) -> CliResult<Scan> {
     let opts = ImportOptions { limits: limits.limits(), ..ImportOptions::default() };
-    read_scan_with(path, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(unreadable)
+    read_scan_with(path, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(scan_unreadable)
 }
 
 /// Reads a model: a mesh file as its polygons, a scan reconstructed (default options but

@@ -202,7 +202,7 @@ impl<R: Read> Read for Capped<R> {
 /// bytes can be read only once.
 pub(crate) struct Input {
     head: Vec<u8>,
-    rest: Capped<File>,
+    rest: Capped<Box<dyn Read>>,
     /// The size of a regular file (`None` for streams).
     size: Option<u64>,
     done: bool,
@@ -217,7 +217,14 @@ impl Input {
         if let Some(s) = size {
             limits.check(LimitKind::Bytes, || "file has".into(), s)?;
         }
-        let mut input = Input { head: Vec::new(), rest: Capped::new(file, limits.max_bytes), size, done: false };
+        let mut input = Input { head: Vec::new(), rest: Capped::new(Box::new(file), limits.max_bytes), size, done: false };
+        input.fill(HEAD_BYTES as u64)?;
+        Ok(input)
+    }
+
+    /// Standard input as a stream (through the byte cap), its head read.
+    pub(crate) fn stdin(limits: &ReadLimits) -> Result<Input, InputError> {
+        let mut input = Input { head: Vec::new(), rest: Capped::new(Box::new(std::io::stdin()), limits.max_bytes), size: None, done: false };
         input.fill(HEAD_BYTES as u64)?;
         Ok(input)
     }

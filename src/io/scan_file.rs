@@ -173,6 +173,14 @@ pub enum ScanFileError {
         /// What is wrong.
         reason: String,
     },
+    /// Standard input (`-`) holds something other than NPY, the one scan format that says
+    /// its own shape and type (a text matrix, a point cloud or an image needs its name or
+    /// flags to be told apart reliably).
+    #[error("-: a scan on standard input must be NPY (found {found}); give the file's name instead")]
+    StdinFormat {
+        /// What the head looks like.
+        found: String,
+    },
     /// The matrix and metadata do not form a scan.
     #[error("{path}: {source}")]
     Scan {
@@ -242,17 +250,23 @@ pub fn read_scan(path: &Path, meta: Option<&Path>, overrides: &MetaPatch) -> Res
 /// [`read_scan`] for every input format (recognised as [`InputFormat::detect`] says unless
 /// `opts.format` forces one). Point clouds take their bin steps from `overrides`'
 /// `theta_step_deg`/`z_step` (the sidecar's when the flags are absent), so those are not
-/// applied a second time. Also returns what the importer found (None for matrices).
+/// applied a second time. Also returns what the importer found (None for matrices). The path
+/// `-` reads an NPY scan from standard input (no sidecar: metadata comes from `meta`).
 pub fn read_scan_with(path: &Path, meta: Option<&Path>, overrides: &MetaPatch, opts: &ImportOptions) -> Result<(Scan, Option<Imported>), ScanFileError> {
     let limits = &opts.limits;
-    let mut patch = match meta.map(Path::to_path_buf).or_else(|| sidecar_of(path)) {
+    let stdin = path.as_os_str() == "-";
+    let mut patch = match meta.map(Path::to_path_buf).or_else(|| if stdin { None } else { sidecar_of(path) }) {
         Some(p) => read_meta_with(&p, limits)?,
         None => MetaPatch::default(),
     };
     // One open: the head that tells the format is also the start of the data (a FIFO can be
     // read only once).
-    let input = Input::open(path, limits).map_err(|e| MatrixError::from_input(e, path))?;
+    let input = if stdin { Input::stdin(limits) } else { Input::open(path, limits) }.map_err(|e| MatrixError::from_input(e, path))?;
     let format = opts.format.unwrap_or_else(|| InputFormat::detect(path, input.head()));
+    if stdin && InputFormat::sniff(input.head()) != Some(InputFormat::Npy) {
+        let found = if input.head().is_empty() { "nothing".to_string() } else { format!("{:?}", format).to_lowercase() };
+        return Err(ScanFileError::StdinFormat { found });
+    }
     if overrides.rgb.is_some() {
         patch.rgb = overrides.rgb.clone();
     }
