@@ -34,8 +34,8 @@ def cell(s):
 
 def table(recs):
     lines = [
-        f"{len(recs)} cases. Exit codes: 0 success (warnings go to stderr and the report), 1 input error, "
-        "2 unreadable file (`check`), 3 not a valid solid (`check`). Peak = the child's maximum resident set "
+        f"{len(recs)} cases. Exit codes: 0 success (warnings go to stderr and the report), 1 input or option error, "
+        "2 an input file that cannot be read, 3 not a valid solid (`check`). Peak = the child's maximum resident set "
         "(`wait4`), on the machine that wrote this table.",
         "",
         "| case | command | exit | message (first error/warning line) | peak MB | s |",

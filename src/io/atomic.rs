@@ -212,6 +212,19 @@ mod tests {
     }
 
     #[test]
+    fn batch_takes_standard_output_once_and_stages_no_file_for_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut b = Batch::new();
+        b.write::<std::io::Error, _>(Path::new("-"), |w| w.write_all(b"")).unwrap();
+        assert!(b.write::<std::io::Error, _>(Path::new("-"), |w| w.write_all(b"x")).is_err());
+        b.write::<std::io::Error, _>(&dir.path().join("a.txt"), |w| w.write_all(b"a")).unwrap();
+        assert_eq!(b.targets().count(), 1);
+        b.commit().unwrap();
+        assert_eq!(std::fs::read(dir.path().join("a.txt")).unwrap(), b"a");
+        assert!(!Path::new("-").exists());
+    }
+
+    #[test]
     fn batch_writes_nothing_until_commit_and_nothing_on_error() {
         let dir = tempfile::tempdir().unwrap();
         let (a, b) = (dir.path().join("a.txt"), dir.path().join("b.txt"));

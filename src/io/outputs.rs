@@ -287,4 +287,14 @@ mod tests {
         let e = OutputSet::new().reserve(&dir.join("scan.json"), "it would be read as the sidecar").output("--report", &dir.join("scan.json")).check().unwrap_err();
         assert!(e.to_string().contains("read as the sidecar"), "{e}");
     }
+
+    #[test]
+    fn standard_output_only_where_offered_and_once() {
+        let stdout = Path::new(STDOUT);
+        assert!(matches!(OutputSet::new().output("--elements", stdout).check(), Err(OutputError::NoStdout { .. })));
+        // No file checks for `-`: a file called `-` need not be creatable in the working folder.
+        assert!(OutputSet::new().output_or_stdout("-o", stdout).check().is_ok());
+        let e = OutputSet::new().output_or_stdout("-o", stdout).output_or_stdout("--report", stdout).check().unwrap_err();
+        assert!(matches!(e, OutputError::SameOutput { .. }), "{e}");
+    }
 }
