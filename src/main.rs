@@ -34,8 +34,10 @@ mod cli {
     pub mod step;
 }
 
-const EXIT_CODES: &str = "Exit codes: 0 success; 1 an input or option error (nothing is written); 2 an input file \
-cannot be read (missing, unreadable, not in the format it claims); 3 not a valid solid (`check`).";
+const EXIT_CODES: &str = "Exit codes (every command): 0 success; 1 an input or option error (nothing is written); \
+2 an input file cannot be read (missing, unreadable, malformed, not in the format it claims); 3 not a valid solid \
+(`check`). `-` names standard output for `-o` (with --output-format) and --report of reconstruct and demo, and \
+standard input for an NPY scan.";
 
 #[derive(Parser)]
 #[command(name = "orgmesh", version, about = "Topology-first watertight solids from cylindrical range scans", after_help = EXIT_CODES)]
@@ -56,10 +58,14 @@ enum Command {
     /// Reconstruct the built-in demo scan (a lobed vase with a dropout, spikes and colour).
     #[command(after_help = "Example:\n  orgmesh demo -o vase.ply --report vase.json")]
     Demo {
-        /// Output mesh (.stl, .obj, .ply, .off or .3mf), or the BEM boundary mesh (.msh, .vtu).
+        /// Output mesh (.stl, .obj, .ply, .off or .3mf), or the BEM boundary mesh (.msh, .vtu);
+        /// `-` writes it to standard output in the `--output-format` given.
         #[arg(short, long, default_value = "orgmesh-demo.ply")]
         output: PathBuf,
-        /// Also write the report JSON here.
+        /// The model's format, needed for `-o -` (else taken from the extension).
+        #[arg(long, value_enum)]
+        output_format: Option<ModelFormatArg>,
+        /// Also write the report JSON here (`-`: to standard output).
         #[arg(long)]
         report: Option<PathBuf>,
     },
@@ -335,7 +341,8 @@ struct ImportArgs {
 #[derive(clap::Args)]
 struct ReconstructArgs {
     /// Scan: NPY (f32/f64, 2-D) or text matrix (`nan` = void), Cyberware file, point cloud
-    /// (PLY, XYZ/PTS, PCD) or 16-bit PNG/TIFF depth image.
+    /// (PLY, XYZ/PTS, PCD) or 16-bit PNG/TIFF depth image; `-` reads an NPY scan from standard
+    /// input (NPY only: it says its own shape; metadata by --meta or the flags).
     scan: PathBuf,
     #[command(flatten)]
     input_args: InputArgs,
@@ -426,12 +433,16 @@ struct ReconstructArgs {
     #[arg(long, value_enum)]
     faces: Option<FacesArg>,
     /// Output model: a mesh (.stl, .obj, .ply, .off, .3mf), a STEP solid (.step, .stp) or the
-    /// BEM boundary mesh (.msh, .vtu).
+    /// BEM boundary mesh (.msh, .vtu); `-` writes it to standard output in the `--output-format` given.
     #[arg(short, long)]
     output: PathBuf,
+    /// The model's format, needed for `-o -` (else taken from the extension; `--format` is
+    /// the input's).
+    #[arg(long, value_enum)]
+    output_format: Option<ModelFormatArg>,
     #[command(flatten)]
     step: cli::step::StepArgs,
-    /// Write the report JSON here.
+    /// Write the report JSON here (`-`: to standard output, with the model in a file).
     #[arg(long)]
     report: Option<PathBuf>,
     /// Also write the volume elements (wedges or hexahedra) as .vtu, .msh (Gmsh 4.1) or .inp
@@ -507,13 +518,65 @@ struct ScanArgs {
     limits: LimitArgs,
 }
 
-type CliResult<T> = Result<T, String>;
+/// A command's failure: the sentence said and the exit code it ends with (see [`EXIT_CODES`]).
+#[derive(Debug)]
+pub struct CliError {
+    /// 1 an input or option error, 2 an input file cannot be read.
+    pub code: u8,
+    /// The sentence, naming the offending file or flag.
+    pub message: String,
+}
+
+impl From<String> for CliError {
+    /// An input or option error (exit code 1).
+    fn from(message: String) -> CliError {
+        CliError { code: 1, message }
+    }
+}
+
+impl From<&str> for CliError {
+    /// An input or option error (exit code 1).
+    fn from(message: &str) -> CliError {
+        CliError { code: 1, message: message.into() }
+    }
+}
+
+impl std::fmt::Display for CliError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl CliError {
+    /// The same failure with `prefix` (a flag, a file) before its sentence; the code stays.
+    fn prefixed(self, prefix: &str) -> CliError {
+        CliError { code: self.code, message: format!("{prefix}: {}", self.message) }
+    }
+}
+
+/// An input file that cannot be read: missing, unreadable, malformed, not the format it claims
+/// (exit code 2).
+pub fn unreadable(message: impl std::fmt::Display) -> CliError {
+    CliError { code: 2, message: message.to_string() }
+}
+
+/// A scan input that failed: unreadable (code 2) unless the file was read and what it says,
+/// with its metadata and the flags, is not a scan (a zero step, too few rows: code 1).
+pub fn scan_unreadable(e: orgmesh::io::scan_file::ScanFileError) -> CliError {
+    match e {
+        orgmesh::io::scan_file::ScanFileError::Scan { .. } => CliError::from(e.to_string()),
+        e => unreadable(e),
+    }
+}
+
+type CliResult<T> = Result<T, CliError>;
 
 /// The scan an operator command reads: the file, its metadata and limits.
 #[derive(clap::Args)]
 struct ScanInput {
     /// Scan: NPY/text matrix (with its NAME.json sidecar and status file), Cyberware file,
-    /// point cloud or depth image.
+    /// point cloud or depth image; `-` reads an NPY scan from standard input (NPY only: it says
+    /// its own shape; metadata by --meta).
     scan: PathBuf,
     #[command(flatten)]
     limits: LimitArgs,
@@ -528,7 +591,7 @@ impl ScanInput {
             Some(a) => a.options(&self.limits)?,
             None => ImportOptions { limits: self.limits.limits(), ..ImportOptions::default() },
         };
-        let (scan, imported) = read_scan_with(&self.scan, self.meta.as_deref(), &MetaPatch::default(), &opts).map_err(|e| e.to_string())?;
+        let (scan, imported) = read_scan_with(&self.scan, self.meta.as_deref(), &MetaPatch::default(), &opts).map_err(scan_unreadable)?;
         if let Some(imp) = &imported {
             cli::console::note(&import_note(&self.scan, imp));
         }
@@ -639,11 +702,11 @@ struct FuseArgs {
 fn parse_step(spec: &str, limits: &ReadLimits) -> CliResult<Step> {
     if let Some(file) = spec.trim().strip_prefix("kernel:") {
         let path = Path::new(file);
-        let m = read_matrix_with(path, limits).map_err(|e| e.to_string())?;
+        let m = read_matrix_with(path, limits).map_err(unreadable)?;
         let k = UserKernel::new(m.rows, m.cols, m.data).map_err(|e| format!("{}: {e}", path.display()))?;
         return Ok(Step::Kernel(Kernel::User(k)));
     }
-    spec.parse().map_err(|e: OpError| e.to_string())
+    spec.parse().map_err(|e: OpError| e.to_string().into())
 }
 
 /// The steps of `filter`: --spikes, then the --op list (default: denoise).
@@ -670,7 +733,7 @@ fn filter_steps(a: &FilterArgs) -> CliResult<Vec<(String, Step)>> {
         if spec.trim().eq_ignore_ascii_case("none") {
             continue;
         }
-        steps.push((spec.clone(), parse_step(spec, &limits).map_err(|e| format!("--op: {e}"))?));
+        steps.push((spec.clone(), parse_step(spec, &limits).map_err(|e| e.prefixed("--op"))?));
     }
     Ok(steps)
 }
@@ -767,11 +830,11 @@ fn run_modify(a: &ModifyArgs) -> CliResult<()> {
                 PatchSamplingArg::Index => PatchSampling::Index,
             };
             let opts = ImportOptions { limits: a.input.limits.limits(), ..ImportOptions::default() };
-            let (donor, _) = read_scan_with(from, None, &MetaPatch::default(), &opts).map_err(|e| e.to_string())?;
+            let (donor, _) = read_scan_with(from, None, &MetaPatch::default(), &opts).map_err(scan_unreadable)?;
             let opts = GraftOptions { sampling, offset, ..GraftOptions::default() };
             let (pr, pc) = patch_size(&scan, &donor, &window, &opts).map_err(|e| format!("{} ← {}: {e}", a.input.scan.display(), from.display()))?;
             if (spec.rows, spec.cols) != (pr, pc) {
-                return Err(format!("--op {}: the blend mask must be the patch's size: the window {w} is {pr}×{pc} samples on this grid, so give {}:{pr}x{pc}:{}", a.op, a.op.split(':').next().unwrap_or("flat"), a.op.rsplit(':').next().unwrap_or("1")));
+                return Err(format!("--op {}: the blend mask must be the patch's size: the window {w} is {pr}×{pc} samples on this grid, so give {}:{pr}x{pc}:{}", a.op, a.op.split(':').next().unwrap_or("flat"), a.op.rsplit(':').next().unwrap_or("1")).into());
             }
             graft(&scan, &donor, &window, &spec, at, &opts).map_err(|e| format!("{} ← {}: {e}", a.input.scan.display(), from.display()))?
         }
@@ -795,7 +858,7 @@ fn run_fuse(a: &FuseArgs) -> CliResult<()> {
     }
     files.check().map_err(|e| e.to_string())?;
     let opts = ImportOptions { limits: a.limits.limits(), ..ImportOptions::default() };
-    let read = |p: &Path| read_scan_with(p, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(|e| e.to_string());
+    let read = |p: &Path| read_scan_with(p, None, &MetaPatch::default(), &opts).map(|(s, _)| s).map_err(scan_unreadable);
     let (sa, sb) = (read(&a.a)?, read(&a.b)?);
     let fo = FuseOptions { confidence_a: a.confidence_a, confidence_b: a.confidence_b, feather_sigma: a.feather, ..FuseOptions::default() };
     let (fused, stats) = fuse(&sa, &sb, &fo).map_err(|e| format!("{} + {}: {e}", a.a.display(), a.b.display()))?;
@@ -805,10 +868,18 @@ fn run_fuse(a: &FuseArgs) -> CliResult<()> {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // clap's own exit code for a usage error is 2; here that code means an unreadable input
+    // file, so an unknown flag or a bad value ends with 1 (help and --version with 0).
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 1 } else { 0 });
+        }
+    };
     cli::console::init(cli.quiet, cli.json);
     let result = match cli.command {
-        Command::Demo { output, report } => run_demo(&output, report.as_deref()),
+        Command::Demo { output, output_format, report } => run_demo(&output, output_format, report.as_deref()),
         Command::Reconstruct(args) => run_reconstruct(&args),
         Command::Scan(args) => run_scan(&args),
         Command::Import(args) => run_import(&args),
@@ -825,13 +896,13 @@ fn main() -> ExitCode {
             clap_complete::generate(shell, &mut <Cli as clap::CommandFactory>::command(), "orgmesh", &mut std::io::stdout());
             Ok(())
         }
-        Command::Man => clap_mangen::Man::new(<Cli as clap::CommandFactory>::command()).render(&mut std::io::stdout()).map_err(|e| format!("writing the manual page: {e}")),
+        Command::Man => clap_mangen::Man::new(<Cli as clap::CommandFactory>::command()).render(&mut std::io::stdout()).map_err(|e| format!("writing the manual page: {e}").into()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            cli::console::error(&e, 1);
-            ExitCode::from(1)
+            cli::console::error(&e.message, e.code);
+            ExitCode::from(e.code)
         }
     }
 }
@@ -847,7 +918,7 @@ fn progress(stages: u64) -> ProgressBar {
 
 fn output_format(path: &Path) -> CliResult<MeshFormat> {
     MeshFormat::from_extension(path)
-        .ok_or_else(|| format!("{}: unknown output format (use .stl, .obj, .ply, .off, .3mf, .step, .stp, .msh or .vtu)", path.display()))
+        .ok_or_else(|| format!("{}: unknown output format (use .stl, .obj, .ply, .off, .3mf, .step, .stp, .msh or .vtu)", path.display()).into())
 }
 
 /// What a model output is written as.
@@ -857,6 +928,51 @@ enum ModelFormat {
     Step,
     /// The BEM boundary mesh (`.msh`, `.vtu`).
     Bem(FemFormat),
+}
+
+/// `--output-format`: what `-o -` is written as (standard output has no extension to tell it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum ModelFormatArg {
+    Stl,
+    Obj,
+    Ply,
+    Off,
+    #[value(name = "3mf")]
+    ThreeMf,
+    Step,
+}
+
+impl ModelFormatArg {
+    fn model(self) -> ModelFormat {
+        match self {
+            ModelFormatArg::Stl => ModelFormat::Mesh(MeshFormat::Stl),
+            ModelFormatArg::Obj => ModelFormat::Mesh(MeshFormat::Obj),
+            ModelFormatArg::Ply => ModelFormat::Mesh(MeshFormat::Ply),
+            ModelFormatArg::Off => ModelFormat::Mesh(MeshFormat::Off),
+            ModelFormatArg::ThreeMf => ModelFormat::Mesh(MeshFormat::ThreeMf),
+            ModelFormatArg::Step => ModelFormat::Step,
+        }
+    }
+}
+
+/// The model format of `-o path`: `--output-format` when given (it must agree with a file's
+/// extension), else the extension; `-o -` needs `--output-format`.
+fn model_format_of(path: &Path, format: Option<ModelFormatArg>) -> CliResult<ModelFormat> {
+    match format {
+        Some(f) if orgmesh::io::outputs::is_stdout(path) => Ok(f.model()),
+        Some(f) => {
+            let by_name = model_format(path)?;
+            if by_name != f.model() {
+                let name = clap::ValueEnum::to_possible_value(&f).map_or_else(String::new, |v| v.get_name().to_string());
+                return Err(format!("--output-format {name} disagrees with -o {} (give one, or make them agree)", path.display()).into());
+            }
+            Ok(by_name)
+        }
+        None if orgmesh::io::outputs::is_stdout(path) => {
+            Err("-o - writes the model to standard output, which has no extension to tell the format: give --output-format stl|obj|ply|off|3mf|step".into())
+        }
+        None => model_format(path),
+    }
 }
 
 fn model_format(path: &Path) -> CliResult<ModelFormat> {
@@ -873,6 +989,8 @@ struct Job<'a> {
     scan: Scan,
     opts: ReconstructOptions,
     output: &'a Path,
+    /// `--output-format` (needed for `-o -`).
+    format: Option<ModelFormatArg>,
     encoding: Encoding,
     report: Option<&'a Path>,
     elements: Option<&'a Path>,
@@ -891,45 +1009,45 @@ struct Job<'a> {
     operators: Vec<serde_json::Value>,
 }
 
-fn run_demo(output: &Path, report: Option<&Path>) -> CliResult<()> {
-    model_format(output)?;
+fn run_demo(output: &Path, format: Option<ModelFormatArg>, report: Option<&Path>) -> CliResult<()> {
+    model_format_of(output, format)?;
     let mut files = OutputSet::new();
-    files.output("-o", output);
+    files.output_or_stdout("-o", output);
     if let Some(r) = report {
-        files.output("--report", r);
+        files.output_or_stdout("--report", r);
     }
     files.check().map_err(|e| e.to_string())?;
     let opts = ReconstructOptions::default();
-    run_job(Job { scan: synth::demo_scan(), opts, output, encoding: Encoding::Binary, report, elements: None, layers: 1, bem_elements: None, save_regions: None, step: cli::step::StepArgs::faceted(), source: "built-in demo scan".into(), polygons: false, warnings: Vec::new(), operators: Vec::new() })
+    run_job(Job { scan: synth::demo_scan(), opts, output, format, encoding: Encoding::Binary, report, elements: None, layers: 1, bem_elements: None, save_regions: None, step: cli::step::StepArgs::faceted(), source: "built-in demo scan".into(), polygons: false, warnings: Vec::new(), operators: Vec::new() })
 }
 
 fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
-    let model = model_format(&a.output)?;
+    let model = model_format_of(&a.output, a.output_format)?;
     a.step.smooth_options()?;
     if model != ModelFormat::Step && (a.step.kind == cli::step::StepKind::Smooth || a.step.step_faces != orgmesh::brep::FacetedOptions::default().max_faces) {
-        return Err(format!("--step and --step-faces shape a STEP output; {} is not .step or .stp", a.output.display()));
+        return Err(format!("--step and --step-faces shape a STEP output; {} is not .step or .stp", a.output.display()).into());
     }
     if let Some(e) = &a.elements {
         if FemFormat::from_extension(e).is_none() {
-            return Err(format!("{}: element meshes are written as .vtu, .msh or .inp", e.display()));
+            return Err(format!("{}: element meshes are written as .vtu, .msh or .inp", e.display()).into());
         }
     }
     if a.layers == 0 {
         return Err("--layers must be at least 1".into());
     }
     if a.bem_elements.is_some() && bem_format(&a.output).is_none() {
-        return Err(format!("--bem-elements decimates a boundary mesh: give -o X.msh or X.vtu (not {})", a.output.display()));
+        return Err(format!("--bem-elements decimates a boundary mesh: give -o X.msh or X.vtu (not {})", a.output.display()).into());
     }
     let voids: VoidPolicy = a.voids.parse().map_err(|e| format!("--voids: {e}"))?;
     let mut steps = Vec::new();
     for spec in &a.filters {
-        steps.push((spec.clone(), parse_step(spec, &a.limits.limits()).map_err(|e| format!("--filter: {e}"))?));
+        steps.push((spec.clone(), parse_step(spec, &a.limits.limits()).map_err(|e| e.prefixed("--filter"))?));
     }
     for spec in &a.modifications {
         match spec.parse::<Step>() {
             Ok(step @ Step::Modify(..)) => steps.push((spec.clone(), step)),
-            Ok(_) => return Err(format!("--modify: '{spec}' is not a located modification (PROFILE:RxC:AMOUNT@I,J or PROFILE:RxC:AMOUNT@pos:THETA,Z); filters go in --filter")),
-            Err(e) => return Err(format!("--modify: {e}")),
+            Ok(_) => return Err(format!("--modify: '{spec}' is not a located modification (PROFILE:RxC:AMOUNT@I,J or PROFILE:RxC:AMOUNT@pos:THETA,Z); filters go in --filter").into()),
+            Err(e) => return Err(format!("--modify: {e}").into()),
         }
     }
     if a.save_regions.is_some() && !matches!(a.mesh, MeshArg::Mixed) {
@@ -956,7 +1074,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         ..MetaPatch::default()
     };
     let limits = a.limits.limits();
-    let (scan, imported) = read_scan_with(&a.scan, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(|e| e.to_string())?;
+    let (scan, imported) = read_scan_with(&a.scan, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(scan_unreadable)?;
     if let Some(imp) = &imported {
         cli::console::note(&import_note(&a.scan, imp));
     }
@@ -982,7 +1100,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         (Some(_), Some(_)) => return Err("give either --regions or --hex-below, not both".into()),
         (Some(path), None) => Some(orgmesh::Regions::Map(region_labels(path, &limits, &mut warnings)?)),
         (None, Some(t)) if t.is_finite() && t >= 0.0 => Some(orgmesh::Regions::HexBelowCurvature(t)),
-        (None, Some(t)) => return Err(format!("--hex-below: the curvature threshold must be a finite number ≥ 0 (1/length), got {t}")),
+        (None, Some(t)) => return Err(format!("--hex-below: the curvature threshold must be a finite number ≥ 0 (1/length), got {t}").into()),
         (None, None) => None,
     };
     let opts = ReconstructOptions {
@@ -1000,6 +1118,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         scan,
         opts,
         output: &a.output,
+        format: a.output_format,
         encoding,
         report: a.report.as_deref(),
         elements: a.elements.as_deref(),
@@ -1069,8 +1188,11 @@ fn check_reconstruct_files(a: &ReconstructArgs) -> CliResult<()> {
     if let Some(p) = &a.regions {
         files.input("--regions", p);
     }
-    files.output("-o", &a.output);
-    for (flag, path) in [("--report", &a.report), ("--elements", &a.elements), ("--save-regions", &a.save_regions)] {
+    files.output_or_stdout("-o", &a.output);
+    if let Some(p) = &a.report {
+        files.output_or_stdout("--report", p);
+    }
+    for (flag, path) in [("--elements", &a.elements), ("--save-regions", &a.save_regions)] {
         if let Some(p) = path {
             files.output(flag, p);
         }
@@ -1078,7 +1200,7 @@ fn check_reconstruct_files(a: &ReconstructArgs) -> CliResult<()> {
     if let Some(side) = sidecar_path(&a.scan) {
         files.reserve(&side, format!("that is the sidecar name of {}, so the next run would read it as the scan's metadata", a.scan.display()));
     }
-    files.check().map_err(|e| e.to_string())
+    files.check().map_err(|e| e.to_string().into())
 }
 
 /// Files beside a main output that this run replaces (a sidecar, colour, counts or frame
@@ -1176,9 +1298,9 @@ fn flag_warnings(a: &ReconstructArgs, mode: Mode, input: Option<InputFormat>, ha
 /// A region map: 0 = quad, any other integer = hexagon (maps saved by numpy are often int64
 /// or bool); labels other than 0 and 1 are accepted and announced, non-finite ones refused.
 fn region_labels(path: &Path, limits: &ReadLimits, warnings: &mut Vec<String>) -> CliResult<Vec<u8>> {
-    let m = orgmesh::io::npy::read_npy_labels_with(path, limits).map_err(|e| e.to_string())?;
+    let m = orgmesh::io::npy::read_npy_labels_with(path, limits).map_err(unreadable)?;
     if let Some(k) = m.data.iter().position(|x| !x.is_finite()) {
-        return Err(format!("{}: region label at (row {}, column {}) is {}; labels are 0 (quad) or 1 (hexagon)", path.display(), k / m.cols, k % m.cols, m.data[k]));
+        return Err(format!("{}: region label at (row {}, column {}) is {}; labels are 0 (quad) or 1 (hexagon)", path.display(), k / m.cols, k % m.cols, m.data[k]).into());
     }
     let others: std::collections::BTreeSet<String> = m.data.iter().filter(|&&x| x != 0.0 && x != 1.0).map(|x| x.to_string()).collect();
     if !others.is_empty() {
@@ -1250,7 +1372,7 @@ fn run_import(a: &ImportArgs) -> CliResult<()> {
     out.register(&mut files);
     files.check().map_err(|e| e.to_string())?;
     let overrides = MetaPatch { theta_step_deg: a.theta_step, z_step: a.z_step, ..MetaPatch::default() };
-    let (scan, imported) = read_scan_with(&a.input, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(|e| e.to_string())?;
+    let (scan, imported) = read_scan_with(&a.input, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(scan_unreadable)?;
     let counts = imported.as_ref().and_then(|i| i.counts.as_deref());
     let line = out.write(files, &scan, counts, &a.input)?;
     if let Some(imp) = &imported {
@@ -1282,7 +1404,7 @@ impl ScanOut {
     fn new(out: &Path) -> CliResult<ScanOut> {
         let ext = out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
         if !matches!(ext.as_str(), "npy" | "txt" | "png") {
-            return Err(format!("{}: unknown scan output format (use .npy, .txt or .png)", out.display()));
+            return Err(format!("{}: unknown scan output format (use .npy, .txt or .png)", out.display()).into());
         }
         let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("scan").to_string();
         let companion = |what: &str| out.with_file_name(format!("{stem}.{what}.npy"));
@@ -1396,7 +1518,8 @@ fn write_bem(batch: &mut Batch, rec: &orgmesh::Reconstruction, job: &Job<'_>, fo
 
 fn run_job(job: Job<'_>) -> CliResult<()> {
     let t0 = Instant::now();
-    let model = model_format(job.output)?;
+    let model = model_format_of(job.output, job.format)?;
+    let to_stdout = [Some(job.output), job.report].into_iter().flatten().any(orgmesh::io::outputs::is_stdout);
     let bem = match model {
         ModelFormat::Bem(f) => Some(f),
         _ => None,
@@ -1430,7 +1553,7 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
         bem_info = Some(write_bem(&mut batch, &rec, &job, f, &pb)?);
         orgmesh::PolyMesh::default()
     } else if model == ModelFormat::Step {
-        let name = job.output.file_stem().map_or("orgmesh solid".into(), |s| s.to_string_lossy().into_owned());
+        let name = job.output.file_stem().filter(|_| !orgmesh::io::outputs::is_stdout(job.output)).map_or("orgmesh solid".into(), |s| s.to_string_lossy().into_owned());
         pb.set_message(if job.step.kind == cli::step::StepKind::Smooth { "fitting the smooth B-rep" } else { "building the B-rep" });
         step_entry = Some(cli::step::write(&mut batch, job.output, cli::step::StepSource::Reconstruction(&rec), &job.step, unit, &name, &mut warnings)?);
         orgmesh::PolyMesh::default()
@@ -1500,8 +1623,15 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     summary["units"] = serde_json::json!(rec.scan.meta.units);
     summary[REPORT_KEY] = serde_json::json!(1);
     if let Some(path) = job.report {
-        let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+        let mut text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+        if orgmesh::io::outputs::is_stdout(path) {
+            text.push('\n');
+        }
         batch.write(path, |w| w.write_all(text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
+    }
+    if to_stdout {
+        // Standard output carries the file: the result line goes to standard error.
+        cli::console::stdout_is_data();
     }
     batch.commit().map_err(|e| e.to_string())?;
     let s = rec.summary();
@@ -1555,7 +1685,7 @@ fn float32_placement(tri: &mut orgmesh::PolyMesh, out: &Path, units: &str, warni
         r2.merged,
         r2.non_finite,
         r2.volume_change()
-    ))
+    ).into())
 }
 
 /// 3MF stores decimal text, so the file holds the doubles exactly and STL's float32 guard does
@@ -1581,7 +1711,7 @@ fn numbers(flag: &str, text: &str, counts: &[usize]) -> CliResult<Vec<f64>> {
         .map(|x| x.trim().parse::<f64>().map_err(|_| format!("{flag}: '{x}' is not a number")))
         .collect::<Result<_, _>>()?;
     if !counts.contains(&v.len()) || v.iter().any(|x| !x.is_finite()) {
-        return Err(format!("{flag}: expected {} finite comma-separated numbers, got '{text}'", counts.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(" or ")));
+        return Err(format!("{flag}: expected {} finite comma-separated numbers, got '{text}'", counts.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(" or ")).into());
     }
     Ok(v)
 }
@@ -1589,7 +1719,7 @@ fn numbers(flag: &str, text: &str, counts: &[usize]) -> CliResult<Vec<f64>> {
 fn run_scan(a: &ScanArgs) -> CliResult<()> {
     let t0 = Instant::now();
     if a.output.extension().and_then(|x| x.to_str()).map(|x| x.eq_ignore_ascii_case("npy")) != Some(true) {
-        return Err(format!("{}: scans are written as .npy", a.output.display()));
+        return Err(format!("{}: scans are written as .npy", a.output.display()).into());
     }
     let limits = a.limits.limits();
     limits.check_grid("--rows × --cols", a.rows as u64, a.cols as u64).map_err(|e| e.to_string())?;
@@ -1599,9 +1729,9 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
     files.output("-o", &a.output).output("the sidecar", &sidecar_file).output("the frame file", &frame_file);
     files.check().map_err(|e| e.to_string())?;
     announce_companions(&a.output, &sidecar_file, &[&frame_file])?;
-    let mut mesh = read_mesh_with(&a.mesh, &limits).map_err(|e| e.to_string())?;
+    let mut mesh = read_mesh_with(&a.mesh, &limits).map_err(unreadable)?;
     if !(a.scale.is_finite() && a.scale > 0.0) {
-        return Err(format!("--scale must be a positive finite number, got {}", a.scale));
+        return Err(format!("--scale must be a positive finite number, got {}", a.scale).into());
     }
     if a.scale != 1.0 {
         for p in &mut mesh.positions {
@@ -1634,7 +1764,7 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
             a.mesh.display(),
             v.stats.misses,
             extent(&mesh)
-        ));
+        ).into());
     }
     // The scan must be one `reconstruct` can place (heights and steps in the usable range).
     let placement = v.scan.placement().map_err(|e| format!("{}: {e}", a.mesh.display()))?;
@@ -1685,7 +1815,7 @@ fn extent(mesh: &orgmesh::PolyMesh) -> String {
 }
 
 fn run_watermark_read(file: &Path, limits: &ReadLimits) -> CliResult<()> {
-    let mesh = read_mesh_with(file, limits).map_err(|e| e.to_string())?;
+    let mesh = read_mesh_with(file, limits).map_err(unreadable)?;
     let found = orgmesh::watermark::read(&mesh).map_err(|e| format!("{}: {e}", file.display()))?;
     let hex = orgmesh::watermark::to_hex(&found.payload);
     let v = serde_json::json!({ "file": file.display().to_string(), "payload": hex, "slots": found.slots, "frames": found.frames, "valid_frames": found.valid_frames });
@@ -1698,8 +1828,8 @@ fn run_check(file: &Path, json: bool, limits: &ReadLimits, zero_area_tolerance: 
     let mut opts = orgmesh::AnalyzeOptions::default();
     if let Some(t) = zero_area_tolerance {
         if !(t.is_finite() && t >= 0.0) {
-            cli::console::error(&format!("--zero-area-tolerance {t}: expected a finite fraction ≥ 0 of the bounding-box diagonal"), 2);
-            return ExitCode::from(2);
+            cli::console::error(&format!("--zero-area-tolerance {t}: expected a finite fraction ≥ 0 of the bounding-box diagonal"), 1);
+            return ExitCode::from(1);
         }
         opts.zero_area_tolerance = t;
     }
