@@ -22,7 +22,7 @@ fn main() {
     let mut out = std::io::BufWriter::new(std::fs::File::create(&args[2]).expect("create"));
     write_step_solids(&mut out, &b.solids, &StepMeta::default()).expect("write");
     drop(out);
-    let report = serde_json::json!({ "step": b.figures(1.0) });
+    let report = serde_json::json!({ "step": b.figures(orgmesh::io::Unit::Millimeter) });
     std::fs::write(format!("{}.report.json", args[2]), report.to_string()).expect("report");
     println!("{} faces, built in {built:.3} s, written in {:.3} s", b.faces, t.elapsed().as_secs_f64() - built);
 }

@@ -1659,49 +1659,19 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
 /// infinite, volume kept), re-centres it along the axis when that restores it (the offset is
 /// returned, announced and recorded in the report), and refuses otherwise.
 fn float32_placement(tri: &mut orgmesh::PolyMesh, out: &Path, units: &str, warnings: &mut Vec<String>) -> CliResult<Option<[f64; 3]>> {
-    use orgmesh::io::float32::{centring_offset, check_float32, shift, Float32Options};
-    let opts = Float32Options::default();
-    let r = check_float32(tri, [0.0; 3]);
-    if r.faithful(&opts) {
-        return Ok(None);
-    }
-    let off = centring_offset(tri);
-    let r2 = check_float32(tri, off);
-    if off != [0.0; 3] && r2.faithful(&opts) {
-        shift(tri, off);
-        warnings.push(format!(
-            "{}: STL stores float32, which cannot hold these heights ({} vertices would merge, volume change {:.1e}); heights are stored shifted by {} {units} (stored z = z − {}), recorded as stl_offset in the report",
-            out.display(),
-            r.merged,
-            r.volume_change(),
-            orgmesh::scan::Num(-off[2]),
-            orgmesh::scan::Num(off[2])
-        ));
-        return Ok(Some(off));
-    }
-    Err(format!(
-        "{}: STL stores float32 coordinates, which cannot hold this solid even re-centred ({} vertices merge, {} coordinates overflow, volume changes by {:.1e}): write .ply, .obj or .off (doubles) instead",
-        out.display(),
-        r2.merged,
-        r2.non_finite,
-        r2.volume_change()
-    ).into())
+    let placed = orgmesh::io::float32::place_for_stl(tri, &Default::default()).map_err(|e| format!("{}: {e}", out.display()))?;
+    Ok(placed.map(|s| {
+        warnings.push(format!("{}: {}", out.display(), s.warning(units)));
+        s.offset
+    }))
 }
 
 /// 3MF stores decimal text, so the file holds the doubles exactly and STL's float32 guard does
 /// not apply to it; but lib3mf and most slicers read coordinates into float32, so a solid
 /// that float32 cannot hold is announced (the file is still written, exact).
 fn float32_readers(tri: &orgmesh::PolyMesh, out: &Path, warnings: &mut Vec<String>) {
-    use orgmesh::io::float32::{check_float32, Float32Options};
-    let r = check_float32(tri, [0.0; 3]);
-    if !r.faithful(&Float32Options::default()) {
-        warnings.push(format!(
-            "{}: 3MF holds these coordinates exactly, but readers that keep float32 (lib3mf, most slicers) will see {} vertices merge, {} coordinates overflow and the volume change by {:.1e}",
-            out.display(),
-            r.merged,
-            r.non_finite,
-            r.volume_change()
-        ));
+    if let Some(w) = orgmesh::io::float32::float32_reader_warning(tri, &Default::default()) {
+        warnings.push(format!("{}: {w}", out.display()));
     }
 }
 

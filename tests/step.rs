@@ -21,7 +21,7 @@ fn dump(name: &str, scan: &Scan, opts: &ReconstructOptions) -> (orgmesh::Reconst
     if let Some(dir) = std::env::var_os("ORGMESH_STEP_DIR").map(PathBuf::from) {
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::write(dir.join(format!("{name}.step")), &bytes).unwrap();
-        let report = serde_json::json!({ "step": brep.figures(1.0), "volume": rec.report.volume });
+        let report = serde_json::json!({ "step": brep.figures(Unit::Millimeter), "volume": rec.report.volume });
         std::fs::write(dir.join(format!("{name}.step.report.json")), report.to_string()).unwrap();
     }
     (rec, brep, bytes)
@@ -113,7 +113,9 @@ fn inch_scans_are_written_in_millimetres() {
     assert_eq!(file_scale(Unit::Inch), 25.4);
     // A unit-radius octagon prism, 2 in tall: a vertex at x = 25.4 mm.
     assert!(text.contains("CARTESIAN_POINT('', (25.4, 0.0, 0.0))") || text.contains("(25.4, "), "{}", &text[..2000.min(text.len())]);
-    assert!((b.figures(25.4).volume - b.volume * 25.4f64.powi(3)).abs() < 1e-9);
+    let f = b.figures(Unit::Inch);
+    assert!((f.volume - b.volume * 25.4f64.powi(3)).abs() < 1e-9);
+    assert_eq!(f.unit, "mm");
 }
 
 // ---- the command line ----

@@ -43,16 +43,6 @@ fn write_err(path: &Path, e: std::io::Error) -> PyErr {
     os_err(format!("{}: {e}", path.display()), &e)
 }
 
-/// The header time stamp: now in UTC, or `SOURCE_DATE_EPOCH` when set (as the CLI).
-fn time_stamp() -> String {
-    let t = std::env::var("SOURCE_DATE_EPOCH")
-        .ok()
-        .and_then(|s| s.trim().parse::<i64>().ok())
-        .and_then(|s| chrono::DateTime::from_timestamp(s, 0))
-        .unwrap_or_else(chrono::Utc::now);
-    t.format("%Y-%m-%dT%H:%M:%S").to_string()
-}
-
 /// Writes `poly` (the polygons) or the triangulation of `full` (default `poly`: the mesh whose
 /// hexagon centres the fans need) to `job.path`.
 pub fn save_mesh(job: &SaveJob<'_>, poly: &PolyMesh, full: Option<&PolyMesh>) -> PyResult<Value> {
@@ -61,10 +51,8 @@ pub fn save_mesh(job: &SaveJob<'_>, poly: &PolyMesh, full: Option<&PolyMesh>) ->
     let mut warnings: Vec<String> = Vec::new();
     if is_step(path) {
         use orgmesh::brep::{faceted_solid, FacetedOptions};
-        use orgmesh::io::step::{file_scale, write_step_solids, StepMeta};
-        let names: Vec<&str> = Unit::ALL.iter().map(|u| u.symbol()).collect();
-        let unit = Unit::from_units(job.units)
-            .map_err(|_| user_err(format!("{}: units {:?} have no STEP length unit (the scan's units must be one of {})", path.display(), job.units, names.join(", "))))?;
+        use orgmesh::io::step::{current_time_stamp, step_unit, write_step_solids, StepMeta};
+        let unit = step_unit(job.units).map_err(|e| user_err(format!("{}: {e}", path.display())))?;
         let d = FacetedOptions::default();
         let opts = FacetedOptions { max_faces: job.step_faces.unwrap_or(d.max_faces), ..d };
         let brep = faceted_solid(poly, &opts).map_err(|e| user_err(format!("{}: {e}", path.display())))?;
@@ -72,13 +60,12 @@ pub fn save_mesh(job: &SaveJob<'_>, poly: &PolyMesh, full: Option<&PolyMesh>) ->
             name: path.file_stem().map_or("orgmesh solid".into(), |s| s.to_string_lossy().into_owned()),
             description: "orgmesh faceted solid".into(),
             file_name: path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
-            time_stamp: time_stamp(),
+            time_stamp: current_time_stamp(),
             unit,
             ..StepMeta::default()
         };
         orgmesh::io::atomic::write_atomic(path, |w| write_step_solids(w, &brep.solids, &meta)).map_err(|e| write_err(path, e))?;
-        let mut step = serde_json::to_value(brep.figures(file_scale(unit))).unwrap_or_default();
-        step["unit"] = json!(if file_scale(unit) == 1.0 { unit.symbol() } else { "mm" });
+        let step = serde_json::to_value(brep.figures(unit)).unwrap_or_default();
         return Ok(json!({ "path": path.display().to_string(), "format": "STEP", "faces": "polygons", "warnings": warnings, "step": step }));
     }
     let format = MeshFormat::from_extension(path)
@@ -119,51 +106,20 @@ pub fn save_mesh(job: &SaveJob<'_>, poly: &PolyMesh, full: Option<&PolyMesh>) ->
     Ok(info)
 }
 
-/// STL stores float32: the rounded solid must still be the solid; re-centred along the axis
-/// when that restores it (the offset is returned and announced), refused otherwise — the CLI's
-/// rule.
+/// STL stores float32: the library's placement rule (re-centred along the axis when that
+/// restores the solid, the offset returned and announced; refused otherwise), as the CLI's.
 fn float32_placement(tri: &mut PolyMesh, path: &Path, units: &str, warnings: &mut Vec<String>) -> PyResult<Option<[f64; 3]>> {
-    use orgmesh::io::float32::{centring_offset, check_float32, shift, Float32Options};
-    let opts = Float32Options::default();
-    let r = check_float32(tri, [0.0; 3]);
-    if r.faithful(&opts) {
-        return Ok(None);
-    }
-    let off = centring_offset(tri);
-    let r2 = check_float32(tri, off);
-    if off != [0.0; 3] && r2.faithful(&opts) {
-        shift(tri, off);
-        warnings.push(format!(
-            "{}: STL stores float32, which cannot hold these heights ({} vertices would merge, volume change {:.1e}); heights are stored shifted by {} {units} (stored z = z − {}), recorded as stl_offset",
-            path.display(),
-            r.merged,
-            r.volume_change(),
-            orgmesh::scan::Num(-off[2]),
-            orgmesh::scan::Num(off[2])
-        ));
-        return Ok(Some(off));
-    }
-    Err(user_err(format!(
-        "{}: STL stores float32 coordinates, which cannot hold this solid even re-centred ({} vertices merge, {} coordinates overflow, volume changes by {:.1e}): write .ply, .obj or .off (doubles) instead",
-        path.display(),
-        r2.merged,
-        r2.non_finite,
-        r2.volume_change()
-    )))
+    let placed = orgmesh::io::float32::place_for_stl(tri, &Default::default()).map_err(|e| user_err(format!("{}: {e}", path.display())))?;
+    Ok(placed.map(|s| {
+        warnings.push(format!("{}: {}", path.display(), s.warning(units)));
+        s.offset
+    }))
 }
 
 /// 3MF holds the doubles exactly, but float32 readers may not: announced, as the CLI does.
 fn float32_readers(tri: &PolyMesh, path: &Path, warnings: &mut Vec<String>) {
-    use orgmesh::io::float32::{check_float32, Float32Options};
-    let r = check_float32(tri, [0.0; 3]);
-    if !r.faithful(&Float32Options::default()) {
-        warnings.push(format!(
-            "{}: 3MF holds these coordinates exactly, but readers that keep float32 (lib3mf, most slicers) will see {} vertices merge, {} coordinates overflow and the volume change by {:.1e}",
-            path.display(),
-            r.merged,
-            r.non_finite,
-            r.volume_change()
-        ));
+    if let Some(w) = orgmesh::io::float32::float32_reader_warning(tri, &Default::default()) {
+        warnings.push(format!("{}: {w}", path.display()));
     }
 }
 

@@ -58,9 +58,10 @@ pub struct FacetedBrep {
 }
 
 impl FacetedBrep {
-    /// The figures a report gives, with the volume in the file's length unit (`scale`: the
-    /// factor from the solid's unit to the file's, see [`crate::io::step::file_scale`]).
-    pub fn figures(&self, scale: f64) -> StepFigures {
+    /// The figures a report gives for a STEP file of a solid in `unit`: the volume in the
+    /// file's length unit (see [`crate::io::step::file_unit`]).
+    pub fn figures(&self, unit: crate::io::Unit) -> StepFigures {
+        let scale = crate::io::step::file_scale(unit);
         StepFigures {
             kind: "faceted",
             solids: self.solids.len(),
@@ -71,6 +72,7 @@ impl FacetedBrep {
             merged_faces: self.merged_faces,
             pinched_regions: self.pinched_regions,
             volume: self.volume * scale.powi(3),
+            unit: crate::io::step::file_unit(unit).symbol(),
         }
     }
 }
@@ -94,6 +96,8 @@ pub struct StepFigures {
     pub pinched_regions: usize,
     /// Enclosed volume in the file's length unit.
     pub volume: f64,
+    /// The file's length unit (`mm` for inch and foot solids).
+    pub unit: &'static str,
 }
 
 /// Why a faceted B-rep was not made.

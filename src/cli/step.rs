@@ -4,7 +4,7 @@ use crate::CliResult;
 use clap::ValueEnum;
 use orgmesh::brep::{faceted_solid, smooth_solid, FacetedOptions, SmoothOptions};
 use orgmesh::io::atomic::Batch;
-use orgmesh::io::step::{file_scale, write_step, write_step_solids, StepMeta};
+use orgmesh::io::step::{current_time_stamp, file_scale, file_unit, step_unit, write_step, write_step_solids, StepMeta};
 use orgmesh::io::Unit;
 use orgmesh::{PolyMesh, Reconstruction};
 use std::path::Path;
@@ -89,19 +89,7 @@ pub fn is_step(path: &Path) -> bool {
 /// The unit a STEP file is written in, refused before any work when the scan's unit has no
 /// name there.
 pub fn unit(path: &Path, units: &str) -> CliResult<Unit> {
-    let names: Vec<&str> = Unit::ALL.iter().map(|u| u.symbol()).collect();
-    Unit::from_units(units).map_err(|_| format!("{}: units {units:?} have no STEP length unit (the scan's units must be one of {})", path.display(), names.join(", ")).into())
-}
-
-/// The header time stamp: now in UTC, or `SOURCE_DATE_EPOCH` when set (reproducible builds'
-/// convention), so that a rerun can give the same bytes.
-fn time_stamp() -> String {
-    let t = std::env::var("SOURCE_DATE_EPOCH")
-        .ok()
-        .and_then(|s| s.trim().parse::<i64>().ok())
-        .and_then(|s| chrono::DateTime::from_timestamp(s, 0))
-        .unwrap_or_else(chrono::Utc::now);
-    t.format("%Y-%m-%dT%H:%M:%S").to_string()
+    step_unit(units).map_err(|e| format!("{}: {e}", path.display()).into())
 }
 
 /// Builds the B-rep (faceted or smooth, as `args` say), stages it as a STEP file in `batch`
@@ -111,11 +99,11 @@ pub fn write(batch: &mut Batch, path: &Path, source: StepSource<'_>, args: &Step
     let mut meta = StepMeta {
         name: name.to_string(),
         file_name: path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
-        time_stamp: time_stamp(),
+        time_stamp: current_time_stamp(),
         unit,
         ..StepMeta::default()
     };
-    let mut entry = match (args.kind, source) {
+    let entry = match (args.kind, source) {
         (StepKind::Smooth, StepSource::Reconstruction(rec)) => {
             let opts = args.smooth_options()?;
             let b = smooth_solid(rec, &opts).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -139,6 +127,7 @@ pub fn write(batch: &mut Batch, path: &Path, source: StepSource<'_>, args: &Step
             v["volume"] = serde_json::json!(b.fit.volume * scale.powi(3));
             v["max_dev"] = serde_json::json!(b.fit.max_dev * scale);
             v["rms_dev"] = serde_json::json!(b.fit.rms_dev * scale);
+            v["unit"] = serde_json::json!(file_unit(unit).symbol());
             v
         }
         (StepKind::Smooth, StepSource::Mesh(_)) => {
@@ -154,10 +143,9 @@ pub fn write(batch: &mut Batch, path: &Path, source: StepSource<'_>, args: &Step
             let brep = faceted_solid(mesh, &opts).map_err(|e| format!("{}: {e}", path.display()))?;
             meta.description = "orgmesh faceted solid".into();
             batch.write(path, |w| write_step_solids(w, &brep.solids, &meta)).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
-            serde_json::to_value(brep.figures(scale)).map_err(|e| e.to_string())?
+            serde_json::to_value(brep.figures(unit)).map_err(|e| e.to_string())?
         }
     };
-    entry["unit"] = serde_json::json!(if scale == 1.0 { unit.symbol() } else { "mm" });
     Ok(entry)
 }
 

@@ -126,6 +126,65 @@ pub fn shift(mesh: &mut PolyMesh, offset: [f64; 3]) {
     }
 }
 
+/// A mesh re-centred for a float32 file: the offset subtracted from every position and the
+/// check that made it necessary.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shifted {
+    /// Subtracted from every position (only z moves).
+    pub offset: [f64; 3],
+    /// The float32 image before the shift.
+    pub before: Float32Report,
+}
+
+impl Shifted {
+    /// The warning a writer gives (after the file name), heights in `units`.
+    pub fn warning(&self, units: &str) -> String {
+        format!(
+            "STL stores float32, which cannot hold these heights ({} vertices would merge, volume change {:.1e}); heights are stored shifted by {} {units} (stored z = z − {}), recorded as stl_offset in the report",
+            self.before.merged,
+            self.before.volume_change(),
+            crate::scan::Num(-self.offset[2]),
+            crate::scan::Num(self.offset[2])
+        )
+    }
+}
+
+/// A solid that float32 cannot hold even re-centred (the image after re-centring).
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("STL stores float32 coordinates, which cannot hold this solid even re-centred ({} vertices merge, {} coordinates overflow, volume changes by {:.1e}): write .ply, .obj or .off (doubles) instead", .0.merged, .0.non_finite, .0.volume_change())]
+pub struct NotFloat32(pub Float32Report);
+
+/// Places a mesh for STL: unchanged when float32 holds it, else shifted along the axis when
+/// that makes it hold (the shift is applied to `mesh` and returned), else refused.
+pub fn place_for_stl(mesh: &mut PolyMesh, opts: &Float32Options) -> Result<Option<Shifted>, NotFloat32> {
+    let before = check_float32(mesh, [0.0; 3]);
+    if before.faithful(opts) {
+        return Ok(None);
+    }
+    let offset = centring_offset(mesh);
+    let after = check_float32(mesh, offset);
+    if offset != [0.0; 3] && after.faithful(opts) {
+        shift(mesh, offset);
+        return Ok(Some(Shifted { offset, before }));
+    }
+    Err(NotFloat32(after))
+}
+
+/// For formats that hold doubles exactly (3MF's decimal text) but whose common readers keep
+/// float32 (lib3mf, most slicers): the warning (after the file name) when float32 cannot hold
+/// the mesh, else `None`. The file is still written, exact.
+pub fn float32_reader_warning(mesh: &PolyMesh, opts: &Float32Options) -> Option<String> {
+    let r = check_float32(mesh, [0.0; 3]);
+    (!r.faithful(opts)).then(|| {
+        format!(
+            "3MF holds these coordinates exactly, but readers that keep float32 (lib3mf, most slicers) will see {} vertices merge, {} coordinates overflow and the volume change by {:.1e}",
+            r.merged,
+            r.non_finite,
+            r.volume_change()
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -32,8 +32,8 @@ pub struct StepMeta {
     pub description: String,
     /// The file name written in `FILE_NAME` (the name only, not the folder). Default: empty.
     pub file_name: String,
-    /// ISO 8601 time stamp (`2026-12-16T19:40:00`). Default: empty (the caller knows the
-    /// time; a library that reads the clock would make its output irreproducible).
+    /// ISO 8601 time stamp (`2026-12-16T19:40:00`). Default: empty, so that output is
+    /// reproducible unless the caller asks for the time ([`current_time_stamp`]).
     pub time_stamp: String,
     /// Author names. Default: none.
     pub authors: Vec<String>,
@@ -74,6 +74,33 @@ fn si_unit(unit: Unit) -> (&'static str, f64) {
 /// for inch and 304.8 for foot, which are written in millimetres).
 pub fn file_scale(unit: Unit) -> f64 {
     si_unit(unit).1
+}
+
+/// The length unit a STEP file of a solid in `unit` is written in: the same for SI units,
+/// millimetres for inch and foot.
+pub fn file_unit(unit: Unit) -> Unit {
+    if si_unit(unit).1 == 1.0 { unit } else { Unit::Millimeter }
+}
+
+/// A scan unit STEP cannot name.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("units {0:?} have no STEP length unit (the scan's units must be one of {list})", list = Unit::ALL.iter().map(|u| u.symbol()).collect::<Vec<_>>().join(", "))]
+pub struct NoStepUnit(pub String);
+
+/// The unit of a STEP file for a scan whose `units` text is this.
+pub fn step_unit(units: &str) -> Result<Unit, NoStepUnit> {
+    Unit::from_units(units).map_err(|_| NoStepUnit(units.to_string()))
+}
+
+/// A `FILE_NAME` time stamp for now in UTC, or for `SOURCE_DATE_EPOCH` when that is set
+/// (the reproducible-builds convention), so that a rerun can give the same bytes.
+pub fn current_time_stamp() -> String {
+    let t = std::env::var("SOURCE_DATE_EPOCH")
+        .ok()
+        .and_then(|s| s.trim().parse::<i64>().ok())
+        .and_then(|s| chrono::DateTime::from_timestamp(s, 0))
+        .unwrap_or_else(chrono::Utc::now);
+    t.format("%Y-%m-%dT%H:%M:%S").to_string()
 }
 
 /// A STEP string literal: apostrophes and backslashes doubled, other non-printable or
