@@ -11,7 +11,7 @@
 
 use crate::io::step::BrepSolid;
 use crate::mesh::PolyMesh;
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use truck_modeling::{Curve, Line, Plane, Point3, Surface, Vector3};
 use truck_topology::compress::{CompressedEdge, CompressedEdgeIndex, CompressedFace, CompressedShell, CompressedSolid};
 use truck_topology::shell::ShellCondition;
@@ -335,20 +335,20 @@ pub fn faceted_solid(mesh: &PolyMesh, opts: &FacetedOptions) -> Result<FacetedBr
             });
             let n = area.map(|x| x / norm(area));
             // Outer loop first: the one enclosing the most area along the normal.
+            let areas: Vec<f64> = loops.iter().map(|l| dot(newell(&l.iter().map(|&v| at(v)).collect::<Vec<_>>()), n)).collect();
             let mut order: Vec<usize> = (0..loops.len()).collect();
-            let loop_area = |l: &Vec<u32>| dot(newell(&l.iter().map(|&v| at(v)).collect::<Vec<_>>()), n);
-            order.sort_by(|&a, &b| loop_area(&loops[b]).total_cmp(&loop_area(&loops[a])));
+            order.sort_by(|&a, &b| areas[b].total_cmp(&areas[a]));
             let mut boundaries = Vec::with_capacity(loops.len());
             for &li in &order {
                 let l = &loops[li];
                 let mut wire = Vec::with_capacity(l.len());
                 for (a, b) in ring(l) {
                     for v in [a, b] {
-                        if !vmap.contains_key(&v) {
-                            vmap.insert(v, shell.vertices.len());
+                        vmap.entry(v).or_insert_with(|| {
                             let p = at(v);
                             shell.vertices.push(Point3::new(p[0], p[1], p[2]));
-                        }
+                            shell.vertices.len() - 1
+                        });
                     }
                     let key = (a.min(b), a.max(b));
                     let index = *emap.entry(key).or_insert_with(|| {
@@ -413,22 +413,22 @@ fn region_loops(members: &[u32], pieces: &[Piece], region: &[u32], twin: &dyn Fn
     }
     let mut starts: Vec<u32> = next.keys().copied().collect();
     starts.sort_unstable();
-    let mut used: HashMap<u32, bool> = HashMap::with_capacity(next.len());
+    let mut used: HashSet<u32> = HashSet::with_capacity(next.len());
     let mut loops = Vec::new();
     for s in starts {
-        if used.contains_key(&s) {
+        if used.contains(&s) {
             continue;
         }
         let mut l = Vec::new();
         let mut v = s;
         loop {
-            used.insert(v, true);
+            used.insert(v);
             l.push(v);
             v = *next.get(&v)?;
             if v == s {
                 break;
             }
-            if used.contains_key(&v) {
+            if used.contains(&v) {
                 return None;
             }
         }

@@ -119,7 +119,7 @@ pub fn write(batch: &mut Batch, path: &Path, source: StepSource<'_>, args: &Step
                     path.display(), b.fit.max_dev, b.fit.rms_dev, b.fit.max_at.0, b.fit.max_at.1, b.fit.net.0, b.fit.net.1, u = rec.scan.meta.units
                 ));
             }
-            let mut v = serde_json::to_value(&b.fit).map_err(|e| e.to_string())?;
+            let mut v = serde_json::to_value(b.fit).map_err(|e| e.to_string())?;
             v["kind"] = serde_json::json!("smooth");
             v["solids"] = serde_json::json!(1);
             v["faces"] = serde_json::json!(faces);
