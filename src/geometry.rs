@@ -39,6 +39,10 @@ impl CylFrame {
         let z = (0..g.rows()).map(|i| p.z0 + i as f64 * p.z_step).collect();
         CylFrame { cols: g.cols(), trig: [row_trig(0.0), row_trig(shift)], z }
     }
+    /// Rows of the frame.
+    pub fn rows(&self) -> usize {
+        self.z.len()
+    }
     /// Height of row `i`.
     #[inline]
     pub fn z(&self, i: usize) -> f64 {

@@ -221,7 +221,25 @@ impl Reconstruction {
     }
     /// Summary figures for reports.
     pub fn summary(&self) -> Summary {
-        let r = &self.report;
+        let p = Parts { scan: &self.scan, placement: &self.placement, topology: &self.topology, mode: self.mode, cutoff: self.cutoff, beyond_cutoff: self.beyond_cutoff, voids: &self.voids, warnings: &self.warnings };
+        p.summary(&self.report, &self.triangulated)
+    }
+}
+
+/// What a summary is made of, for the in-memory and the streamed reconstruction alike.
+pub(crate) struct Parts<'a> {
+    pub scan: &'a Scan,
+    pub placement: &'a Placement,
+    pub topology: &'a Topology,
+    pub mode: Mode,
+    pub cutoff: Option<f64>,
+    pub beyond_cutoff: usize,
+    pub voids: &'a VoidStats,
+    pub warnings: &'a [Warning],
+}
+
+impl Parts<'_> {
+    pub fn summary(&self, r: &MeshReport, t: &Triangulated) -> Summary {
         Summary {
             rows: self.placement.grid.rows(),
             cols: self.placement.grid.cols(),
@@ -241,9 +259,9 @@ impl Reconstruction {
             beyond_cutoff: self.beyond_cutoff,
             vertices: r.vertices,
             faces: r.faces,
-            triangles: self.triangulated.triangles,
-            triangulated_volume: self.triangulated.volume,
-            triangulated_area: self.triangulated.area,
+            triangles: t.triangles,
+            triangulated_volume: t.volume,
+            triangulated_area: t.area,
             faces_by_sides: r.faces_by_sides.iter().map(|&(s, c)| (s.to_string(), c)).collect(),
             volume: r.volume,
             area: r.area,
@@ -383,9 +401,36 @@ fn gate(r: &MeshReport, kind: MeshKind) -> Result<(), ReconstructError> {
     Err(ReconstructError::Invalid(Box::new(r.clone())))
 }
 
-/// Reconstructs the solid of a scan.
-pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruction, ReconstructError> {
-    let mut scan = scan.clone();
+/// The stages before assembly, shared by [`reconstruct`] and the streamed path
+/// (`orgmesh::io::stream::reconstruct_streamed`): scene cut-off, voids, placement, listing.
+#[derive(Clone, Debug)]
+pub struct Prepared {
+    /// The scan as reconstructed: trimmed, voids filled, status mask updated.
+    pub scan: Scan,
+    /// What the void stage did.
+    pub voids: VoidStats,
+    /// Where its samples sit.
+    pub placement: Placement,
+    /// The face listing.
+    pub topology: Topology,
+    /// The region map of `mixed` meshing.
+    pub regions: Option<Vec<u8>>,
+    /// Scene-mode cut-off radius.
+    pub cutoff: Option<f64>,
+    /// Scene mode: valid samples at or beyond the cut-off, treated as voids.
+    pub beyond_cutoff: usize,
+    /// Warnings so far.
+    pub warnings: Vec<Warning>,
+}
+
+impl Prepared {
+    pub(crate) fn parts<'a>(&'a self, mode: Mode) -> Parts<'a> {
+        Parts { scan: &self.scan, placement: &self.placement, topology: &self.topology, mode, cutoff: self.cutoff, beyond_cutoff: self.beyond_cutoff, voids: &self.voids, warnings: &self.warnings }
+    }
+}
+
+/// Runs the stages before assembly (see [`Prepared`]).
+pub fn prepare(mut scan: Scan, opts: &ReconstructOptions) -> Result<Prepared, ReconstructError> {
     if let VoidPolicy::Constant(r) = opts.voids {
         let (m, lim) = (&scan.meta, &scan.meta.limits);
         Limits::check("constant void radius", r, lim.min_length, lim.max_length.min(m.max_range), &m.units)?;
@@ -440,6 +485,21 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
         }
         (None, kind) => Topology::new(placement.grid, kind)?,
     };
+    let mut warnings = Vec::new();
+    if let (Some(c), true) = (cutoff, beyond_cutoff > 0) {
+        warnings.push(Warning::BeyondCutoff { samples: beyond_cutoff, cutoff: c });
+    }
+    let threshold = opts.void_fill_warning.unwrap_or(0.25);
+    let samples = scan.rows() * scan.cols();
+    if voids.filled as f64 > threshold * samples as f64 {
+        warnings.push(Warning::VoidsFilled { filled: voids.filled, samples, threshold });
+    }
+    Ok(Prepared { scan, voids, placement, topology, regions, cutoff, beyond_cutoff, warnings })
+}
+
+/// Reconstructs the solid of a scan.
+pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruction, ReconstructError> {
+    let Prepared { scan, voids, placement, topology, regions, cutoff, beyond_cutoff, warnings } = prepare(scan.clone(), opts)?;
     let frame = CylFrame::new(&placement);
     // Scene mode is the cut-off cylinder minus the object solid: one code path for both.
     let grid = placement.grid;
@@ -467,14 +527,5 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     } else {
         Triangulated { triangles: report.triangles, volume: report.volume, area: report.area }
     };
-    let mut warnings = Vec::new();
-    if let (Some(c), true) = (cutoff, beyond_cutoff > 0) {
-        warnings.push(Warning::BeyondCutoff { samples: beyond_cutoff, cutoff: c });
-    }
-    let threshold = opts.void_fill_warning.unwrap_or(0.25);
-    let samples = scan.rows() * scan.cols();
-    if voids.filled as f64 > threshold * samples as f64 {
-        warnings.push(Warning::VoidsFilled { filled: voids.filled, samples, threshold });
-    }
     Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, beyond_cutoff, triangulated, regions, warnings, solid })
 }

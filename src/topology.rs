@@ -233,6 +233,14 @@ impl Topology {
             }
         }
     }
+    /// Emits the faces of one cell of a band-local kind (`quad`, `tri`, `tri-alt`: every face
+    /// lies in its cell), as [`Topology::for_each_face`] lists them; the streamed assembly
+    /// generates a band of cells at a time with it. Hexagon-family kinds are not band-local.
+    #[inline]
+    pub fn cell_faces_of(&self, c: CellIdx, sink: impl FnMut(&[u32])) {
+        debug_assert!(!self.kind.is_hex_family());
+        self.cell_faces(c, sink)
+    }
     /// Emits every sheet face with, for hexagons, the centre sample they enclose (which a
     /// triangulation fans around). Quads and triangles come cell by cell in row-major order;
     /// the hexagon family in the order of the lattice triangles they replace.

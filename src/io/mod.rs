@@ -30,6 +30,7 @@ pub mod ply;
 pub mod pointcloud;
 pub mod scan_file;
 pub mod step;
+pub mod stream;
 pub mod stl;
 pub mod text;
 pub mod threemf;

@@ -44,7 +44,7 @@ pub fn looks_ascii(bytes: &[u8]) -> bool {
 
 /// Face normal computed in f64 (zero when degenerate), stored as f32. Edges and the cross
 /// product are scaled by their largest component so nothing overflows or underflows.
-fn normal(p: [[f64; 3]; 3]) -> [f32; 3] {
+pub(crate) fn normal(p: [[f64; 3]; 3]) -> [f32; 3] {
     let edge = |a: [f64; 3], b: [f64; 3]| {
         let e = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
         let m = e.iter().fold(0.0f64, |m, x| m.max(x.abs()));

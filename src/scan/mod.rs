@@ -8,6 +8,7 @@
 pub mod inpaint;
 pub mod lattice;
 pub mod resample;
+pub mod rows;
 pub mod voids;
 
 use crate::grid::{Closure, GridError, GridSpec, Sampling};

@@ -15,6 +15,7 @@
 pub mod bem;
 pub mod elements;
 pub mod interval;
+pub mod stream;
 pub mod validity;
 
 pub use interval::{IntervalError, IntervalSolid, Layer};
@@ -275,7 +276,7 @@ fn check_intervals(iv: &Intervals<'_>, n: usize, cols: usize) -> Result<(), Asse
     Ok(())
 }
 
-fn mean_color(c: &[[u8; 3]]) -> [u8; 3] {
+pub(crate) fn mean_color(c: &[[u8; 3]]) -> [u8; 3] {
     let mut s = [0u64; 3];
     for p in c {
         for k in 0..3 {
