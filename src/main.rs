@@ -51,6 +51,11 @@ struct Cli {
     /// error as {"error": MESSAGE, "exit_code": N}.
     #[arg(long, global = true)]
     json: bool,
+    /// Flush every output to disk before it is renamed into place, so it survives a power
+    /// loss (outputs are always written to a temporary and renamed, so no reader sees a
+    /// partial file; the flush costs about 1 s per GB).
+    #[arg(long, global = true)]
+    sync: bool,
 }
 
 #[derive(Subcommand)]
@@ -227,6 +232,15 @@ impl MeshArg {
 enum CapArg {
     Polygon,
     Fan,
+}
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum StreamArg {
+    /// Streamed when it applies.
+    Auto,
+    /// Streamed, or an error naming why not.
+    Always,
+    /// In memory.
+    Never,
 }
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum FacesArg {
@@ -432,6 +446,12 @@ struct ReconstructArgs {
     /// hexagons and rhombi as they are, for tools that keep polygons; a watermark needs them).
     #[arg(long, value_enum)]
     faces: Option<FacesArg>,
+    /// Build and write the solid band by band (the default whenever it applies: binary STL,
+    /// binary PLY or OBJ, quad/tri/tri-alt meshing, no shell, no polygon caps, no --elements):
+    /// the same file, checked as it is written, without the mesh in memory. `--stream`
+    /// insists (an error says why it cannot), `--stream=never` builds the mesh in memory.
+    #[arg(long, value_enum, default_value = "auto", num_args = 0..=1, default_missing_value = "always")]
+    stream: StreamArg,
     /// Output model: a mesh (.stl, .obj, .ply, .off, .3mf), a STEP solid (.step, .stp) or the
     /// BEM boundary mesh (.msh, .vtu); `-` writes it to standard output in the `--output-format` given.
     #[arg(short, long)]
@@ -878,6 +898,7 @@ fn main() -> ExitCode {
         }
     };
     cli::console::init(cli.quiet, cli.json);
+    orgmesh::io::atomic::set_sync(cli.sync);
     let result = match cli.command {
         Command::Demo { output, output_format, report } => run_demo(&output, output_format, report.as_deref()),
         Command::Reconstruct(args) => run_reconstruct(&args),
@@ -1007,6 +1028,8 @@ struct Job<'a> {
     warnings: Vec<String>,
     /// What each --filter / --modify step did (report entries).
     operators: Vec<serde_json::Value>,
+    /// Streamed path choice.
+    stream: StreamArg,
 }
 
 fn run_demo(output: &Path, format: Option<ModelFormatArg>, report: Option<&Path>) -> CliResult<()> {
@@ -1018,7 +1041,7 @@ fn run_demo(output: &Path, format: Option<ModelFormatArg>, report: Option<&Path>
     }
     files.check().map_err(|e| e.to_string())?;
     let opts = ReconstructOptions::default();
-    run_job(Job { scan: synth::demo_scan(), opts, output, format, encoding: Encoding::Binary, report, elements: None, layers: 1, bem_elements: None, save_regions: None, step: cli::step::StepArgs::faceted(), source: "built-in demo scan".into(), polygons: false, warnings: Vec::new(), operators: Vec::new() })
+    run_job(Job { scan: synth::demo_scan(), opts, output, format, encoding: Encoding::Binary, report, elements: None, layers: 1, bem_elements: None, save_regions: None, step: cli::step::StepArgs::faceted(), source: "built-in demo scan".into(), polygons: false, warnings: Vec::new(), operators: Vec::new(), stream: StreamArg::Auto })
 }
 
 fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
@@ -1074,6 +1097,9 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         ..MetaPatch::default()
     };
     let limits = a.limits.limits();
+    if run_rows(a, &overrides)? {
+        return Ok(());
+    }
     let (scan, imported) = read_scan_with(&a.scan, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(scan_unreadable)?;
     if let Some(imp) = &imported {
         cli::console::note(&import_note(&a.scan, imp));
@@ -1134,6 +1160,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         },
         warnings,
         operators,
+        stream: a.stream,
     })
 }
 
@@ -1535,6 +1562,11 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
         ModelFormat::Mesh(f) => f,
         ModelFormat::Step | ModelFormat::Bem(_) => MeshFormat::Obj,
     };
+    if let ModelFormat::Mesh(f) = model {
+        if run_streamed(&job, f, t0)? {
+            return Ok(());
+        }
+    }
     let pb = progress(3);
     pb.set_message("assembling the solid");
     let rec = reconstruct(&job.scan, &job.opts).map_err(|e| format!("{}: {e}", job.source))?;
@@ -1653,6 +1685,211 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     );
     cli::console::done(&line, &summary);
     Ok(())
+}
+
+/// The streamed path (`orgmesh::io::stream`): returns `false` when the job takes the
+/// in-memory path instead (it does not apply, or STL's float32 needs the mesh re-centred).
+fn run_streamed(job: &Job<'_>, format: MeshFormat, t0: Instant) -> CliResult<bool> {
+    use orgmesh::io::stream::{not_streamable, reconstruct_streamed, StreamOptions, StreamWriteError, StreamedError};
+    if job.stream == StreamArg::Never {
+        return Ok(false);
+    }
+    let to_stdout = orgmesh::io::outputs::is_stdout(job.output);
+    let why = not_streamable(&job.opts, format, job.encoding == Encoding::Binary)
+        .or_else(|| job.elements.map(|_| "--elements are built from the mesh in memory".to_string()))
+        .or_else(|| job.save_regions.map(|_| "--save-regions needs mixed meshing".to_string()))
+        // STL to standard output: a float32 re-centring could not take back bytes sent.
+        .or_else(|| (to_stdout && format == MeshFormat::Stl && job.stream == StreamArg::Auto).then(|| "STL to standard output".to_string()));
+    if let Some(why) = why {
+        if job.stream == StreamArg::Always {
+            return Err(format!("--stream: {why}").into());
+        }
+        return Ok(false);
+    }
+    let g = job.scan.rows().saturating_sub(1) * job.scan.cols();
+    let sheets = if job.opts.mode == Mode::Scene { 2 } else { 1 };
+    let pb = progress((g * sheets) as u64);
+    pb.set_message("building and writing the solid");
+    let sopts = StreamOptions { format, polygons: job.polygons, ..StreamOptions::default() };
+    let tick = |n: u64| pb.inc(n);
+    let mut batch = Batch::new();
+    let result = if to_stdout {
+        let mut out = std::io::BufWriter::with_capacity(1 << 20, std::io::stdout());
+        let r = reconstruct_streamed(&job.scan, &job.opts, &sopts, &mut out, &tick);
+        std::io::Write::flush(&mut out).map_err(|e| format!("standard output: {e}"))?;
+        r
+    } else {
+        let mut res = None;
+        let staged = batch.write_send(job.output, |w| -> Result<(), StreamedError> {
+            res = Some(reconstruct_streamed(&job.scan, &job.opts, &sopts, w, &tick)?);
+            Ok(())
+        });
+        match staged {
+            Ok(()) => Ok(res.expect("the staged writer ran")),
+            Err(e) => Err(e),
+        }
+    };
+    pb.finish_and_clear();
+    let rec = match result {
+        Ok(r) => r,
+        Err(StreamedError::Write(StreamWriteError::NotFloat32(_))) if !to_stdout => return Ok(false),
+        Err(StreamedError::Reconstruct(e)) => return Err(format!("{}: {e}", job.source).into()),
+        Err(e) => return Err(format!("{}: {e}", job.output.display()).into()),
+    };
+    let mut warnings = job.warnings.clone();
+    warnings.extend(rec.prepared.warnings.iter().map(|w| format!("{}: {w}", job.source)));
+    let fin = StreamedEnd { source: &job.source, output: job.output, report: job.report, units: &rec.prepared.scan.meta.units, operators: &job.operators, polygons: job.polygons && !format.triangles_only() };
+    fin.finish(&rec.summary(), warnings, batch, t0)?;
+    Ok(true)
+}
+
+/// What a streamed run reports and commits once the model is written.
+struct StreamedEnd<'a> {
+    source: &'a str,
+    output: &'a Path,
+    report: Option<&'a Path>,
+    units: &'a str,
+    operators: &'a [serde_json::Value],
+    polygons: bool,
+}
+
+impl StreamedEnd<'_> {
+    fn finish(&self, s: &orgmesh::pipeline::Summary, warnings: Vec<String>, mut batch: Batch, t0: Instant) -> CliResult<()> {
+        for w in &warnings {
+            cli::console::warn(w);
+        }
+        let mut summary = serde_json::to_value(s).map_err(|e| e.to_string())?;
+        summary["warnings"] = serde_json::json!(warnings);
+        if !self.operators.is_empty() {
+            summary["operators"] = serde_json::json!(self.operators);
+        }
+        summary["output_faces"] = serde_json::json!(if self.polygons { "polygons" } else { "triangles" });
+        summary["streamed"] = serde_json::json!(true);
+        summary["seconds"] = serde_json::json!(t0.elapsed().as_secs_f64());
+        summary["input"] = serde_json::json!(self.source);
+        summary["output"] = serde_json::json!(self.output.display().to_string());
+        summary["units"] = serde_json::json!(self.units);
+        summary[REPORT_KEY] = serde_json::json!(1);
+        if let Some(path) = self.report {
+            let mut text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+            if orgmesh::io::outputs::is_stdout(path) {
+                text.push('\n');
+            }
+            batch.write(path, |w| w.write_all(text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
+        }
+        if orgmesh::io::outputs::is_stdout(self.output) || self.report.is_some_and(orgmesh::io::outputs::is_stdout) {
+            cli::console::stdout_is_data();
+        }
+        batch.commit().map_err(|e| e.to_string())?;
+        let line = format!(
+            "{}: {}×{} {} {} scan → {} ({} vertices, {} faces, volume {:.6} {}³, {:?}, {} voids filled) in {:.3} s",
+            self.source,
+            s.rows,
+            s.cols,
+            s.closure,
+            s.mode,
+            self.output.display(),
+            s.vertices,
+            s.faces,
+            s.volume,
+            self.units,
+            s.condition,
+            s.voids_filled,
+            t0.elapsed().as_secs_f64()
+        );
+        cli::console::done(&line, &summary);
+        Ok(())
+    }
+}
+
+/// The streamed path for an NPY scan file read by rows, never held in memory (any size):
+/// applies when nothing needs the whole scan (no --filter, --modify, --resample, colour or
+/// status file) and the output streams. Returns `false` to read the scan in memory instead
+/// (also when the scan has voids to fill, unless `--stream` insists).
+fn run_rows(a: &ReconstructArgs, overrides: &MetaPatch) -> CliResult<bool> {
+    use orgmesh::io::stream::{not_streamable, reconstruct_rows, RowsError, StreamOptions, StreamWriteError, StreamedError};
+    let t0 = Instant::now();
+    if a.stream == StreamArg::Never || orgmesh::io::outputs::is_stdout(&a.scan) {
+        return Ok(false);
+    }
+    let npy = matches!(a.input_args.format, Some(FormatArg::Npy) | None) && std::fs::File::open(&a.scan).and_then(|mut f| {
+        let mut magic = [0u8; 6];
+        std::io::Read::read_exact(&mut f, &mut magic).map(|_| &magic == b"\x93NUMPY")
+    }).unwrap_or(false);
+    if !npy || !a.filters.is_empty() || !a.modifications.is_empty() || a.resample.is_some() || a.rgb.is_some() || a.elements.is_some() || a.save_regions.is_some() || a.bem_elements.is_some() {
+        return Ok(false);
+    }
+    let ModelFormat::Mesh(format) = model_format_of(&a.output, a.output_format)? else { return Ok(false) };
+    let to_stdout = orgmesh::io::outputs::is_stdout(&a.output);
+    if to_stdout && format == MeshFormat::Stl && a.stream == StreamArg::Auto {
+        return Ok(false);
+    }
+    let limits = a.limits.limits();
+    let side = a.meta.clone().or_else(|| sidecar_of(&a.scan));
+    let patch = match &side {
+        Some(p) => orgmesh::io::scan_file::read_meta_with(p, &limits).map_err(scan_unreadable)?,
+        None => MetaPatch::default(),
+    };
+    if patch.rgb.is_some() || patch.status.is_some() {
+        return Ok(false);
+    }
+    let mut meta = orgmesh::ScanMeta::default();
+    patch.apply(&mut meta);
+    overrides.apply(&mut meta);
+    let mut warnings = Vec::new();
+    let mode = choose_mode(a.mode, meta.mode, side.as_deref(), &mut warnings);
+    warnings.extend(flag_warnings(a, mode, None, false));
+    warnings.extend(override_warnings(&a.scan, a.meta.as_deref(), overrides));
+    let opts = ReconstructOptions {
+        mode,
+        kind: a.mesh.kind(),
+        shell: a.shell,
+        voids: a.voids.parse().map_err(|e| format!("--voids: {e}"))?,
+        cap: match a.cap {
+            Some(CapArg::Polygon) => CapStyle::Polygon,
+            _ => CapStyle::Fan,
+        },
+        watermark: a.watermark.as_deref().map(orgmesh::watermark::parse_hex).transpose().map_err(|e| format!("--watermark: {e}"))?,
+        ..Default::default()
+    };
+    if matches!(a.mesh, MeshArg::Mixed) || not_streamable(&opts, format, !a.ascii).is_some() {
+        return Ok(false);
+    }
+    let source = orgmesh::io::npy::NpyRows::open(&a.scan).map_err(|e| scan_unreadable(e.into()))?;
+    let (rows, cols) = orgmesh::scan::rows::RowSource::shape(&source);
+    let sheets = if mode == Mode::Scene { 2 } else { 1 };
+    let pb = progress((rows.saturating_sub(1) * cols * sheets) as u64);
+    pb.set_message("building and writing the solid");
+    let polygons = a.faces == Some(FacesArg::Polygons);
+    let sopts = StreamOptions { format, polygons, ..StreamOptions::default() };
+    let tick = |n: u64| pb.inc(n);
+    let mut batch = Batch::new();
+    let result = if to_stdout {
+        let mut out = std::io::BufWriter::with_capacity(1 << 20, std::io::stdout());
+        let r = reconstruct_rows(&source, &meta, &opts, &sopts, &mut out, &tick);
+        std::io::Write::flush(&mut out).map_err(|e| format!("standard output: {e}"))?;
+        r
+    } else {
+        let mut res = None;
+        let staged = batch.write_send(&a.output, |w| -> Result<(), RowsError> {
+            res = Some(reconstruct_rows(&source, &meta, &opts, &sopts, w, &tick)?);
+            Ok(())
+        });
+        staged.map(|()| res.expect("the staged writer ran"))
+    };
+    pb.finish_and_clear();
+    let source_name = a.scan.display().to_string();
+    let rec = match result {
+        Ok(r) => r,
+        // Voids to fill, or STL that float32 must re-centre: the in-memory path does both.
+        Err(RowsError::Voids { .. }) | Err(RowsError::Streamed(StreamedError::Write(StreamWriteError::NotFloat32(_)))) if a.stream == StreamArg::Auto && !to_stdout => return Ok(false),
+        Err(RowsError::Streamed(StreamedError::Reconstruct(e))) => return Err(format!("{source_name}: {e}").into()),
+        Err(e @ (RowsError::Voids { .. } | RowsError::Rows(_))) => return Err(format!("{source_name}: {e}").into()),
+        Err(e) => return Err(format!("{}: {e}", a.output.display()).into()),
+    };
+    let fin = StreamedEnd { source: &source_name, output: &a.output, report: a.report.as_deref(), units: &meta.units, operators: &[], polygons: polygons && !format.triangles_only() };
+    fin.finish(&rec.summary(), warnings, batch, t0)?;
+    Ok(true)
 }
 
 /// STL stores float32: checks that the rounded mesh still is the solid (nothing merged or

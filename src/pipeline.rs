@@ -221,24 +221,40 @@ impl Reconstruction {
     }
     /// Summary figures for reports.
     pub fn summary(&self) -> Summary {
-        let p = Parts { scan: &self.scan, placement: &self.placement, topology: &self.topology, mode: self.mode, cutoff: self.cutoff, beyond_cutoff: self.beyond_cutoff, voids: &self.voids, warnings: &self.warnings };
+        let p = Parts::of(&self.scan, &self.placement, &self.topology, self.mode, self.cutoff, self.beyond_cutoff, &self.voids, &self.warnings);
         p.summary(&self.report, &self.triangulated)
     }
 }
 
-/// What a summary is made of, for the in-memory and the streamed reconstruction alike.
-pub(crate) struct Parts<'a> {
-    pub scan: &'a Scan,
+/// What a summary is made of, for the in-memory and the streamed reconstructions alike.
+pub struct Parts<'a> {
+    /// Samples marked filled.
+    pub filled: usize,
+    /// Samples marked replaced.
+    pub replaced: usize,
+    /// Where the samples sit.
     pub placement: &'a Placement,
+    /// The listing.
     pub topology: &'a Topology,
+    /// Object or scene.
     pub mode: Mode,
+    /// Scene-mode cut-off radius.
     pub cutoff: Option<f64>,
+    /// Samples beyond the cut-off, treated as voids.
     pub beyond_cutoff: usize,
+    /// What the void stage did.
     pub voids: &'a VoidStats,
+    /// Warnings.
     pub warnings: &'a [Warning],
 }
 
-impl Parts<'_> {
+impl<'a> Parts<'a> {
+    /// The parts of an in-memory scan's reconstruction.
+    #[allow(clippy::too_many_arguments)]
+    pub fn of(scan: &Scan, placement: &'a Placement, topology: &'a Topology, mode: Mode, cutoff: Option<f64>, beyond_cutoff: usize, voids: &'a VoidStats, warnings: &'a [Warning]) -> Self {
+        Parts { filled: scan.count(SampleStatus::Filled), replaced: scan.count(SampleStatus::Replaced), placement, topology, mode, cutoff, beyond_cutoff, voids, warnings }
+    }
+    /// The summary of a reconstruction whose boundary `r` reports (`t`: its triangulation).
     pub fn summary(&self, r: &MeshReport, t: &Triangulated) -> Summary {
         Summary {
             rows: self.placement.grid.rows(),
@@ -275,8 +291,8 @@ impl Parts<'_> {
             components: r.components,
             voids_in: self.voids.voids_in,
             voids_filled: self.voids.filled,
-            filled: self.scan.count(SampleStatus::Filled),
-            replaced: self.scan.count(SampleStatus::Replaced),
+            filled: self.filled,
+            replaced: self.replaced,
             trimmed_rows: self.voids.trimmed_bottom + self.voids.trimmed_top,
             trimmed_cols: self.voids.trimmed_left + self.voids.trimmed_right,
             warnings: self.warnings.iter().map(|w| w.to_string()).collect(),
@@ -425,12 +441,15 @@ pub struct Prepared {
 
 impl Prepared {
     pub(crate) fn parts<'a>(&'a self, mode: Mode) -> Parts<'a> {
-        Parts { scan: &self.scan, placement: &self.placement, topology: &self.topology, mode, cutoff: self.cutoff, beyond_cutoff: self.beyond_cutoff, voids: &self.voids, warnings: &self.warnings }
+        Parts::of(&self.scan, &self.placement, &self.topology, mode, self.cutoff, self.beyond_cutoff, &self.voids, &self.warnings)
     }
 }
 
 /// Runs the stages before assembly (see [`Prepared`]).
-pub fn prepare(mut scan: Scan, opts: &ReconstructOptions) -> Result<Prepared, ReconstructError> {
+pub fn prepare(scan: &Scan, opts: &ReconstructOptions) -> Result<Prepared, ReconstructError> {
+    // Scene mode marks samples beyond the cut-off as voids: on a copy (the void stage copies
+    // the scan anyway, trimmed).
+    let mut owned = None;
     if let VoidPolicy::Constant(r) = opts.voids {
         let (m, lim) = (&scan.meta, &scan.meta.limits);
         Limits::check("constant void radius", r, lim.min_length, lim.max_length.min(m.max_range), &m.units)?;
@@ -446,15 +465,17 @@ pub fn prepare(mut scan: Scan, opts: &ReconstructOptions) -> Result<Prepared, Re
         }
         let r_cut = given.unwrap_or(max_r * factor);
         // Samples at or beyond the cut-off cylinder have no hexahedron: they are voids.
-        for k in 0..scan.radii().len() {
-            if scan.status()[k] != SampleStatus::Void && scan.radii()[k] >= r_cut {
-                scan.mark_void(k);
+        let mut s = scan.clone();
+        for k in 0..s.radii().len() {
+            if s.status()[k] != SampleStatus::Void && s.radii()[k] >= r_cut {
+                s.mark_void(k);
                 beyond_cutoff += 1;
             }
         }
+        owned = Some(s);
         cutoff = Some(r_cut);
     }
-    let (scan, voids) = fill_voids(&scan, opts.voids).map_err(|e| match e {
+    let (scan, voids) = fill_voids(owned.as_ref().unwrap_or(scan), opts.voids).map_err(|e| match e {
         VoidError::Scan(s) => ReconstructError::Scan(s),
         other => ReconstructError::Voids(other),
     })?;
@@ -499,7 +520,7 @@ pub fn prepare(mut scan: Scan, opts: &ReconstructOptions) -> Result<Prepared, Re
 
 /// Reconstructs the solid of a scan.
 pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruction, ReconstructError> {
-    let Prepared { scan, voids, placement, topology, regions, cutoff, beyond_cutoff, warnings } = prepare(scan.clone(), opts)?;
+    let Prepared { scan, voids, placement, topology, regions, cutoff, beyond_cutoff, warnings } = prepare(scan, opts)?;
     let frame = CylFrame::new(&placement);
     // Scene mode is the cut-off cylinder minus the object solid: one code path for both.
     let grid = placement.grid;

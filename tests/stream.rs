@@ -29,7 +29,7 @@ fn in_memory(scan: &Scan, opts: &ReconstructOptions, format: MeshFormat, polygon
 fn streamed(scan: &Scan, opts: &ReconstructOptions, format: MeshFormat, polygons: bool, band_cells: usize) -> (Vec<u8>, orgmesh::pipeline::Summary) {
     let mut buf = Vec::new();
     let sopts = StreamOptions { format, polygons, band_cells, window: 3, ..Default::default() };
-    let rec = reconstruct_streamed(scan.clone(), opts, &sopts, &mut buf, &|_| {}).unwrap();
+    let rec = reconstruct_streamed(scan, opts, &sopts, &mut buf, &|_| {}).unwrap();
     assert_eq!(rec.outcome.bytes as usize, buf.len());
     (buf, rec.summary())
 }

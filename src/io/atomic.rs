@@ -10,8 +10,21 @@
 
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
-/// A completely written and synced temporary file next to its target, not yet renamed onto
+/// Whether staged files are flushed to disk (`fsync`) before the rename. The rename alone
+/// already keeps readers from ever seeing a partial file; syncing also makes the new file
+/// survive a power loss, at a price: 0.65 s for a 600 MB STL on this project's machine, four
+/// times the write itself. Off by default, as in the mesh tools users compare against
+/// (`orgmesh --sync` turns it on).
+static SYNC: AtomicBool = AtomicBool::new(false);
+
+/// Turns the flush to disk before each rename on or off (see [`SYNC`]).
+pub fn set_sync(on: bool) {
+    SYNC.store(on, Ordering::Relaxed);
+}
+
+/// A completely written (and, with [`set_sync`], synced) temporary file next to its target, not yet renamed onto
 /// it. Dropping it removes the temporary.
 #[derive(Debug)]
 pub struct Staged {
@@ -49,12 +62,23 @@ where
     E: From<std::io::Error>,
     F: FnOnce(&mut dyn Write) -> Result<(), E>,
 {
+    stage_send(path, |w| f(w))
+}
+
+/// [`stage`] for a writer that other threads may drive (a streamed, parallel writer).
+pub fn stage_send<E, F>(path: &Path, f: F) -> Result<Staged, E>
+where
+    E: From<std::io::Error>,
+    F: FnOnce(&mut (dyn Write + Send)) -> Result<(), E>,
+{
     let tmp = tempfile::Builder::new().prefix(".orgmesh-tmp").tempfile_in(folder_of(path))?;
     let mut w = BufWriter::with_capacity(1 << 16, tmp);
     f(&mut w)?;
     // into_inner flushes; on failure the NamedTempFile inside is dropped (and removed).
     let tmp = w.into_inner().map_err(|e| e.into_error())?;
-    tmp.as_file().sync_all()?;
+    if SYNC.load(Ordering::Relaxed) {
+        tmp.as_file().sync_all()?;
+    }
     set_permissions(path, &tmp);
     Ok(Staged { tmp, target: path.to_path_buf() })
 }
@@ -119,6 +143,20 @@ impl Batch {
             return Ok(());
         }
         self.staged.push(stage(path, f)?);
+        Ok(())
+    }
+
+    /// Stages one file written by a writer other threads may drive. Standard output is not
+    /// staged here: a streamed output there goes straight out (see the CLI).
+    pub fn write_send<E, F>(&mut self, path: &Path, f: F) -> Result<(), E>
+    where
+        E: From<std::io::Error>,
+        F: FnOnce(&mut (dyn Write + Send)) -> Result<(), E>,
+    {
+        if super::outputs::is_stdout(path) {
+            return Err(std::io::Error::other("a streamed output to standard output is not staged").into());
+        }
+        self.staged.push(stage_send(path, f)?);
         Ok(())
     }
 

@@ -626,3 +626,81 @@ pub fn read_npy_labels_with(path: &Path, limits: &ReadLimits) -> Result<Matrix, 
     let bytes = read_npy_file(input, path, limits, 1)?;
     read_npy_labels_bytes_with(&bytes, limits).map_err(|e| e.in_file(path, "read"))
 }
+
+/// A 2-D float NPY file read a band of rows at a time, for scans larger than memory: the
+/// header is parsed on open, rows are fetched with positional reads (`pread`) as the streamed
+/// reconstruction asks for them, so memory stays the band's, whatever the file's size. (A
+/// memory map would do the same work, but its pages count against the process's resident set
+/// as they are touched: 2.4 GB for a 600 M-sample float32 scan.)
+#[derive(Debug)]
+pub struct NpyRows {
+    file: std::fs::File,
+    offset: u64,
+    rows: usize,
+    cols: usize,
+    itemsize: usize,
+    little: bool,
+}
+
+impl NpyRows {
+    /// Opens `path` and parses its header: `f4` or `f8` (either byte order), 2-D, C order.
+    /// Fortran order is refused (its rows are not contiguous): read it in memory instead.
+    pub fn open(path: &Path) -> Result<Self, MatrixError> {
+        use std::io::Read;
+        let fail = |error: std::io::Error| MatrixError::Io { path: path.to_path_buf(), op: "read", error };
+        let mut file = std::fs::File::open(path).map_err(fail)?;
+        let size = file.metadata().map_err(fail)?.len();
+        let mut head = vec![0u8; (12 + MAX_HEADER_BYTES).min(size as usize)];
+        file.read_exact(&mut head).map_err(fail)?;
+        let in_file = |e: MatrixError| e.in_file(path, "read");
+        let npy = parse_npy(&head).map_err(in_file)?;
+        let (marker, code) = split_descr(&npy.descr);
+        let itemsize = match code {
+            "f4" => 4,
+            "f8" => 8,
+            _ => return Err(in_file(MatrixError::WrongDtype { dtype: format!("'{}'", npy.descr), expected: "'<f4', '>f4', '<f8' or '>f8'" })),
+        };
+        if npy.shape.len() != 2 {
+            return Err(in_file(MatrixError::BadShape { shape: shape_text(&npy.shape), expected: "2-D (rows, cols)" }));
+        }
+        if npy.fortran {
+            return Err(in_file(bad("Fortran (column-major) order: rows are not contiguous, so it is not streamed (read it in memory, or save it in C order)")));
+        }
+        let (rows, cols) = (npy.shape[0] as usize, npy.shape[1] as usize);
+        if rows == 0 || cols == 0 {
+            return Err(in_file(MatrixError::EmptyMatrix { rows, cols }));
+        }
+        let offset = (head.len() - npy.data.len()) as u64;
+        let need = (rows as u64).checked_mul(cols as u64).and_then(|n| n.checked_mul(itemsize as u64)).and_then(|b| b.checked_add(offset));
+        match need {
+            Some(end) if end <= size => {}
+            Some(end) => return Err(in_file(MatrixError::Truncated { expected: end - offset, present: size.saturating_sub(offset) })),
+            None => return Err(in_file(MatrixError::TooLarge { shape: shape_text(&npy.shape) })),
+        }
+        Ok(NpyRows { file, offset, rows, cols, itemsize, little: little_endian(marker) })
+    }
+}
+
+impl crate::scan::rows::RowSource for NpyRows {
+    fn shape(&self) -> (usize, usize) {
+        (self.rows, self.cols)
+    }
+    fn read_rows(&self, first: usize, out: &mut [f64]) -> Result<(), crate::scan::rows::RowError> {
+        use crate::scan::rows::RowError;
+        use std::os::unix::fs::FileExt;
+        let n = out.len();
+        if n % self.cols != 0 || first + n / self.cols > self.rows {
+            return Err(RowError::Range { first, len: n, rows: self.rows, cols: self.cols });
+        }
+        let mut raw = vec![0u8; n * self.itemsize];
+        let at = self.offset + (first * self.cols * self.itemsize) as u64;
+        self.file.read_exact_at(&mut raw, at).map_err(|e| RowError::Io(format!("reading rows {first}..{}: {e}", first + n / self.cols)))?;
+        match (self.itemsize, self.little) {
+            (8, true) => raw.chunks_exact(8).zip(out.iter_mut()).for_each(|(c, o)| *o = f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))),
+            (8, false) => raw.chunks_exact(8).zip(out.iter_mut()).for_each(|(c, o)| *o = f64::from_be_bytes(c.try_into().unwrap_or([0; 8]))),
+            (_, true) => raw.chunks_exact(4).zip(out.iter_mut()).for_each(|(c, o)| *o = f32::from_le_bytes(c.try_into().unwrap_or([0; 4])) as f64),
+            (_, false) => raw.chunks_exact(4).zip(out.iter_mut()).for_each(|(c, o)| *o = f32::from_be_bytes(c.try_into().unwrap_or([0; 4])) as f64),
+        }
+        Ok(())
+    }
+}

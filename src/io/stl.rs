@@ -42,9 +42,25 @@ pub fn looks_ascii(bytes: &[u8]) -> bool {
     kw && bytes[..bytes.len().min(512)].iter().all(|&b| b >= 0x20 || b"\t\n\r\x0b\x0c".contains(&b))
 }
 
-/// Face normal computed in f64 (zero when degenerate), stored as f32. Edges and the cross
-/// product are scaled by their largest component so nothing overflows or underflows.
-pub(crate) fn normal(p: [[f64; 3]; 3]) -> [f32; 3] {
+/// The unit normal of a stored (float32) triangle, zero when degenerate: the cross product of
+/// its edges in float32, normalized, when its squared length is well inside float32's range
+/// (every real face); otherwise computed in f64 with the edges and the cross product scaled
+/// by their largest component, so nothing overflows or underflows. It is the normal of the
+/// triangle the file holds, and the streamed writer computes it the same way.
+#[inline]
+pub(crate) fn normal(p: [[f32; 3]; 3]) -> [f32; 3] {
+    let (u, v) = ([p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]], [p[2][0] - p[0][0], p[2][1] - p[0][1], p[2][2] - p[0][2]]);
+    let n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+    let len2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+    if (1e-30..=1e30).contains(&len2) {
+        let inv = 1.0 / len2.sqrt();
+        return [n[0] * inv, n[1] * inv, n[2] * inv];
+    }
+    normal_scaled(p.map(|q| q.map(f64::from)))
+}
+
+#[cold]
+fn normal_scaled(p: [[f64; 3]; 3]) -> [f32; 3] {
     let edge = |a: [f64; 3], b: [f64; 3]| {
         let e = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
         let m = e.iter().fold(0.0f64, |m, x| m.max(x.abs()));
@@ -84,11 +100,8 @@ pub fn write_stl(w: &mut dyn Write, mesh: &PolyMesh, encoding: Encoding) -> Resu
                 });
             }
             let tris = mesh.faces.iter().map(|f| {
-                let p = corners(mesh, f);
-                stl_io::Triangle {
-                    normal: stl_io::Normal::new(normal(p)),
-                    vertices: [stl_io::Vertex::new(to_f32(p[0])), stl_io::Vertex::new(to_f32(p[1])), stl_io::Vertex::new(to_f32(p[2]))],
-                }
+                let p = corners(mesh, f).map(to_f32);
+                stl_io::Triangle { normal: stl_io::Normal::new(normal(p)), vertices: p.map(stl_io::Vertex::new) }
             });
             let mut w = w;
             stl_io::write_stl(&mut w, tris)?;
@@ -97,7 +110,7 @@ pub fn write_stl(w: &mut dyn Write, mesh: &PolyMesh, encoding: Encoding) -> Resu
             writeln!(w, "solid orgmesh")?;
             for f in mesh.faces.iter() {
                 let p = corners(mesh, f);
-                let n = normal(p);
+                let n = normal(p.map(to_f32));
                 // f32 Display is the shortest string that parses back to the same f32.
                 writeln!(w, "  facet normal {} {} {}", n[0], n[1], n[2])?;
                 writeln!(w, "    outer loop")?;

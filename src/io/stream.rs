@@ -10,11 +10,11 @@
 //! PLY and OBJ list vertices before faces, so they take two passes over the rows (vertices,
 //! then faces); STL takes one. The closing faces (caps, walls) come last, as in memory.
 
-use super::float32::{Float32Options, Float32Report};
+use super::float32::Float32Options;
 use super::MeshFormat;
 use crate::mesh::FaceTag;
 use crate::scan::rows::{RowError, RowSource};
-use crate::solid::stream::{BandFaces, BandGeometry, Positions, StreamCheck, StreamCheckOptions, StreamMode, StreamSolid};
+use crate::solid::stream::{BandFaces, BandGeometry, FaceMeasures, Positions, StreamCheck, StreamCheckOptions, StreamMode, StreamSolid};
 use crate::solid::validity::MeshReport;
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -63,8 +63,33 @@ pub struct StreamOutcome {
     pub faces_written: usize,
     /// Bytes written.
     pub bytes: u64,
-    /// STL: the float32 image of the triangles.
-    pub float32: Option<Float32Report>,
+    /// STL: what float32 keeps of the triangles.
+    pub float32: Option<Float32Image>,
+}
+
+/// What storing the vertices in float32 (STL) keeps: vertices that merge, coordinates that
+/// overflow, and a bound on the relative volume change. Rounding moves each coordinate `x` by
+/// at most `2⁻²⁴·|x|`, and moving a face's corners by `d` changes the volume it bounds by
+/// `∫ d·n dA`, at most `Σ_axis max|d_axis|·|A_axis|` (`A` its area vector): summed over the
+/// faces ([`crate::solid::validity::MeshReport`]'s own pass computes it), doubled for the
+/// second order, over `|V|`. On the 2000×3000 vase it is 6e-8, against a tolerance of 1e-5;
+/// the in-memory path, which computes the change exactly, takes over when the bound does
+/// not clear it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Float32Image {
+    /// Vertices that share a float32 position with a vertex at another double position.
+    pub merged: usize,
+    /// Vertices with a coordinate beyond float32's range.
+    pub non_finite: usize,
+    /// Upper bound of `|V32 − V| / |V|`.
+    pub volume_change_bound: f64,
+}
+
+impl Float32Image {
+    /// Nothing merged or infinite, and the volume kept within `opts.volume_tolerance`.
+    pub fn faithful(&self, opts: &Float32Options) -> bool {
+        self.merged == 0 && self.non_finite == 0 && self.volume_change_bound <= opts.volume_tolerance
+    }
 }
 
 /// Errors of [`write_streamed`].
@@ -90,9 +115,10 @@ pub enum StreamWriteError {
         /// Samples.
         samples: usize,
     },
-    /// STL: float32 does not hold this solid (the in-memory path re-centres it).
-    #[error("STL's float32 coordinates do not hold this solid in place ({} vertices merge, {} overflow, volume change {:.1e})", .0.merged, .0.non_finite, .0.volume_change())]
-    NotFloat32(Float32Report),
+    /// STL: float32 may not hold this solid in place (the in-memory path checks exactly and
+    /// re-centres it).
+    #[error("STL's float32 coordinates may not hold this solid in place ({} vertices merge, {} overflow, volume change up to {:.1e})", .0.merged, .0.non_finite, .0.volume_change_bound)]
+    NotFloat32(Float32Image),
     /// More faces than a binary STL can count.
     #[error("{0} triangles exceed the binary STL limit of 2^32 - 1")]
     TooManyTriangles(usize),
@@ -103,12 +129,11 @@ struct Band {
     rows: std::ops::RangeInclusive<usize>,
     sheet_base: u32,
     faces: BandFaces,
+    /// The faces measured (the check's geometric half, computed here in parallel).
+    measures: FaceMeasures,
     measured: Vec<[f64; 3]>,
     other: Vec<[f64; 3]>,
     bytes: Vec<u8>,
-    /// STL: signed volume of the triangles in doubles and in their float32 image.
-    volume: f64,
-    volume_f32: f64,
     /// STL: vertices of the rows this band proves that float32 merges or overflows.
     merged: usize,
     non_finite: usize,
@@ -183,7 +208,8 @@ pub fn write_streamed(
     let bands: Vec<Range<usize>> = (0..cc).step_by(per).map(|a| a..(a + per).min(cc)).collect();
     let scene = matches!(solid.mode(), StreamMode::Scene { .. });
     let n = g.samples() as u32;
-    let mut f32_acc = Float32Report { non_finite: 0, merged: 0, volume: 0.0, volume_f32: 0.0 };
+    let mut f32_acc = Float32Image { merged: 0, non_finite: 0, volume_change_bound: 0.0 };
+
     let mut border = BorderRadii::default();
     let sheets: Vec<(bool, u32)> = if scene { vec![(false, n), (true, 0)] } else { vec![(false, 0)] };
     for (si, &(inner, base)) in sheets.iter().enumerate() {
@@ -192,10 +218,7 @@ pub fn write_streamed(
             progress(((cells.end - cells.start) * g.cell_cols()) as u64);
             Ok(band)
         };
-        let consume_check = |check: &mut StreamCheck, b: &Band| {
-            let geo = geometry(solid, b, &axis);
-            check.band(b.sheet_base, &b.faces, &geo, b.rows.clone());
-        };
+        let consume_check = |check: &mut StreamCheck, b: &Band| check.band_measured(b.sheet_base, &b.faces, &b.measures, b.rows.clone());
         let mut prev: Option<Vec<Band>> = None;
         let mut at = 0usize;
         loop {
@@ -224,8 +247,6 @@ pub fn write_streamed(
             consumed?;
             if let Some(p) = prev.take() {
                 for b in p {
-                    f32_acc.volume += b.volume;
-                    f32_acc.volume_f32 += b.volume_f32;
                     f32_acc.merged += b.merged;
                     f32_acc.non_finite += b.non_finite;
                     border.take(b);
@@ -245,19 +266,20 @@ pub fn write_streamed(
     let pos = border.positions(solid, &axis);
     check.closing(&closing, &pos);
     let mut bytes = Vec::new();
-    let mut vol = (0.0, 0.0);
-    format_faces(&closing, &pos, fmt, triangles, &mut bytes, &mut vol);
-    f32_acc.volume += vol.0;
-    f32_acc.volume_f32 += vol.1;
+    format_faces(&closing, &pos, fmt, triangles, &mut bytes);
     out.write_all(&bytes)?;
     out.flush()?;
 
+    let check_f32_bound = 2.0 * 2f64.powi(-24) * check.rounding_moment();
     let mut report = check.finish();
     report.faces_by_sides = solid.faces_by_sides();
-    let float32 = (fmt == MeshFormat::Stl).then_some(f32_acc);
-    if let Some(f) = float32 {
+    let float32 = (fmt == MeshFormat::Stl).then(|| {
+        // Rows at one float32 height would merge wherever their samples' x, y do.
         let z_ok = (1..rows).all(|i| (solid.frame().z(i) as f32) > (solid.frame().z(i - 1) as f32));
-        let f = Float32Report { merged: f.merged + if z_ok { 0 } else { 1 }, ..f };
+        let change = check_f32_bound / report.volume.abs();
+        Float32Image { merged: f32_acc.merged + usize::from(!z_ok), volume_change_bound: if change.is_nan() { f64::INFINITY } else { change }, ..f32_acc }
+    });
+    if let Some(f) = float32 {
         if !f.faithful(&opts.float32) {
             return Err(StreamWriteError::NotFloat32(f));
         }
@@ -382,11 +404,10 @@ fn make_band(
         rows: vrows,
         sheet_base: base,
         faces,
+        measures: FaceMeasures::default(),
         measured,
         other,
         bytes: Vec::new(),
-        volume: 0.0,
-        volume_f32: 0.0,
         merged: 0,
         non_finite: 0,
         ends: Vec::new(),
@@ -396,11 +417,10 @@ fn make_band(
     {
         let geo = geometry(solid, &band, axis);
         let mut bytes = Vec::with_capacity(band.faces.len() * if fmt == MeshFormat::Stl { 100 } else { 34 });
-        let mut vol = (0.0, 0.0);
-        format_faces(&band.faces, &geo, fmt, triangles, &mut bytes, &mut vol);
+        format_faces(&band.faces, &geo, fmt, triangles, &mut bytes);
+        let measures = FaceMeasures::of(&band.faces, &geo, solid.vertex_count());
         band.bytes = bytes;
-        band.volume = vol.0;
-        band.volume_f32 = vol.1;
+        band.measures = measures;
     }
     if first_sheet {
         if fmt == MeshFormat::Stl {
@@ -476,11 +496,6 @@ fn float32_row(solid: &StreamSolid, r: &[f64], i: usize) -> (usize, usize) {
 }
 
 #[inline]
-fn det(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> f64 {
-    a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (b[0] * c[1] - b[1] * c[0])
-}
-
-#[inline]
 fn f32_of(p: [f64; 3]) -> [f32; 3] {
     [p[0] as f32, p[1] as f32, p[2] as f32]
 }
@@ -514,23 +529,29 @@ fn triangles_of<P: Positions>(f: &[u32], tag: FaceTag, pos: &P, mut emit: impl F
     }
 }
 
-/// Formats faces in `fmt` (STL: also the double and float32 volumes into `vol`).
-fn format_faces<P: Positions>(faces: &BandFaces, pos: &P, fmt: MeshFormat, triangles: bool, out: &mut Vec<u8>, vol: &mut (f64, f64)) {
+/// Formats faces in `fmt`.
+fn format_faces<P: Positions>(faces: &BandFaces, pos: &P, fmt: MeshFormat, triangles: bool, out: &mut Vec<u8>) {
     let p = |v: u32| pos.get(v).unwrap_or([f64::NAN; 3]);
     for (f, tag) in faces.iter() {
         match fmt {
-            MeshFormat::Stl => triangles_of(f, tag, pos, |t| {
-                let q = [p(t[0]), p(t[1]), p(t[2])];
-                let n = super::stl::normal(q);
-                let mut rec = [0u8; 50];
-                for (k, x) in n.iter().chain(f32_of(q[0]).iter()).chain(f32_of(q[1]).iter()).chain(f32_of(q[2]).iter()).enumerate() {
-                    rec[4 * k..4 * k + 4].copy_from_slice(&x.to_le_bytes());
+            MeshFormat::Stl => {
+                let mut q = [[0.0f64; 3]; 4];
+                for (k, &v) in f.iter().enumerate().take(4) {
+                    q[k] = p(v);
                 }
-                out.extend_from_slice(&rec);
-                vol.0 += det(q[0], q[1], q[2]) / 6.0;
-                let r = q.map(|x| f32_of(x).map(f64::from));
-                vol.1 += det(r[0], r[1], r[2]) / 6.0;
-            }),
+                let x = q.map(f32_of);
+                let local = |v: u32| f.iter().position(|&y| y == v).unwrap_or(0);
+                triangles_of(f, tag, pos, |t| {
+                    let c = [x[local(t[0])], x[local(t[1])], x[local(t[2])]];
+                    let nrm = super::stl::normal(c);
+                    let vals = [nrm[0], nrm[1], nrm[2], c[0][0], c[0][1], c[0][2], c[1][0], c[1][1], c[1][2], c[2][0], c[2][1], c[2][2]];
+                    let mut rec = [0u8; 50];
+                    for k in 0..12 {
+                        rec[4 * k..4 * k + 4].copy_from_slice(&vals[k].to_le_bytes());
+                    }
+                    out.extend_from_slice(&rec);
+                });
+            }
             MeshFormat::Ply => {
                 let mut put = |ids: &[u32]| {
                     out.push(ids.len() as u8);
@@ -690,12 +711,18 @@ pub enum StreamedError {
     Write(#[from] StreamWriteError),
 }
 
+impl From<std::io::Error> for StreamedError {
+    fn from(e: std::io::Error) -> Self {
+        StreamedError::Write(StreamWriteError::Io(e))
+    }
+}
+
 /// Reconstructs `scan` as [`crate::reconstruct`] does and writes the solid to `w` as it is
 /// built: the same file, without the mesh in memory. The check runs on the faces written; a
 /// result that is not a valid solid is an error (after the bytes went out: write to a staged
 /// file to keep it from view).
 pub fn reconstruct_streamed(
-    scan: crate::Scan,
+    scan: &crate::Scan,
     opts: &crate::ReconstructOptions,
     sopts: &StreamOptions,
     w: &mut (dyn Write + Send),
@@ -718,4 +745,172 @@ pub fn reconstruct_streamed(
         return Err(crate::ReconstructError::Invalid(Box::new(outcome.report)).into());
     }
     Ok(StreamedReconstruction { prepared, mode: opts.mode, outcome })
+}
+
+/// What the pre-pass over a row source found.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RowsScan {
+    /// Largest usable radius.
+    pub r_max: f64,
+    /// Samples [`crate::Scan::new`] would mark void (not finite, ≤ 0, beyond the sensor
+    /// range, or below the range floor).
+    pub voids: usize,
+    /// The first of them (row, column).
+    pub first_void: Option<(usize, usize)>,
+}
+
+/// Classifies every sample of `source` as [`crate::Scan::new`] does, a band of rows at a time
+/// in parallel.
+pub fn scan_rows(source: &dyn RowSource, meta: &crate::ScanMeta) -> Result<RowsScan, RowError> {
+    let (rows, cols) = source.shape();
+    let per = (1usize << 16).div_ceil(cols.max(1)).max(1);
+    let chunks: Vec<Range<usize>> = (0..rows).step_by(per).map(|a| a..(a + per).min(rows)).collect();
+    let in_range = |r: f64| r.is_finite() && r > 0.0 && r <= meta.max_range;
+    // (r_max, r_min over usable radii, out-of-range count, first out-of-range sample)
+    let parts: Vec<(f64, f64, usize, Option<usize>)> = chunks
+        .par_iter()
+        .map(|rr| -> Result<_, RowError> {
+            let mut r = vec![0.0; rr.len() * cols];
+            source.read_rows(rr.start, &mut r)?;
+            let (mut hi, mut lo, mut bad, mut first) = (0.0f64, f64::INFINITY, 0usize, None);
+            for (k, &x) in r.iter().enumerate() {
+                if in_range(x) {
+                    hi = hi.max(x);
+                    lo = lo.min(x);
+                } else {
+                    bad += 1;
+                    first = first.or(Some(rr.start * cols + k));
+                }
+            }
+            Ok((hi, lo, bad, first))
+        })
+        .collect::<Result<_, _>>()?;
+    let r_max = parts.iter().fold(0.0f64, |m, p| m.max(p.0));
+    let r_min = parts.iter().fold(f64::INFINITY, |m, p| m.min(p.1));
+    let mut voids: usize = parts.iter().map(|p| p.2).sum();
+    let mut first = parts.iter().find_map(|p| p.3);
+    // Radii below the range floor are voids too (rare: a second pass finds them).
+    let floor = meta.min_range_ratio * r_max;
+    if r_min < floor {
+        let below: Vec<(usize, Option<usize>)> = chunks
+            .par_iter()
+            .map(|rr| -> Result<_, RowError> {
+                let mut r = vec![0.0; rr.len() * cols];
+                source.read_rows(rr.start, &mut r)?;
+                let hits = r.iter().enumerate().filter(|(_, &x)| in_range(x) && x < floor);
+                let n = hits.clone().count();
+                Ok((n, hits.map(|(k, _)| rr.start * cols + k).next()))
+            })
+            .collect::<Result<_, _>>()?;
+        voids += below.iter().map(|b| b.0).sum::<usize>();
+        first = match (first, below.iter().find_map(|b| b.1)) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+    }
+    Ok(RowsScan { r_max, voids, first_void: first.map(|k| (k / cols, k % cols)) })
+}
+
+/// A reconstruction of a scan read by rows, never held in memory ([`reconstruct_rows`]).
+#[derive(Clone, Debug)]
+pub struct RowsReconstruction {
+    /// Where its samples sit.
+    pub placement: crate::scan::Placement,
+    /// The face listing.
+    pub topology: crate::Topology,
+    /// Object or scene.
+    pub mode: crate::Mode,
+    /// Scene-mode cut-off radius.
+    pub cutoff: Option<f64>,
+    /// What was written, and its check.
+    pub outcome: StreamOutcome,
+}
+
+impl RowsReconstruction {
+    /// The figures a report carries (no voids: a scan with voids is not streamed from rows).
+    pub fn summary(&self) -> crate::pipeline::Summary {
+        let r = &self.outcome.report;
+        let t = crate::pipeline::Triangulated { triangles: r.triangles, volume: r.volume, area: r.area };
+        let voids = crate::scan::voids::VoidStats::default();
+        let parts = crate::pipeline::Parts { filled: 0, replaced: 0, placement: &self.placement, topology: &self.topology, mode: self.mode, cutoff: self.cutoff, beyond_cutoff: 0, voids: &voids, warnings: &[] };
+        parts.summary(r, &t)
+    }
+}
+
+/// Errors of [`reconstruct_rows`] beyond [`StreamedError`]'s.
+#[derive(Debug, thiserror::Error)]
+pub enum RowsError {
+    /// As for an in-memory scan.
+    #[error(transparent)]
+    Streamed(#[from] StreamedError),
+    /// The rows could not be read.
+    #[error(transparent)]
+    Rows(#[from] RowError),
+    /// The scan has voids (or, in scene mode, samples at or beyond the cut-off), which only the
+    /// in-memory path fills.
+    #[error("{count} samples have no usable radius (the first at row {}, column {}){}: voids are filled in memory only (fill them first, e.g. orgmesh filter --inpaint, or read the scan in memory with --stream=never and --max-samples)", .first.0, .first.1, if *.beyond_cutoff { ", at or beyond the cut-off" } else { "" })]
+    Voids {
+        /// Samples affected.
+        count: usize,
+        /// The first (row, column).
+        first: (usize, usize),
+        /// They lie at or beyond the scene cut-off.
+        beyond_cutoff: bool,
+    },
+}
+
+impl From<std::io::Error> for RowsError {
+    fn from(e: std::io::Error) -> Self {
+        RowsError::Streamed(e.into())
+    }
+}
+
+/// Reconstructs a scan read by rows from `source` (a file larger than memory: see
+/// [`super::npy::NpyRows`]) with metadata `meta`, writing the solid to `w` as it is built.
+/// Peak memory is a few bands' worth, whatever the row count. The scan must have no voids
+/// (nothing here fills them) and the options must stream ([`not_streamable`]).
+pub fn reconstruct_rows(
+    source: &dyn RowSource,
+    meta: &crate::ScanMeta,
+    opts: &crate::ReconstructOptions,
+    sopts: &StreamOptions,
+    w: &mut (dyn Write + Send),
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<RowsReconstruction, RowsError> {
+    if let Some(why) = not_streamable(opts, sopts.format, true) {
+        return Err(StreamedError::NotStreamable(why).into());
+    }
+    let (rows, cols) = source.shape();
+    let found = scan_rows(source, meta)?;
+    if let (Some(first), true) = (found.first_void, found.voids > 0) {
+        return Err(RowsError::Voids { count: found.voids, first, beyond_cutoff: false });
+    }
+    let reject = |e: crate::scan::ScanError| -> RowsError { StreamedError::Reconstruct(crate::ReconstructError::Scan(e)).into() };
+    let placement = crate::scan::placement_for(rows, cols, meta, found.r_max).map_err(reject)?;
+    let span = opts.kind.span_steps(placement.grid.sampling()) * placement.theta_step_deg;
+    if span >= 180.0 {
+        return Err(reject(crate::scan::ScanError::WideCell { step_deg: placement.theta_step_deg, cell_span_deg: span }));
+    }
+    let (mode, cutoff) = match opts.mode {
+        crate::Mode::Object => (StreamMode::Object, None),
+        crate::Mode::Scene => {
+            let factor = opts.cutoff_factor.unwrap_or(1.25);
+            if !(factor.is_finite() && factor > 1.0) {
+                return Err(reject(crate::scan::ScanError::NonPositive { name: "cut-off factor minus one", value: factor - 1.0 }));
+            }
+            let c = meta.cutoff.unwrap_or(found.r_max * factor);
+            if found.r_max >= c {
+                // Some sample lies at or beyond the cut-off: in memory it becomes a void.
+                return Err(RowsError::Voids { count: 1, first: (0, 0), beyond_cutoff: true });
+            }
+            (StreamMode::Scene { cutoff: c }, Some(c))
+        }
+    };
+    let topology = crate::Topology::new(placement.grid, opts.kind).map_err(|e| StreamedError::Reconstruct(e.into()))?;
+    let solid = StreamSolid::new(&topology, crate::geometry::CylFrame::new(&placement), mode).map_err(|e| StreamedError::NotStreamable(e.to_string()))?;
+    let outcome = write_streamed(&solid, source, None, sopts, w, progress).map_err(StreamedError::from)?;
+    if !outcome.report.is_solid() {
+        return Err(StreamedError::Reconstruct(crate::ReconstructError::Invalid(Box::new(outcome.report))).into());
+    }
+    Ok(RowsReconstruction { placement, topology, mode: opts.mode, cutoff, outcome })
 }

@@ -452,10 +452,16 @@ impl Scan {
 
     /// Resolves the placement: checks the metadata and decides the closure.
     pub fn placement(&self) -> Result<Placement, ScanError> {
-        let m = &self.meta;
+        placement_for(self.rows, self.cols, &self.meta, self.max_radius())
+    }
+}
+
+/// The placement of a `rows × cols` scan with metadata `m` whose largest usable radius is
+/// `r_max` (0 when none): what [`Scan::placement`] computes, for scans not held in memory.
+pub fn placement_for(rows: usize, cols: usize, m: &ScanMeta, r_max: f64) -> Result<Placement, ScanError> {
+    {
         let lim = &m.limits;
         let u = m.units.as_str();
-        let cols = self.cols;
         let step_given = m.theta_step_deg.unwrap_or(360.0 / cols.max(1) as f64);
         positive("theta step", step_given)?;
         positive("z step", m.z_step)?;
@@ -466,7 +472,7 @@ impl Scan {
         Limits::check("full-turn tolerance", m.full_turn_tolerance, f64::MIN_POSITIVE, lim.max_full_turn_tolerance, "steps")?;
         lim.length("z step", m.z_step, u)?;
         Limits::check("z0", m.z0, -lim.max_length, lim.max_length, u)?;
-        let z_top = m.z0 + self.rows.saturating_sub(1) as f64 * m.z_step;
+        let z_top = m.z0 + rows.saturating_sub(1) as f64 * m.z_step;
         Limits::check("height of the last row", z_top, -lim.max_length, lim.max_length, u)?;
         let z_mag = m.z0.abs().max(z_top.abs());
         if m.z_step < z_mag * lim.min_relative_z_step {
@@ -477,7 +483,6 @@ impl Scan {
             positive("cut-off radius", c)?;
             lim.length("cut-off radius", c, u)?;
         }
-        let r_max = self.max_radius();
         if r_max > 0.0 {
             lim.length("largest radius", r_max, u)?;
         }
@@ -509,7 +514,7 @@ impl Scan {
                 step_given
             }
         };
-        let grid = GridSpec::new(self.rows, cols, closure, m.sampling)?;
+        let grid = GridSpec::new(rows, cols, closure, m.sampling)?;
         // Angles are periodic: reduce exactly (fmod is exact in IEEE arithmetic), so a huge
         // theta0 places columns where its residue does instead of losing every digit.
         let theta0_deg = m.theta0_deg % 360.0;

@@ -399,6 +399,8 @@ const SLOT_CORNERS: usize = 8;
 #[derive(Clone, Copy, Debug, Default)]
 struct Slot {
     n: u8,
+    /// Corners beyond the inline ones went to the general store.
+    spilled: bool,
     label: u32,
     c: [Corner; SLOT_CORNERS],
 }
@@ -537,6 +539,141 @@ impl Default for StreamCheckOptions {
     }
 }
 
+/// The geometric half of the check, per face and order-free, so bands measure their own
+/// faces in parallel and the sums are merged: signed volume and area (fanned from the first
+/// corner, the polygons' convention), the float32 rounding moment, the bounding box, the
+/// thinnest faces, and faces that cannot be measured (a repeated corner, a corner not held or
+/// not finite).
+#[derive(Clone, Debug, Default)]
+pub struct FaceMeasures {
+    faces: usize,
+    corners: usize,
+    degenerate: usize,
+    non_finite: usize,
+    /// Six times the signed volume.
+    volume6: f64,
+    area: f64,
+    /// `Σ_faces Σ_axis max|x_axis|·|A_axis|`.
+    moment: f64,
+    lo: Option<[f64; 3]>,
+    hi: [f64; 3],
+    /// The thinnest faces' `(2A / longest edge)²`, decided against the bounding box at the end.
+    thin: Vec<f64>,
+}
+
+impl FaceMeasures {
+    /// Measures `faces`, whose corners `pos` holds; ids at or beyond `vertices` are defects.
+    pub fn of<P: Positions>(faces: &BandFaces, pos: &P, vertices: usize) -> Self {
+        let mut m = FaceMeasures::default();
+        for (f, _) in faces.iter() {
+            m.add(f, pos, vertices);
+        }
+        m
+    }
+    fn add<P: Positions>(&mut self, f: &[u32], pos: &P, vertices: usize) {
+        self.faces += 1;
+        self.corners += f.len();
+        let n = f.len();
+        let mut p = [[0.0f64; 3]; 4];
+        let mut ok = (3..=4).contains(&n);
+        for k in 0..n.min(4) {
+            match pos.get(f[k]).filter(|_| (f[k] as usize) < vertices) {
+                Some(q) if q.iter().all(|x| x.is_finite()) => p[k] = q,
+                Some(_) => {
+                    self.non_finite += 1;
+                    ok = false;
+                }
+                None => ok = false,
+            }
+        }
+        for a in 0..n {
+            for b in a + 1..n {
+                ok &= f[a] != f[b];
+            }
+        }
+        if ok {
+            self.measure(&p[..n]);
+        } else {
+            self.degenerate += 1;
+        }
+    }
+    /// Adds another band's measures.
+    pub fn merge(&mut self, o: &FaceMeasures) {
+        self.faces += o.faces;
+        self.corners += o.corners;
+        self.degenerate += o.degenerate;
+        self.non_finite += o.non_finite;
+        self.volume6 += o.volume6;
+        self.area += o.area;
+        self.moment += o.moment;
+        if let Some(olo) = o.lo {
+            let lo = self.lo.get_or_insert(olo);
+            for d in 0..3 {
+                lo[d] = lo[d].min(olo[d]);
+                self.hi[d] = if self.faces == o.faces { o.hi[d] } else { self.hi[d].max(o.hi[d]) };
+            }
+        }
+        self.thin.extend_from_slice(&o.thin);
+        self.keep_thinnest();
+    }
+    fn keep_thinnest(&mut self) {
+        if self.thin.len() >= 256 {
+            self.thin.sort_by(f64::total_cmp);
+            self.thin.truncate(64);
+        }
+    }
+    /// Volume, area, rounding moment, bounding box and thinness of a face with valid corners.
+    #[inline]
+    fn measure(&mut self, p: &[[f64; 3]]) {
+        let n = p.len();
+        let mut vx = [0.0f64; 3];
+        let a = p[0];
+        let mut reach = [0.0f64; 3];
+        let mut longest2 = 0.0f64;
+        let (lo, hi) = match self.lo {
+            Some(lo) => (lo, self.hi),
+            None => (p[0], p[0]),
+        };
+        let (mut lo, mut hi) = (lo, hi);
+        for k in 0..n {
+            let e = sub(p[(k + 1) % n], p[k]);
+            longest2 = longest2.max(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+            for d in 0..3 {
+                reach[d] = reach[d].max(p[k][d].abs());
+                lo[d] = lo[d].min(p[k][d]);
+                hi[d] = hi[d].max(p[k][d]);
+            }
+        }
+        self.lo = Some(lo);
+        self.hi = hi;
+        for k in 1..n - 1 {
+            // a·((b − a) × (c − a)) = a·(b × c): the tetrahedron to the origin, from the cross
+            // product the area needs anyway.
+            let cr = cross(sub(p[k], a), sub(p[k + 1], a));
+            self.volume6 += a[0] * cr[0] + a[1] * cr[1] + a[2] * cr[2];
+            self.area += 0.5 * norm(cr);
+            self.moment += 0.5 * (reach[0] * cr[0].abs() + reach[1] * cr[1].abs() + reach[2] * cr[2].abs());
+            vx = [vx[0] + cr[0], vx[1] + cr[1], vx[2] + cr[2]];
+        }
+        // Thinness (2A / longest edge), squared.
+        let h2 = (vx[0] * vx[0] + vx[1] * vx[1] + vx[2] * vx[2]) / longest2.max(f64::MIN_POSITIVE);
+        if !(h2.is_finite() && longest2.is_finite()) {
+            self.degenerate += 1;
+            return;
+        }
+        // Only the thinnest faces can be zero-area; a valid solid has none near zero.
+        if self.thin.len() < 64 || h2 < self.thin[63] {
+            self.thin.push(h2);
+            self.keep_thinnest();
+        }
+    }
+    /// `Σ_faces Σ_axis max|x_axis|·|A_axis|`: times the relative rounding of a float format,
+    /// a first-order bound on the volume change storing the vertices in it causes.
+    pub fn rounding_moment(&self) -> f64 {
+        self.moment
+    }
+}
+
 /// The streaming validity check (see the module docs). Feed it every face once: the sheets in
 /// bands of ascending vertex rows ([`StreamCheck::band`]), then the closing faces
 /// ([`StreamCheck::closing`]), then [`StreamCheck::finish`].
@@ -548,7 +685,6 @@ impl Default for StreamCheckOptions {
 pub struct StreamCheck {
     rows: usize,
     cols: usize,
-    samples: usize,
     vertices: usize,
     sector: bool,
     opts: StreamCheckOptions,
@@ -562,20 +698,11 @@ pub struct StreamCheck {
     /// Union-find over component labels; compacted when it outgrows the live vertices.
     labels: Vec<u32>,
     finished_components: usize,
-    faces: usize,
-    corners: usize,
-    degenerate: usize,
-    /// The thinnest faces' `2A / longest edge`, decided against the bounding box at the end.
-    thin: Vec<f64>,
-    non_finite: usize,
+    measures: FaceMeasures,
     used: usize,
     edges: usize,
     defects: LinkDefects,
     pinched: usize,
-    volume: f64,
-    area: f64,
-    lo: [f64; 3],
-    hi: [f64; 3],
     scratch: Vec<(u32, u8, u8)>,
 }
 
@@ -586,7 +713,6 @@ impl StreamCheck {
         StreamCheck {
             rows: g.rows(),
             cols: g.cols(),
-            samples: g.samples(),
             vertices: solid.vertex_count(),
             sector: g.closure() == Closure::Sector,
             opts,
@@ -597,19 +723,11 @@ impl StreamCheck {
             border: HashMap::new(),
             labels: Vec::new(),
             finished_components: 0,
-            faces: 0,
-            corners: 0,
-            degenerate: 0,
-            thin: Vec::new(),
-            non_finite: 0,
+            measures: FaceMeasures::default(),
             used: 0,
             edges: 0,
             defects: LinkDefects::default(),
             pinched: 0,
-            volume: 0.0,
-            area: 0.0,
-            lo: [f64::INFINITY; 3],
-            hi: [f64::NEG_INFINITY; 3],
             scratch: Vec::new(),
         }
     }
@@ -634,19 +752,6 @@ impl StreamCheck {
         l
     }
 
-    /// True for a vertex whose link waits for the closing faces: an axis point, a sample on
-    /// the first or last row, or on a sector's first or last column.
-    #[inline]
-    fn on_border(&self, id: u32) -> bool {
-        let id = id as usize;
-        if id >= self.samples && self.vertices < 2 * self.samples {
-            return true;
-        }
-        let k = id % self.samples.max(1);
-        let (i, j) = (k / self.cols, k % self.cols);
-        i == 0 || i + 1 == self.rows || (self.sector && (j == 0 || j + 1 == self.cols))
-    }
-
     /// The live slot of vertex `v`, if it is on a live row of the current sheet.
     #[inline]
     fn slot_of(&self, v: u32) -> Option<usize> {
@@ -655,120 +760,70 @@ impl StreamCheck {
         (k < self.win_rows * self.cols && (v as usize) < self.vertices).then_some(k)
     }
 
-    fn add_face<P: Positions>(&mut self, f: &[u32], pos: &P) {
-        self.faces += 1;
-        self.corners += f.len();
+    fn add_face(&mut self, f: &[u32]) {
         let n = f.len();
-        let mut p = [[0.0f64; 3]; 4];
-        let mut ok = (3..=4).contains(&n);
-        for k in 0..n.min(4) {
-            match pos.get(f[k]).filter(|_| (f[k] as usize) < self.vertices) {
-                Some(q) if q.iter().all(|x| x.is_finite()) => p[k] = q,
-                Some(_) => {
-                    self.non_finite += 1;
-                    ok = false;
-                }
-                None => ok = false,
-            }
-        }
-        for a in 0..n {
-            for b in a + 1..n {
-                ok &= f[a] != f[b];
-            }
-        }
-        if ok {
-            self.measure(&p[..n]);
-        } else {
-            self.degenerate += 1;
-        }
+        // Corners, and each corner's component label (u32::MAX: none yet).
+        let mut labels = [u32::MAX; 4];
+        let mut where_ = [usize::MAX; 4];
         for k in 0..n {
             let v = f[k];
             let c = Corner { prev: f[(k + n - 1) % n], next: f[(k + 1) % n] };
             match self.slot_of(v) {
-                Some(s) if (self.win[s].n as usize) < SLOT_CORNERS => {
+                Some(s) if (self.win[s].n as usize) < SLOT_CORNERS && !self.win[s].spilled => {
                     let slot = &mut self.win[s];
                     slot.c[slot.n as usize] = c;
                     slot.n += 1;
+                    if k < 4 {
+                        labels[k] = slot.label;
+                        where_[k] = s;
+                    }
                 }
                 Some(s) => {
                     // More corners than any listing here gives: keep them all, in the store.
                     let slot = self.win[s];
                     let link = self.border.entry(v).or_insert_with(|| Link { corners: Vec::new(), label: slot.label });
-                    link.corners.extend_from_slice(&slot.c);
+                    link.corners.extend_from_slice(&slot.c[..slot.n as usize]);
                     link.corners.push(c);
                     self.win[s].n = 0;
-                }
-                None => self.border.entry(v).or_insert_with(|| Link { corners: Vec::new(), label: u32::MAX }).corners.push(c),
-            }
-        }
-        // Components: every corner joins the first one's label.
-        let mut first = u32::MAX;
-        for &v in f {
-            let lab = match self.slot_of(v) {
-                Some(s) if self.win[s].n > 0 => self.win[s].label,
-                _ => self.border.get(&v).map_or(u32::MAX, |l| l.label),
-            };
-            let lab = if lab == u32::MAX {
-                let l = self.new_label();
-                match self.slot_of(v) {
-                    Some(s) if self.win[s].n > 0 => self.win[s].label = l,
-                    _ => {
-                        if let Some(x) = self.border.get_mut(&v) {
-                            x.label = l;
-                        }
+                    self.win[s].spilled = true;
+                    if k < 4 {
+                        labels[k] = link.label;
                     }
                 }
-                l
-            } else {
-                lab
-            };
-            if first == u32::MAX {
-                first = lab;
-            } else {
-                self.union(first, lab);
+                None => {
+                    let link = self.border.entry(v).or_insert_with(|| Link { corners: Vec::new(), label: u32::MAX });
+                    link.corners.push(c);
+                    if k < 4 {
+                        labels[k] = link.label;
+                    }
+                }
             }
         }
-    }
-
-    /// Volume, area, bounding box and thinness of a face with valid corners: the fan from its
-    /// first corner (the polygons' convention).
-    #[inline]
-    fn measure(&mut self, p: &[[f64; 3]]) {
-        let n = p.len();
-        let mut vx = [0.0f64; 3];
-        for k in 1..n - 1 {
-            let (a, b, c) = (p[0], p[k], p[k + 1]);
-            self.volume += (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (b[0] * c[1] - b[1] * c[0])) / 6.0;
-            let cr = cross(sub(b, a), sub(c, a));
-            self.area += 0.5 * norm(cr);
-            vx = [vx[0] + cr[0], vx[1] + cr[1], vx[2] + cr[2]];
-        }
-        let mut longest = 0.0f64;
-        for k in 0..n {
-            longest = longest.max(norm(sub(p[(k + 1) % n], p[k])));
-            for d in 0..3 {
-                self.lo[d] = self.lo[d].min(p[k][d]);
-                self.hi[d] = self.hi[d].max(p[k][d]);
-            }
-        }
-        let h = norm(vx) / longest.max(f64::MIN_POSITIVE);
-        if !(h.is_finite() && longest.is_finite()) {
-            self.degenerate += 1;
-            return;
-        }
-        // Only the thinnest faces can be zero-area; a valid solid has none near zero.
-        if self.thin.len() < 64 || h < self.thin[63] {
-            self.thin.push(h);
-            if self.thin.len() >= 256 {
-                self.thin.sort_by(f64::total_cmp);
-                self.thin.truncate(64);
+        // Components: a face's corners are one component. A corner without a label takes the
+        // face's (so a sweep over the grid makes few labels); different labels are united.
+        let m = n.min(4);
+        let first = labels[..m].iter().copied().find(|&l| l != u32::MAX).unwrap_or_else(|| self.new_label());
+        for k in 0..m {
+            if labels[k] == u32::MAX {
+                if where_[k] != usize::MAX {
+                    self.win[where_[k]].label = first;
+                } else if let Some(x) = self.border.get_mut(&f[k]) {
+                    x.label = first;
+                }
+            } else if labels[k] != first {
+                self.union(first, labels[k]);
             }
         }
     }
 
     fn count_vertex(&mut self, v: u32, corners: &[Corner]) {
-        self.used += 1;
         let d = link_defects(v, corners, &mut self.scratch);
+        self.count(d);
+    }
+
+    #[inline]
+    fn count(&mut self, d: LinkDefects) {
+        self.used += 1;
         self.edges += d.edges_up;
         self.defects.boundary += d.boundary;
         self.defects.non_manifold += d.non_manifold;
@@ -779,31 +834,37 @@ impl StreamCheck {
     /// Finishes the live slots of rows `rows` (absolute rows of the current sheet): border
     /// vertices move to the store, the others are counted.
     fn finish_rows(&mut self, rows: std::ops::Range<usize>) {
+        let cols = self.cols;
         for i in rows {
             let Some(r) = i.checked_sub(self.win_lo).filter(|&r| r < self.win_rows) else { continue };
-            for j in 0..self.cols {
-                let s = r * self.cols + j;
-                let slot = self.win[s];
-                if slot.n == 0 {
+            let border_row = i == 0 || i + 1 == self.rows;
+            for j in 0..cols {
+                let s = r * cols + j;
+                let (n, spilled, label) = (self.win[s].n as usize, self.win[s].spilled, self.win[s].label);
+                if n == 0 && !spilled {
                     continue;
                 }
                 self.win[s].n = 0;
-                let v = self.sheet_base + (i * self.cols + j) as u32;
-                if self.on_border(v) {
-                    let link = self.border.entry(v).or_insert_with(|| Link { corners: Vec::new(), label: slot.label });
-                    link.corners.extend_from_slice(&slot.c[..slot.n as usize]);
+                self.win[s].spilled = false;
+                let v = self.sheet_base + (i * cols + j) as u32;
+                if border_row || (self.sector && (j == 0 || j + 1 == cols)) {
+                    let corners = self.win[s].c;
+                    let link = self.border.entry(v).or_insert_with(|| Link { corners: Vec::new(), label });
+                    link.corners.extend_from_slice(&corners[..n]);
                     if link.label == u32::MAX {
-                        link.label = slot.label;
-                    } else if slot.label != u32::MAX {
-                        let (a, b) = (link.label, slot.label);
-                        self.union(a, b);
+                        link.label = label;
+                    } else if label != u32::MAX {
+                        let a = link.label;
+                        self.union(a, label);
                     }
-                } else if let Some(mut link) = self.border.remove(&v) {
+                } else if spilled {
                     // Corners that overflowed the slot.
-                    link.corners.extend_from_slice(&slot.c[..slot.n as usize]);
+                    let mut link = self.border.remove(&v).unwrap_or_default();
+                    link.corners.extend_from_slice(&self.win[s].c[..n]);
                     self.count_vertex(v, &link.corners);
                 } else {
-                    self.count_vertex(v, &slot.c[..slot.n as usize]);
+                    let d = link_defects(v, &self.win[s].c[..n], &mut self.scratch);
+                    self.count(d);
                 }
             }
         }
@@ -822,12 +883,31 @@ impl StreamCheck {
         self.finish_rows(old.start.max(hi + 1)..old.end);
         let keep = lo.max(old.start)..(hi + 1).min(old.end);
         let rows = hi + 1 - lo;
-        let mut win = vec![Slot { n: 0, label: u32::MAX, c: [Corner::default(); SLOT_CORNERS] }; rows * self.cols];
-        for i in keep {
-            let (from, to) = ((i - old.start) * self.cols, (i - lo) * self.cols);
-            win[to..to + self.cols].copy_from_slice(&self.win[from..from + self.cols]);
+        let empty = Slot { n: 0, spilled: false, label: u32::MAX, c: [Corner::default(); SLOT_CORNERS] };
+        // Kept rows move in place (towards the front when the window advances), the rest is
+        // cleared.
+        let cols = self.cols;
+        if self.win.len() < rows * cols {
+            self.win.resize(rows * cols, empty);
         }
-        self.win = win;
+        let kept: Vec<usize> = keep.collect();
+        let forward = lo >= old.start;
+        let order: Box<dyn Iterator<Item = &usize>> = if forward { Box::new(kept.iter()) } else { Box::new(kept.iter().rev()) };
+        for &i in order {
+            let (from, to) = ((i - old.start) * cols, (i - lo) * cols);
+            self.win.copy_within(from..from + cols, to);
+        }
+        let (k0, k1) = match (kept.first(), kept.last()) {
+            (Some(&a), Some(&b)) => ((a - lo) * cols, (b - lo + 1) * cols),
+            _ => (0, 0),
+        };
+        for (k, s) in self.win[..rows * cols].iter_mut().enumerate() {
+            if k < k0 || k >= k1 {
+                s.n = 0;
+                s.spilled = false;
+                s.label = u32::MAX;
+            }
+        }
         self.win_lo = lo;
         self.win_rows = rows;
     }
@@ -837,10 +917,18 @@ impl StreamCheck {
     /// sheet), and where they are. Afterwards the rows below the band's last row get no more
     /// corners from this sheet, so their links are final (but for the border's).
     pub fn band<P: Positions>(&mut self, sheet_base: u32, faces: &BandFaces, pos: &P, rows: std::ops::RangeInclusive<usize>) {
+        let m = FaceMeasures::of(faces, pos, self.vertices);
+        self.band_measured(sheet_base, faces, &m, rows);
+    }
+
+    /// [`StreamCheck::band`] with the band's faces measured already (in parallel, by
+    /// [`FaceMeasures::of`] on the same faces and positions).
+    pub fn band_measured(&mut self, sheet_base: u32, faces: &BandFaces, measures: &FaceMeasures, rows: std::ops::RangeInclusive<usize>) {
+        self.measures.merge(measures);
         let (lo, hi) = (*rows.start(), *rows.end());
         self.shift_window(sheet_base, lo, hi.max(lo));
         for (f, _) in faces.iter() {
-            self.add_face(f, pos);
+            self.add_face(f);
         }
         self.finish_rows(lo..hi);
         self.maybe_compact_labels();
@@ -851,9 +939,16 @@ impl StreamCheck {
     pub fn closing<P: Positions>(&mut self, faces: &BandFaces, pos: &P) {
         self.finish_rows(self.win_lo..self.win_lo + self.win_rows);
         self.win_rows = 0;
+        let m = FaceMeasures::of(faces, pos, self.vertices);
+        self.measures.merge(&m);
         for (f, _) in faces.iter() {
-            self.add_face(f, pos);
+            self.add_face(f);
         }
+    }
+
+    /// The rounding moment of the faces fed so far (see [`FaceMeasures::rounding_moment`]).
+    pub fn rounding_moment(&self) -> f64 {
+        self.measures.moment
     }
 
     /// Labels still referenced by live vertices keep their components; a component no live
@@ -911,15 +1006,18 @@ impl StreamCheck {
         }
         let roots = (0..self.labels.len() as u32).filter(|&x| self.labels[x as usize] == x).count();
         let components = self.finished_components + roots;
-        let diag = if self.used > 0 { norm(sub(self.hi, self.lo)) } else { 0.0 };
-        let zero_area = self.thin.iter().filter(|&&h| h <= self.opts.zero_area_tolerance * diag).count();
-        let degenerate = self.degenerate + zero_area;
+        let m = &self.measures;
+        let diag = m.lo.map_or(0.0, |lo| norm(sub(m.hi, lo)));
+        let limit = self.opts.zero_area_tolerance * diag;
+        let zero_area = m.thin.iter().filter(|&&h2| h2 <= limit * limit).count();
+        let degenerate = m.degenerate + zero_area;
+        let (faces, corners, non_finite, volume6, area) = (m.faces, m.corners, m.non_finite, m.volume6, m.area);
         let d = self.defects;
         let closed_ok = d.boundary == 0 && d.misoriented == 0 && d.non_manifold == 0;
-        let euler = self.used as i64 - self.edges as i64 + self.faces as i64;
-        let condition = if self.faces == 0 {
+        let euler = self.used as i64 - self.edges as i64 + faces as i64;
+        let condition = if faces == 0 {
             Condition::Empty
-        } else if d.non_manifold > 0 || degenerate > 0 || self.non_finite > 0 {
+        } else if d.non_manifold > 0 || degenerate > 0 || non_finite > 0 {
             Condition::Irregular
         } else if d.misoriented > 0 {
             Condition::Regular
@@ -927,7 +1025,7 @@ impl StreamCheck {
             Condition::Oriented
         } else if self.pinched > 0 {
             Condition::Closed
-        } else if self.volume.is_nan() || self.volume <= 0.0 {
+        } else if volume6.is_nan() || volume6 <= 0.0 {
             Condition::VertexManifold
         } else {
             Condition::Solid
@@ -938,12 +1036,12 @@ impl StreamCheck {
             vertices: self.used,
             unused_vertices: self.vertices.saturating_sub(self.used),
             edges: self.edges,
-            faces: self.faces,
+            faces,
             faces_by_sides: Vec::new(),
-            triangles: self.corners.saturating_sub(2 * self.faces),
+            triangles: corners.saturating_sub(2 * faces),
             degenerate_faces: degenerate,
             zero_area_faces: zero_area,
-            non_finite_vertices: self.non_finite,
+            non_finite_vertices: non_finite,
             boundary_edges: d.boundary,
             non_manifold_edges: d.non_manifold,
             misoriented_edges: d.misoriented,
@@ -951,11 +1049,11 @@ impl StreamCheck {
             components,
             euler,
             genus,
-            volume: self.volume,
+            volume: volume6 / 6.0,
             self_intersections: None,
             first_self_intersection: None,
             misnested_shells: None,
-            area: self.area,
+            area,
         }
     }
 }
