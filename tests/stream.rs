@@ -155,3 +155,104 @@ fn a_pinched_vertex_is_found() {
     assert_eq!(r.condition, Condition::Closed, "{r:?}");
     assert_eq!(r.pinched_vertices, 1);
 }
+
+mod common;
+
+fn npy_file(dir: &std::path::Path, name: &str, descr: &str, rows: usize, cols: usize, values: &[f64]) -> std::path::PathBuf {
+    let payload: Vec<u8> = match descr {
+        "<f8" => values.iter().flat_map(|v| v.to_le_bytes()).collect(),
+        ">f8" => values.iter().flat_map(|v| v.to_be_bytes()).collect(),
+        "<f4" => values.iter().flat_map(|v| (*v as f32).to_le_bytes()).collect(),
+        _ => values.iter().flat_map(|v| (*v as f32).to_be_bytes()).collect(),
+    };
+    let p = dir.join(name);
+    std::fs::write(&p, common::npy(descr, &format!("({rows}, {cols})"), &payload)).unwrap();
+    p
+}
+
+#[test]
+fn scans_read_by_rows_give_the_in_memory_files() {
+    use orgmesh::io::npy::NpyRows;
+    use orgmesh::io::stream::reconstruct_rows;
+    let dir = common::tmpdir("stream-rows");
+    let s = scan(11, 14, None, false, false);
+    for descr in ["<f8", ">f8", "<f4", ">f4"] {
+        // The in-memory reference reads the same numbers (float32 files round them).
+        let values: Vec<f64> = if descr.ends_with("f4") { s.radii().iter().map(|&r| r as f32 as f64).collect() } else { s.radii().to_vec() };
+        let path = npy_file(&dir, &format!("s{}.npy", &descr[1..]), descr, 11, 14, &values);
+        let reference = Scan::new(11, 14, values.clone(), s.meta.clone()).unwrap();
+        let rows = NpyRows::open(&path).unwrap();
+        for mode in [Mode::Object, Mode::Scene] {
+            let opts = ReconstructOptions { mode, ..Default::default() };
+            for format in [MeshFormat::Stl, MeshFormat::Ply, MeshFormat::Obj] {
+                let (want, a) = in_memory(&reference, &opts, format, false);
+                let mut got = Vec::new();
+                let sopts = StreamOptions { format, band_cells: 30, window: 2, ..Default::default() };
+                let rec = reconstruct_rows(&rows, &s.meta, &opts, &sopts, &mut got, &|_| {}).unwrap();
+                assert!(got == want, "{descr} {mode:?} {format:?}");
+                let b = rec.summary();
+                assert_eq!((a.vertices, a.faces, a.euler, a.genus, a.condition), (b.vertices, b.faces, b.euler, b.genus, b.condition));
+                assert_eq!(a.cutoff, b.cutoff);
+            }
+        }
+    }
+}
+
+#[test]
+fn rows_with_voids_or_in_fortran_order_are_refused_by_the_rows_path() {
+    use orgmesh::io::npy::NpyRows;
+    use orgmesh::io::stream::{reconstruct_rows, RowsError};
+    let dir = common::tmpdir("stream-rows-refusals");
+    let s = scan(6, 8, None, false, false);
+    let mut v = s.radii().to_vec();
+    v[2 * 8 + 5] = f64::NAN;
+    v[4 * 8 + 1] = -1.0;
+    let path = npy_file(&dir, "voids.npy", "<f8", 6, 8, &v);
+    let rows = NpyRows::open(&path).unwrap();
+    let err = reconstruct_rows(&rows, &s.meta, &ReconstructOptions::default(), &StreamOptions::default(), &mut Vec::new(), &|_| {}).unwrap_err();
+    match err {
+        RowsError::Voids { count, first, .. } => assert_eq!((count, first), (2, (2, 5))),
+        other => panic!("{other}"),
+    }
+    let mut bytes = std::fs::read(&path).unwrap();
+    let at = bytes.windows(5).position(|w| w == b"False").unwrap();
+    bytes[at..at + 5].copy_from_slice(b"True ");
+    std::fs::write(dir.join("fortran.npy"), &bytes).unwrap();
+    let e = NpyRows::open(&dir.join("fortran.npy")).unwrap_err();
+    assert!(e.to_string().contains("Fortran"), "{e}");
+    let short = &std::fs::read(&path).unwrap()[..200];
+    std::fs::write(dir.join("short.npy"), short).unwrap();
+    assert!(NpyRows::open(&dir.join("short.npy")).is_err());
+}
+
+#[test]
+fn the_cli_streams_by_default_and_says_so() {
+    let dir = common::tmpdir("stream-cli");
+    let s = scan(9, 12, None, false, false);
+    let path = npy_file(&dir, "s.npy", "<f8", 9, 12, s.radii());
+    let bin = env!("CARGO_BIN_EXE_orgmesh");
+    let run = |args: &[&str]| {
+        let o = std::process::Command::new(bin).args(args).current_dir(&dir).output().unwrap();
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    };
+    run(&["reconstruct", "s.npy", "-o", "a.stl", "--report", "a.json", "-q"]);
+    run(&["reconstruct", "s.npy", "-o", "b.stl", "--report", "b.json", "--stream=never", "-q"]);
+    assert_eq!(std::fs::read(dir.join("a.stl")).unwrap(), std::fs::read(dir.join("b.stl")).unwrap());
+    let a: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("a.json")).unwrap()).unwrap();
+    let b: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("b.json")).unwrap()).unwrap();
+    assert_eq!(a["streamed"], true);
+    assert!(b.get("streamed").is_none());
+    assert_eq!(a["condition"], "solid");
+    // A void: the rows path hands over to the in-memory path, which fills it.
+    let mut v = s.radii().to_vec();
+    v[40] = f64::NAN;
+    npy_file(&dir, "v.npy", "<f8", 9, 12, &v);
+    run(&["reconstruct", "v.npy", "-o", "v.ply", "--report", "v.json", "-q"]);
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("v.json")).unwrap()).unwrap();
+    assert_eq!(r["voids_filled"], 1);
+    assert_eq!(r["streamed"], true, "the mesh is still streamed, from the filled scan in memory");
+    // --stream insists: a kind that is not band-local is an error naming why.
+    let o = std::process::Command::new(bin).args(["reconstruct", "s.npy", "-o", "h.ply", "--mesh", "hex", "--stream"]).current_dir(&dir).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not band-local"), "{}", String::from_utf8_lossy(&o.stderr));
+}

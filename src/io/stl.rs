@@ -44,11 +44,12 @@ pub fn looks_ascii(bytes: &[u8]) -> bool {
 
 /// The unit normal of a stored (float32) triangle, zero when degenerate: the cross product of
 /// its edges in float32, normalized, when its squared length is well inside float32's range
-/// (every real face); otherwise computed in f64 with the edges and the cross product scaled
-/// by their largest component, so nothing overflows or underflows. It is the normal of the
+/// (every real face); otherwise computed from the double corners `exact`, with the edges and
+/// the cross product scaled by their largest component, so nothing overflows or underflows
+/// (a corner float32 cannot hold still gets its face's normal). It is the normal of the
 /// triangle the file holds, and the streamed writer computes it the same way.
 #[inline]
-pub(crate) fn normal(p: [[f32; 3]; 3]) -> [f32; 3] {
+pub(crate) fn normal(p: [[f32; 3]; 3], exact: [[f64; 3]; 3]) -> [f32; 3] {
     let (u, v) = ([p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]], [p[2][0] - p[0][0], p[2][1] - p[0][1], p[2][2] - p[0][2]]);
     let n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
     let len2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
@@ -56,7 +57,7 @@ pub(crate) fn normal(p: [[f32; 3]; 3]) -> [f32; 3] {
         let inv = 1.0 / len2.sqrt();
         return [n[0] * inv, n[1] * inv, n[2] * inv];
     }
-    normal_scaled(p.map(|q| q.map(f64::from)))
+    normal_scaled(exact)
 }
 
 #[cold]
@@ -100,8 +101,9 @@ pub fn write_stl(w: &mut dyn Write, mesh: &PolyMesh, encoding: Encoding) -> Resu
                 });
             }
             let tris = mesh.faces.iter().map(|f| {
-                let p = corners(mesh, f).map(to_f32);
-                stl_io::Triangle { normal: stl_io::Normal::new(normal(p)), vertices: p.map(stl_io::Vertex::new) }
+                let exact = corners(mesh, f);
+                let p = exact.map(to_f32);
+                stl_io::Triangle { normal: stl_io::Normal::new(normal(p, exact)), vertices: p.map(stl_io::Vertex::new) }
             });
             let mut w = w;
             stl_io::write_stl(&mut w, tris)?;
@@ -110,7 +112,7 @@ pub fn write_stl(w: &mut dyn Write, mesh: &PolyMesh, encoding: Encoding) -> Resu
             writeln!(w, "solid orgmesh")?;
             for f in mesh.faces.iter() {
                 let p = corners(mesh, f);
-                let n = normal(p.map(to_f32));
+                let n = normal(p.map(to_f32), p);
                 // f32 Display is the shortest string that parses back to the same f32.
                 writeln!(w, "  facet normal {} {} {}", n[0], n[1], n[2])?;
                 writeln!(w, "    outer loop")?;

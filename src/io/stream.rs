@@ -500,84 +500,83 @@ fn f32_of(p: [f64; 3]) -> [f32; 3] {
     [p[0] as f32, p[1] as f32, p[2] as f32]
 }
 
-/// The triangles of a face as [`crate::mesh::PolyMesh::triangulated`] gives them: sheet
-/// faces fanned from the first vertex, planar cap and wall quads split along the diagonal that
-/// lies inside.
+/// The triangles of a face as [`crate::mesh::PolyMesh::triangulated`] gives them, as corner
+/// indices: sheet faces fanned from the first corner, planar cap and wall quads split along
+/// the diagonal that lies inside. `q` holds the corners' positions.
 #[inline]
-fn triangles_of<P: Positions>(f: &[u32], tag: FaceTag, pos: &P, mut emit: impl FnMut([u32; 3])) {
-    match (f.len(), tag) {
-        (3, _) => emit([f[0], f[1], f[2]]),
+fn triangle_corners(n: usize, tag: FaceTag, q: &[[f64; 3]; 4]) -> ([[usize; 3]; 2], usize) {
+    match (n, tag) {
+        (3, _) => ([[0, 1, 2], [0, 0, 0]], 1),
         (4, FaceTag::Cap | FaceTag::Wall) => {
-            let p = |v: u32| pos.get(v).unwrap_or([f64::NAN; 3]);
-            let (p0, p1, p2, p3) = (p(f[0]), p(f[1]), p(f[2]), p(f[3]));
             let s = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
             let c = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
-            let (a1, a2) = (c(s(p1, p0), s(p2, p0)), c(s(p2, p0), s(p3, p0)));
+            let (a1, a2) = (c(s(q[1], q[0]), s(q[2], q[0])), c(s(q[2], q[0]), s(q[3], q[0])));
             if a1[0] * a2[0] + a1[1] * a2[1] + a1[2] * a2[2] >= 0.0 {
-                emit([f[0], f[1], f[2]]);
-                emit([f[0], f[2], f[3]]);
+                ([[0, 1, 2], [0, 2, 3]], 2)
             } else {
-                emit([f[1], f[2], f[3]]);
-                emit([f[1], f[3], f[0]]);
+                ([[1, 2, 3], [1, 3, 0]], 2)
             }
         }
-        _ => {
-            for k in 1..f.len() - 1 {
-                emit([f[0], f[k], f[k + 1]]);
-            }
-        }
+        _ => ([[0, 1, 2], [0, 2, 3]], 2),
     }
 }
 
 /// Formats faces in `fmt`.
 fn format_faces<P: Positions>(faces: &BandFaces, pos: &P, fmt: MeshFormat, triangles: bool, out: &mut Vec<u8>) {
-    let p = |v: u32| pos.get(v).unwrap_or([f64::NAN; 3]);
+    let mut q = [[0.0f64; 3]; 4];
     for (f, tag) in faces.iter() {
+        let n = f.len().min(4);
+        let planar = matches!(tag, FaceTag::Cap | FaceTag::Wall) && n == 4;
+        if fmt == MeshFormat::Stl || (triangles && planar) {
+            for k in 0..n {
+                q[k] = pos.get(f[k]).unwrap_or([f64::NAN; 3]);
+            }
+        }
+        let (tris, count) = triangle_corners(n, tag, &q);
         match fmt {
             MeshFormat::Stl => {
-                let mut q = [[0.0f64; 3]; 4];
-                for (k, &v) in f.iter().enumerate().take(4) {
-                    q[k] = p(v);
-                }
                 let x = q.map(f32_of);
-                let local = |v: u32| f.iter().position(|&y| y == v).unwrap_or(0);
-                triangles_of(f, tag, pos, |t| {
-                    let c = [x[local(t[0])], x[local(t[1])], x[local(t[2])]];
-                    let nrm = super::stl::normal(c);
+                for t in &tris[..count] {
+                    let c = [x[t[0]], x[t[1]], x[t[2]]];
+                    let nrm = super::stl::normal(c, [q[t[0]], q[t[1]], q[t[2]]]);
                     let vals = [nrm[0], nrm[1], nrm[2], c[0][0], c[0][1], c[0][2], c[1][0], c[1][1], c[1][2], c[2][0], c[2][1], c[2][2]];
                     let mut rec = [0u8; 50];
                     for k in 0..12 {
                         rec[4 * k..4 * k + 4].copy_from_slice(&vals[k].to_le_bytes());
                     }
                     out.extend_from_slice(&rec);
-                });
+                }
             }
             MeshFormat::Ply => {
-                let mut put = |ids: &[u32]| {
-                    out.push(ids.len() as u8);
-                    for &i in ids {
+                let mut put = |ids: &mut dyn Iterator<Item = u32>, len: usize| {
+                    out.push(len as u8);
+                    for i in ids {
                         out.extend_from_slice(&i.to_le_bytes());
                     }
                 };
                 if triangles {
-                    triangles_of(f, tag, pos, |t| put(&t));
+                    for t in &tris[..count] {
+                        put(&mut t.iter().map(|&k| f[k]), 3);
+                    }
                 } else {
-                    put(f);
+                    put(&mut f.iter().copied(), f.len());
                 }
             }
             _ => {
                 use std::io::Write as _;
-                let mut put = |ids: &[u32]| {
+                let mut put = |ids: &mut dyn Iterator<Item = u32>| {
                     out.push(b'f');
-                    for &i in ids {
+                    for i in ids {
                         let _ = write!(out, " {}", i as u64 + 1);
                     }
                     out.push(b'\n');
                 };
                 if triangles {
-                    triangles_of(f, tag, pos, |t| put(&t));
+                    for t in &tris[..count] {
+                        put(&mut t.iter().map(|&k| f[k]));
+                    }
                 } else {
-                    put(f);
+                    put(&mut f.iter().copied());
                 }
             }
         }
