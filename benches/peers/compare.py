@@ -128,6 +128,7 @@ def measure(cmd, stdout_path=None, timeout=None, min_available=2 * GIB, keep_std
     tf.close()
     killed = []
     stop = threading.Event()
+    os.sync()  # untimed: no run pays for the writeback of the previous run's output
     t0 = time.perf_counter()
     p = subprocess.Popen([TIME, "-o", tf.name, "-f", "rss_kib %M"] + list(cmd), stdin=subprocess.DEVNULL, stdout=out_f, stderr=err_f,
                          start_new_session=True)
@@ -184,6 +185,7 @@ def buffered_write(data, path, chunk=MIB):
     (the target removed first: overwriting a big file costs extra); seconds from open to close."""
     rm(path)
     mv = memoryview(data)
+    os.sync()  # untimed, as before every measured process
     t0 = time.perf_counter()
     with open(path, "wb", buffering=chunk) as f:
         for off in range(0, len(mv), chunk):
@@ -771,6 +773,9 @@ class Harness:
                 bits.append(r["note"])
             if r.get("tool") == "orgmesh" and "wall_s" in r:
                 bits.append(f"runs {', '.join(f'{x.wall_s:.2f}' for x in r['runs'])} s; report: {r.get('condition')}")
+                bits.append(f"buffered writes {', '.join(f'{x:.3f}' for x in r['floor_all'])} s")
+            if len(r.get("runs", [])) > 1 and r.get("tool") == "pcl":
+                bits.append(f"runs {', '.join(f'{x.wall_s:.2f}' for x in r['runs'])} s")
             if "check_s" in r:
                 bits.append(f"orgmesh check {r['check_s']:.1f} s")
             if bits:
@@ -784,7 +789,8 @@ class Harness:
             "`benches/peers/compare.py` through GNU time (`/usr/bin/time -f %M`): wall time by `time.perf_counter` around it, peak RSS "
             "GNU time's `%M`, i.e. `wait4`'s `ru_maxrss` of the command and any children it waited for (GNU time forks the command "
             "from its own small image; forked from the Python driver, a command would inherit the driver's RSS as its high-water mark). The same for orgmesh, dd, the PCL harness and the Open3D script (whose figure includes "
-            "Python's start and `import open3d`; the phases each peer prints say how much). Warm page cache, no fsync anywhere.",
+            "Python's start and `import open3d`; the phases each peer prints say how much). Warm page cache; `sync` (untimed) before "
+            "every timed run, so that none pays for the writeback of the one before; no fsync inside any timed run.",
             (f"- **Repeats.** orgmesh, the floors and PCL: median of {a.repeat} runs (peak RSS: the largest); Open3D and streaming: one run." if a.repeat > 1
              else "- **Repeats.** One run of everything."),
             "- **orgmesh**: `orgmesh reconstruct SCAN.npy -o OUT.stl|OUT.ply --json " + " ".join(self.flags + self.file_flags) +
