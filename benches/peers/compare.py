@@ -479,9 +479,23 @@ class Harness:
 
     # --- streaming ---------------------------------------------------------------------------
 
+    def predict_rss(self, n):
+        """Peak RSS predicted at n samples from the streaming runs so far: the line through the two
+        largest (a binary that streams has a flat line and runs at any size); from one run, n × its
+        bytes per sample, and only for a binary without the streaming flags. (None, _) when there is
+        no basis."""
+        done = sorted((s["samples"], s["rss"]) for s in self.stream if "rss" in s)
+        if len(done) >= 2:
+            (n0, r0), (n1, r1) = done[-2], done[-1]
+            slope = (r1 - r0) / (n1 - n0)
+            return r1 + slope * (n - n1), f"the line through the {fmt_samples(n0)} and {fmt_samples(n1)} runs ({slope:.0f} B/sample)"
+        if len(done) == 1 and not self.stream_supported():
+            return done[0][1] / done[0][0] * n, (f"this binary has no {' '.join(self.flag_notes['stream_flags'])}: the "
+                                                 f"{fmt_samples(done[0][0])} run's {done[0][1] / done[0][0]:.0f} B/sample")
+        return None, ""
+
     def stream_rows(self, sizes):
         self.stream = []
-        per_sample_rss = None
         for size in sizes:
             rows, cols = size
             n = rows * cols
@@ -496,14 +510,11 @@ class Harness:
                 row["skipped"] = f"disk: {need / GIB:.1f} GiB needed + 2 GiB margin, {free / GIB:.1f} GiB free"
                 self.skip(row["name"], row["skipped"])
                 continue
-            if per_sample_rss is not None and not self.stream_supported():
-                predicted = per_sample_rss * n
-                if predicted > 0.75 * mem_available():
-                    row["skipped"] = (f"this binary has no {' '.join(self.flag_notes['stream_flags'])}: the smaller run's "
-                                      f"{per_sample_rss:.0f} B/sample predicts {predicted / GIB:.0f} GiB peak RSS > 75 % of the "
-                                      f"{mem_available() / GIB:.0f} GiB available")
-                    self.skip(row["name"], row["skipped"])
-                    continue
+            predicted, basis = self.predict_rss(n)
+            if predicted is not None and predicted > 0.75 * mem_available():
+                row["skipped"] = (f"{basis} predicts {predicted / GIB:.0f} GiB peak RSS > 75 % of the {mem_available() / GIB:.0f} GiB available")
+                self.skip(row["name"], row["skipped"])
+                continue
             t0 = time.perf_counter()
             made = self.cached(path, self.params("scan-f32", size), lambda: surface.write_scan(path, rows, cols, np.float32, self.a.noise, self.a.seed))
             row["data_s"] = time.perf_counter() - t0
@@ -518,8 +529,6 @@ class Harness:
             else:
                 row["wall_s"], row["rss"] = r.wall_s, r.maxrss
                 row["ns_per_sample"] = r.wall_s / n * 1e9
-                if per_sample_rss is None:
-                    per_sample_rss = r.maxrss / n
                 self.count(True, f"{row['name']} → PLY on /dev/null: {r.wall_s:.2f} s, {row['ns_per_sample']:.0f} ns/sample, peak RSS {r.maxrss / MIB:.0f} MiB")
             if n >= 10_000_000 and not self.a.keep_data:
                 rm(path)
@@ -816,8 +825,9 @@ class Harness:
             "and max of each.",
             "- **Streaming**: `-o - --output-format ply` to /dev/null with the streaming flags (`ORGMESH_STREAM_FLAGS`, default "
             "`--stream`; a flag the binary's `reconstruct --help` does not list is dropped and said). Linearity = max/min of ns per "
-            "sample across the sizes (PASS ≤ 1.20), RSS spread = max/min of peak RSS (PASS ≤ 1.10). A binary without streaming is "
-            "not run at a size where the smaller run's bytes per sample predict more than 75 % of the available memory.",
+            "sample across the sizes (PASS ≤ 1.20), RSS spread = max/min of peak RSS (PASS ≤ 1.10). A size is not run where the peak "
+            "RSS predicted from the smaller runs (the line through the two largest; from a single run, its bytes per sample, only for a "
+            "binary without the streaming flags) exceeds 75 % of the available memory.",
             f"- **Safety**: a watchdog kills a child when the machine's MemAvailable falls below {a.min_available_gib:g} GiB (shared "
             "machine), or at its time cap; such a row says so.",
             "- **Acceptance bounds**: orgmesh/floor ≤ 2 and peak RSS ≤ 10⁹ bytes; streaming as above; PCL time / orgmesh STL time ≥ 3; "
