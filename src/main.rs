@@ -1812,7 +1812,9 @@ fn run_rows(a: &ReconstructArgs, overrides: &MetaPatch) -> CliResult<bool> {
     if a.stream == StreamArg::Never || orgmesh::io::outputs::is_stdout(&a.scan) {
         return Ok(false);
     }
-    let npy = matches!(a.input_args.format, Some(FormatArg::Npy) | None) && std::fs::File::open(&a.scan).and_then(|mut f| {
+    // Regular files only: a FIFO's first bytes are read once, by the in-memory reader.
+    let regular = std::fs::metadata(&a.scan).is_ok_and(|m| m.is_file());
+    let npy = regular && matches!(a.input_args.format, Some(FormatArg::Npy) | None) && std::fs::File::open(&a.scan).and_then(|mut f| {
         let mut magic = [0u8; 6];
         std::io::Read::read_exact(&mut f, &mut magic).map(|_| &magic == b"\x93NUMPY")
     }).unwrap_or(false);

@@ -247,8 +247,8 @@ fn the_cli_streams_by_default_and_says_so() {
     let mut v = s.radii().to_vec();
     v[40] = f64::NAN;
     npy_file(&dir, "v.npy", "<f8", 9, 12, &v);
-    run(&["reconstruct", "v.npy", "-o", "v.ply", "--report", "v.json", "-q"]);
-    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("v.json")).unwrap()).unwrap();
+    run(&["reconstruct", "v.npy", "-o", "v.ply", "--report", "vr.json", "-q"]);
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("vr.json")).unwrap()).unwrap();
     assert_eq!(r["voids_filled"], 1);
     assert_eq!(r["streamed"], true, "the mesh is still streamed, from the filled scan in memory");
     // --stream insists: a kind that is not band-local is an error naming why.
