@@ -887,7 +887,29 @@ fn run_fuse(a: &FuseArgs) -> CliResult<()> {
     finish_op(a.report.as_deref(), v, &fused, &format!("{} + {} → {line}", a.a.display(), a.b.display()))
 }
 
+/// One glibc heap arena for the whole process. glibc gives each thread its own arena, and each
+/// arena keeps what it freed: the streamed writer's worker threads allocate band buffers in
+/// turn, so with an arena per thread the resident set grows with the band shape (55, 84 and
+/// 135 MB streaming 2000×3000, 6000×10000 and 18000×33333 samples to PLY); with one, 51, 57 and
+/// 78 MB (what still grows is per column: the border rows and each band's two vertex rows), at
+/// no measurable cost once the bands' buffers are allocated at their size.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn one_heap_arena() {
+    extern "C" {
+        fn mallopt(param: i32, value: i32) -> i32;
+    }
+    const M_ARENA_MAX: i32 = -8;
+    // SAFETY: mallopt only sets an allocator tunable; it is called before any thread starts.
+    unsafe {
+        mallopt(M_ARENA_MAX, 1);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn one_heap_arena() {}
+
 fn main() -> ExitCode {
+    one_heap_arena();
     // clap's own exit code for a usage error is 2; here that code means an unreadable input
     // file, so an unknown flag or a bad value ends with 1 (help and --version with 0).
     let cli = match Cli::try_parse() {

@@ -389,12 +389,21 @@ fn make_band(
     let (a, b) = (cells.start, cells.end);
     let mut r = vec![0.0; (b - a + 1) * cols];
     radii.read_rows(a, &mut r)?;
-    let measured: Vec<[f64; 3]> = (0..r.len()).map(|k| solid.point(a + k / cols, k % cols, r[k])).collect();
+    let points = |radius: &dyn Fn(usize) -> f64| -> Vec<[f64; 3]> {
+        let mut out = Vec::with_capacity(r.len());
+        for i in 0..=b - a {
+            out.extend((0..cols).map(|j| solid.point(a + i, j, radius(i * cols + j))));
+        }
+        out
+    };
+    let measured = points(&|k| r[k]);
     let other: Vec<[f64; 3]> = match solid.cutoff() {
-        Some(c) => (0..r.len()).map(|k| solid.point(a + k / cols, k % cols, c)).collect(),
+        Some(c) => points(&|_| c),
         None => Vec::new(),
     };
-    let mut faces = BandFaces::default();
+    let per_cell = if solid.topology().kind() == crate::MeshKind::Quad { 1 } else { 2 };
+    let nf = (b - a) * g.cell_cols() * per_cell;
+    let mut faces = BandFaces { indices: Vec::with_capacity(nf * 4), sides: Vec::with_capacity(nf), tags: Vec::with_capacity(nf) };
     if inner {
         solid.inner_faces(cells.clone(), &mut faces);
     } else {
@@ -630,9 +639,11 @@ fn vertex_pass(
                         radii.read_rows(rr.start, &mut r)?;
                     }
                     let mut buf = Vec::with_capacity(r.len() * if fmt == MeshFormat::Ply { 27 } else { 64 });
-                    for (k, &x) in r.iter().enumerate() {
-                        let (i, j) = (rr.start + k / cols, k % cols);
-                        put(&mut buf, solid.point(i, j, radius.unwrap_or(x)), colors.map(|c| c[i * cols + j]));
+                    for (row, xs) in r.chunks_exact(cols).enumerate() {
+                        let i = rr.start + row;
+                        for (j, &x) in xs.iter().enumerate() {
+                            put(&mut buf, solid.point(i, j, radius.unwrap_or(x)), colors.map(|c| c[i * cols + j]));
+                        }
                     }
                     Ok(buf)
                 })

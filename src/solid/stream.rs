@@ -614,7 +614,8 @@ impl FaceMeasures {
             }
         }
         self.thin.extend_from_slice(&o.thin);
-        self.keep_thinnest();
+        self.thin.sort_by(f64::total_cmp);
+        self.thin.truncate(64);
     }
     fn keep_thinnest(&mut self) {
         if self.thin.len() >= 256 {
@@ -626,47 +627,59 @@ impl FaceMeasures {
     #[inline]
     fn measure(&mut self, p: &[[f64; 3]]) {
         let n = p.len();
-        let mut vx = [0.0f64; 3];
-        let a = p[0];
-        let mut reach = [0.0f64; 3];
-        let mut longest2 = 0.0f64;
-        let (lo, hi) = match self.lo {
+        let (mut lo, mut hi) = match self.lo {
             Some(lo) => (lo, self.hi),
             None => (p[0], p[0]),
         };
-        let (mut lo, mut hi) = (lo, hi);
-        for k in 0..n {
-            let e = sub(p[(k + 1) % n], p[k]);
+        let mut reach = [0.0f64; 3];
+        let mut longest2 = 0.0f64;
+        let mut prev = p[n - 1];
+        for q in p {
+            let e = sub(*q, prev);
             longest2 = longest2.max(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
             for d in 0..3 {
-                reach[d] = reach[d].max(p[k][d].abs());
-                lo[d] = lo[d].min(p[k][d]);
-                hi[d] = hi[d].max(p[k][d]);
+                reach[d] = reach[d].max(q[d].abs());
+                lo[d] = lo[d].min(q[d]);
+                hi[d] = hi[d].max(q[d]);
             }
+            prev = *q;
         }
         self.lo = Some(lo);
         self.hi = hi;
+        let a = p[0];
+        let mut vx = [0.0f64; 3];
+        let (mut v6, mut area2, mut moment2) = (0.0, 0.0, 0.0);
         for k in 1..n - 1 {
             // a·((b − a) × (c − a)) = a·(b × c): the tetrahedron to the origin, from the cross
             // product the area needs anyway.
             let cr = cross(sub(p[k], a), sub(p[k + 1], a));
-            self.volume6 += a[0] * cr[0] + a[1] * cr[1] + a[2] * cr[2];
-            self.area += 0.5 * norm(cr);
-            self.moment += 0.5 * (reach[0] * cr[0].abs() + reach[1] * cr[1].abs() + reach[2] * cr[2].abs());
+            v6 += a[0] * cr[0] + a[1] * cr[1] + a[2] * cr[2];
+            area2 += norm(cr);
+            moment2 += reach[0] * cr[0].abs() + reach[1] * cr[1].abs() + reach[2] * cr[2].abs();
             vx = [vx[0] + cr[0], vx[1] + cr[1], vx[2] + cr[2]];
         }
-        // Thinness (2A / longest edge), squared.
-        let h2 = (vx[0] * vx[0] + vx[1] * vx[1] + vx[2] * vx[2]) / longest2.max(f64::MIN_POSITIVE);
-        if !(h2.is_finite() && longest2.is_finite()) {
+        self.volume6 += v6;
+        self.area += 0.5 * area2;
+        self.moment += 0.5 * moment2;
+        // Thinness (2A / longest edge), squared: only the thinnest faces are kept, compared
+        // without a division first.
+        let vx2 = vx[0] * vx[0] + vx[1] * vx[1] + vx[2] * vx[2];
+        if !(vx2.is_finite() && longest2.is_finite()) {
             self.degenerate += 1;
             return;
         }
-        // Only the thinnest faces can be zero-area; a valid solid has none near zero.
-        if self.thin.len() < 64 || h2 < self.thin[63] {
-            self.thin.push(h2);
+        // `thin[..64]` is sorted once there are 64, so `thin[63]` is the 64th thinnest.
+        if self.thin.len() < 64 {
+            self.thin.push(vx2 / longest2.max(f64::MIN_POSITIVE));
+            if self.thin.len() == 64 {
+                self.thin.sort_by(f64::total_cmp);
+            }
+        } else if vx2 < self.thin[63] * longest2 {
+            self.thin.push(vx2 / longest2.max(f64::MIN_POSITIVE));
             self.keep_thinnest();
         }
     }
+
     /// `Σ_faces Σ_axis max|x_axis|·|A_axis|`: times the relative rounding of a float format,
     /// a first-order bound on the volume change storing the vertices in it causes.
     pub fn rounding_moment(&self) -> f64 {
