@@ -1568,7 +1568,6 @@ fn write_bem(batch: &mut Batch, rec: &orgmesh::Reconstruction, job: &Job<'_>, fo
 fn run_job(job: Job<'_>) -> CliResult<()> {
     let t0 = Instant::now();
     let model = model_format_of(job.output, job.format)?;
-    let to_stdout = [Some(job.output), job.report].into_iter().flatten().any(orgmesh::io::outputs::is_stdout);
     let bem = match model {
         ModelFormat::Bem(f) => Some(f),
         _ => None,
@@ -1648,65 +1647,21 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     }
     pb.inc(1);
     pb.finish_and_clear();
-    for w in &warnings {
-        cli::console::warn(w);
-    }
-    let mut summary = serde_json::to_value(rec.summary()).map_err(|e| e.to_string())?;
-    summary["warnings"] = serde_json::json!(warnings);
-    if !job.operators.is_empty() {
-        summary["operators"] = serde_json::json!(job.operators);
-    }
+    let mut extra = serde_json::Map::new();
     if let Some(info) = bem_info {
-        summary["boundary_mesh"] = info;
+        extra.insert("boundary_mesh".into(), info);
     }
     if let Some(info) = element_info {
-        summary["elements"] = info;
+        extra.insert("elements".into(), info);
     }
-    // What the file holds: its faces are the polygons (`faces`, `volume`, ...) or their
-    // triangulation (`triangles`, `triangulated_volume`, ...).
-    summary["output_faces"] = serde_json::json!(if polygons { "polygons" } else { "triangles" });
     if let Some(step) = step_entry {
-        summary["step"] = step;
+        extra.insert("step".into(), step);
     }
     if let Some(off) = stl_offset {
-        summary["stl_offset"] = serde_json::json!(off);
+        extra.insert("stl_offset".into(), serde_json::json!(off));
     }
-    summary["seconds"] = serde_json::json!(t0.elapsed().as_secs_f64());
-    summary["input"] = serde_json::json!(job.source);
-    summary["output"] = serde_json::json!(job.output.display().to_string());
-    summary["units"] = serde_json::json!(rec.scan.meta.units);
-    summary[REPORT_KEY] = serde_json::json!(1);
-    if let Some(path) = job.report {
-        let mut text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
-        if orgmesh::io::outputs::is_stdout(path) {
-            text.push('\n');
-        }
-        batch.write(path, |w| w.write_all(text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
-    }
-    if to_stdout {
-        // Standard output carries the file: the result line goes to standard error.
-        cli::console::stdout_is_data();
-    }
-    batch.commit().map_err(|e| e.to_string())?;
-    let s = rec.summary();
-    let line = format!(
-        "{}: {}×{} {} {} scan → {} ({} vertices, {} faces, volume {:.6} {}³, {:?}, {} voids filled) in {:.3} s",
-        job.source,
-        s.rows,
-        s.cols,
-        s.closure,
-        s.mode,
-        job.output.display(),
-        s.vertices,
-        s.faces,
-        s.volume,
-        rec.scan.meta.units,
-        s.condition,
-        s.voids_filled,
-        t0.elapsed().as_secs_f64()
-    );
-    cli::console::done(&line, &summary);
-    Ok(())
+    let end = RunEnd { source: &job.source, output: job.output, report: job.report, units: &rec.scan.meta.units, operators: &job.operators, polygons, streamed: false };
+    end.finish(&rec.summary(), warnings, extra, batch, t0)
 }
 
 /// The streamed path (`orgmesh::io::stream`): returns `false` when the job takes the
@@ -1760,23 +1715,26 @@ fn run_streamed(job: &Job<'_>, format: MeshFormat, t0: Instant) -> CliResult<boo
     };
     let mut warnings = job.warnings.clone();
     warnings.extend(rec.prepared.warnings.iter().map(|w| format!("{}: {w}", job.source)));
-    let fin = StreamedEnd { source: &job.source, output: job.output, report: job.report, units: &rec.prepared.scan.meta.units, operators: &job.operators, polygons: job.polygons && !format.triangles_only() };
-    fin.finish(&rec.summary(), warnings, batch, t0)?;
+    let end = RunEnd { source: &job.source, output: job.output, report: job.report, units: &rec.prepared.scan.meta.units, operators: &job.operators, polygons: job.polygons && !format.triangles_only(), streamed: true };
+    end.finish(&rec.summary(), warnings, serde_json::Map::new(), batch, t0)?;
     Ok(true)
 }
 
-/// What a streamed run reports and commits once the model is written.
-struct StreamedEnd<'a> {
+/// What a reconstruction run reports and commits once its model is written (in memory or
+/// streamed): the warnings, the report (the summary, the run's own keys and `extra`), the
+/// commit of the staged files, and the result line.
+struct RunEnd<'a> {
     source: &'a str,
     output: &'a Path,
     report: Option<&'a Path>,
     units: &'a str,
     operators: &'a [serde_json::Value],
     polygons: bool,
+    streamed: bool,
 }
 
-impl StreamedEnd<'_> {
-    fn finish(&self, s: &orgmesh::pipeline::Summary, warnings: Vec<String>, mut batch: Batch, t0: Instant) -> CliResult<()> {
+impl RunEnd<'_> {
+    fn finish(&self, s: &orgmesh::pipeline::Summary, warnings: Vec<String>, extra: serde_json::Map<String, serde_json::Value>, mut batch: Batch, t0: Instant) -> CliResult<()> {
         for w in &warnings {
             cli::console::warn(w);
         }
@@ -1785,8 +1743,15 @@ impl StreamedEnd<'_> {
         if !self.operators.is_empty() {
             summary["operators"] = serde_json::json!(self.operators);
         }
+        for (k, v) in extra {
+            summary[k] = v;
+        }
+        // What the file holds: its faces are the polygons (`faces`, `volume`, ...) or their
+        // triangulation (`triangles`, `triangulated_volume`, ...).
         summary["output_faces"] = serde_json::json!(if self.polygons { "polygons" } else { "triangles" });
-        summary["streamed"] = serde_json::json!(true);
+        if self.streamed {
+            summary["streamed"] = serde_json::json!(true);
+        }
         summary["seconds"] = serde_json::json!(t0.elapsed().as_secs_f64());
         summary["input"] = serde_json::json!(self.source);
         summary["output"] = serde_json::json!(self.output.display().to_string());
@@ -1800,6 +1765,7 @@ impl StreamedEnd<'_> {
             batch.write(path, |w| w.write_all(text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
         }
         if orgmesh::io::outputs::is_stdout(self.output) || self.report.is_some_and(orgmesh::io::outputs::is_stdout) {
+            // Standard output carries a file: the result line goes to standard error.
             cli::console::stdout_is_data();
         }
         batch.commit().map_err(|e| e.to_string())?;
@@ -1911,8 +1877,8 @@ fn run_rows(a: &ReconstructArgs, overrides: &MetaPatch) -> CliResult<bool> {
         Err(e @ (RowsError::Voids { .. } | RowsError::Rows(_))) => return Err(format!("{source_name}: {e}").into()),
         Err(e) => return Err(format!("{}: {e}", a.output.display()).into()),
     };
-    let fin = StreamedEnd { source: &source_name, output: &a.output, report: a.report.as_deref(), units: &meta.units, operators: &[], polygons: polygons && !format.triangles_only() };
-    fin.finish(&rec.summary(), warnings, batch, t0)?;
+    let end = RunEnd { source: &source_name, output: &a.output, report: a.report.as_deref(), units: &meta.units, operators: &[], polygons: polygons && !format.triangles_only(), streamed: true };
+    end.finish(&rec.summary(), warnings, serde_json::Map::new(), batch, t0)?;
     Ok(true)
 }
 
