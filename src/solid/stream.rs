@@ -471,35 +471,20 @@ fn link_defects(v: u32, corners: &[Corner], scratch: &mut Vec<(u32, u8, u8)>) ->
             }
         }
     }
-    let mut d = LinkDefects::default();
-    let mut perm = true;
-    for &(w, s, p) in scratch.iter() {
-        if w > v {
-            d.edges_up += 1;
-            match (s as u32 + p as u32, s, p) {
-                (1, _, _) => d.boundary += 1,
-                (2, 1, 1) => {}
-                (2, _, _) => d.misoriented += 1,
-                _ => d.non_manifold += 1,
-            }
-        }
-        perm &= s == 1 && p == 1;
-    }
+    let (mut d, perm) = classify(v, scratch.iter().map(|&(w, s, p)| (w, s as u32, p as u32)));
     // Each neighbour once each way but not one cycle: several fans meet here.
     d.pinched = perm && !corners.is_empty();
     d
 }
 
-/// [`link_defects`] for a vertex of high degree (an axis point at the centre of a cap fan).
-fn link_defects_wide(v: u32, corners: &[Corner]) -> LinkDefects {
-    let mut count: HashMap<u32, (u32, u32)> = HashMap::with_capacity(2 * corners.len());
-    for c in corners {
-        count.entry(c.next).or_default().0 += 1;
-        count.entry(c.prev).or_default().1 += 1;
-    }
+/// The edges to `v`'s neighbours, from how often each neighbour `w` comes as a successor `s`
+/// and as a predecessor `p`: once each way is a manifold, oriented edge; once only a boundary;
+/// twice one way misoriented; more non-manifold (each edge counted at its lower end). Also
+/// whether every neighbour came once each way (the link is a permutation).
+fn classify(v: u32, counts: impl Iterator<Item = (u32, u32, u32)>) -> (LinkDefects, bool) {
     let mut d = LinkDefects::default();
     let mut perm = true;
-    for (&w, &(s, p)) in &count {
+    for (w, s, p) in counts {
         if w > v {
             d.edges_up += 1;
             match (s + p, s, p) {
@@ -511,6 +496,17 @@ fn link_defects_wide(v: u32, corners: &[Corner]) -> LinkDefects {
         }
         perm &= s == 1 && p == 1;
     }
+    (d, perm)
+}
+
+/// [`link_defects`] for a vertex of high degree (an axis point at the centre of a cap fan).
+fn link_defects_wide(v: u32, corners: &[Corner]) -> LinkDefects {
+    let mut count: HashMap<u32, (u32, u32)> = HashMap::with_capacity(2 * corners.len());
+    for c in corners {
+        count.entry(c.next).or_default().0 += 1;
+        count.entry(c.prev).or_default().1 += 1;
+    }
+    let (mut d, perm) = classify(v, count.iter().map(|(&w, &(s, p))| (w, s, p)));
     if perm {
         let next: HashMap<u32, u32> = corners.iter().map(|c| (c.prev, c.next)).collect();
         let mut cur = corners[0].next;
@@ -544,7 +540,7 @@ impl Default for StreamCheckOptions {
 /// corner, the polygons' convention), the float32 rounding moment, the bounding box, the
 /// thinnest faces, and faces that cannot be measured (a repeated corner, a corner not held or
 /// not finite).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct FaceMeasures {
     faces: usize,
     corners: usize,
@@ -555,10 +551,17 @@ pub struct FaceMeasures {
     area: f64,
     /// `Σ_faces Σ_axis max|x_axis|·|A_axis|`.
     moment: f64,
-    lo: Option<[f64; 3]>,
+    /// Bounding box of the measured corners (empty: `lo > hi`).
+    lo: [f64; 3],
     hi: [f64; 3],
     /// The thinnest faces' `(2A / longest edge)²`, decided against the bounding box at the end.
     thin: Vec<f64>,
+}
+
+impl Default for FaceMeasures {
+    fn default() -> Self {
+        FaceMeasures { faces: 0, corners: 0, degenerate: 0, non_finite: 0, volume6: 0.0, area: 0.0, moment: 0.0, lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3], thin: Vec::new() }
+    }
 }
 
 impl FaceMeasures {
@@ -606,12 +609,9 @@ impl FaceMeasures {
         self.volume6 += o.volume6;
         self.area += o.area;
         self.moment += o.moment;
-        if let Some(olo) = o.lo {
-            let lo = self.lo.get_or_insert(olo);
-            for d in 0..3 {
-                lo[d] = lo[d].min(olo[d]);
-                self.hi[d] = if self.faces == o.faces { o.hi[d] } else { self.hi[d].max(o.hi[d]) };
-            }
+        for d in 0..3 {
+            self.lo[d] = self.lo[d].min(o.lo[d]);
+            self.hi[d] = self.hi[d].max(o.hi[d]);
         }
         self.thin.extend_from_slice(&o.thin);
         self.thin.sort_by(f64::total_cmp);
@@ -627,10 +627,7 @@ impl FaceMeasures {
     #[inline]
     fn measure(&mut self, p: &[[f64; 3]]) {
         let n = p.len();
-        let (mut lo, mut hi) = match self.lo {
-            Some(lo) => (lo, self.hi),
-            None => (p[0], p[0]),
-        };
+        let (mut lo, mut hi) = (self.lo, self.hi);
         let mut reach = [0.0f64; 3];
         let mut longest2 = 0.0f64;
         let mut prev = p[n - 1];
@@ -644,7 +641,7 @@ impl FaceMeasures {
             }
             prev = *q;
         }
-        self.lo = Some(lo);
+        self.lo = lo;
         self.hi = hi;
         let a = p[0];
         let mut vx = [0.0f64; 3];
@@ -1020,7 +1017,7 @@ impl StreamCheck {
         let roots = (0..self.labels.len() as u32).filter(|&x| self.labels[x as usize] == x).count();
         let components = self.finished_components + roots;
         let m = &self.measures;
-        let diag = m.lo.map_or(0.0, |lo| norm(sub(m.hi, lo)));
+        let diag = if m.lo[0] <= m.hi[0] { norm(sub(m.hi, m.lo)) } else { 0.0 };
         let limit = self.opts.zero_area_tolerance * diag;
         let zero_area = m.thin.iter().filter(|&&h2| h2 <= limit * limit).count();
         let degenerate = m.degenerate + zero_area;
