@@ -54,6 +54,19 @@ impl CylFrame {
         let (c, s) = self.trig[i % 2][j];
         [r * c, r * s, self.z[i]]
     }
+    /// Appends the points of row `i` at radii `r` (one per column), as [`CylFrame::point`]
+    /// places them.
+    #[inline]
+    pub fn extend_row(&self, i: usize, r: &[f64], out: &mut Vec<[f64; 3]>) {
+        let z = self.z[i];
+        out.extend(self.trig[i % 2].iter().zip(r).map(|(&(c, s), &r)| [r * c, r * s, z]));
+    }
+    /// Appends the points of row `i` at one radius `r` in every column.
+    #[inline]
+    pub fn extend_row_at(&self, i: usize, r: f64, out: &mut Vec<[f64; 3]>) {
+        let z = self.z[i];
+        out.extend(self.trig[i % 2].iter().map(|&(c, s)| [r * c, r * s, z]));
+    }
     /// The axis point of row `i`.
     #[inline]
     pub fn axis_point(&self, i: usize) -> [f64; 3] {

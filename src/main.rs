@@ -887,21 +887,28 @@ fn run_fuse(a: &FuseArgs) -> CliResult<()> {
     finish_op(a.report.as_deref(), v, &fused, &format!("{} + {} → {line}", a.a.display(), a.b.display()))
 }
 
-/// One glibc heap arena for the whole process. glibc gives each thread its own arena, and each
-/// arena keeps what it freed: the streamed writer's worker threads allocate band buffers in
-/// turn, so with an arena per thread the resident set grows with the band shape (55, 84 and
-/// 135 MB streaming 2000×3000, 6000×10000 and 18000×33333 samples to PLY); with one, 51, 57 and
-/// 78 MB (what still grows is per column: the border rows and each band's two vertex rows), at
-/// no measurable cost once the bands' buffers are allocated at their size.
+/// One glibc heap arena for the whole process, and a fixed mmap threshold. glibc gives each
+/// thread its own arena, and each arena keeps what it freed: the streamed writer's worker
+/// threads allocate band buffers in turn, so with an arena per thread the resident set grew
+/// with the band shape (55, 84 and 135 MB streaming 2000×3000, 6000×10000 and 18000×33333
+/// samples to PLY). glibc also raises its mmap threshold after each large free, after which
+/// band-sized buffers come from the heap and fragment it over a long run (26 MB at 6000×33333
+/// against 21 at 1500×33333); fixed at 256 KiB they are mapped and unmapped whole (21 MB at
+/// every size measured).
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 fn one_heap_arena() {
     extern "C" {
         fn mallopt(param: i32, value: i32) -> i32;
     }
     const M_ARENA_MAX: i32 = -8;
+    const M_MMAP_THRESHOLD: i32 = -3;
     // SAFETY: mallopt only sets an allocator tunable; it is called before any thread starts.
     unsafe {
         mallopt(M_ARENA_MAX, 1);
+        // A fixed threshold (which also stops glibc raising it after each large free): buffers
+        // of 256 KiB and more are mapped and unmapped whole, so a long streamed run's band
+        // buffers never fragment the heap into a resident set that grows with the row count.
+        mallopt(M_MMAP_THRESHOLD, 256 << 10);
     }
 }
 
@@ -956,6 +963,18 @@ fn progress(stages: u64) -> ProgressBar {
     if let Ok(style) = ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}") {
         pb.set_style(style);
     }
+    pb
+}
+
+/// A spinner for work of unknown length (ticks by itself).
+fn spinner(msg: &'static str) -> ProgressBar {
+    let target = if cli::console::silent() { ProgressDrawTarget::hidden() } else { ProgressDrawTarget::stderr() };
+    let pb = ProgressBar::with_draw_target(None, target);
+    if let Ok(style) = ProgressStyle::with_template("{spinner} {elapsed} {msg}") {
+        pb.set_style(style);
+    }
+    pb.set_message(msg);
+    pb.enable_steady_tick(std::time::Duration::from_millis(200));
     pb
 }
 
@@ -1119,7 +1138,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         ..MetaPatch::default()
     };
     let limits = a.limits.limits();
-    if run_rows(a, &overrides)? {
+    if run_rows(a, &overrides, &steps)? {
         return Ok(());
     }
     let (scan, imported) = read_scan_with(&a.scan, a.meta.as_deref(), &overrides, &a.input_args.options(&a.limits)?).map_err(scan_unreadable)?;
@@ -1683,9 +1702,7 @@ fn run_streamed(job: &Job<'_>, format: MeshFormat, t0: Instant) -> CliResult<boo
         }
         return Ok(false);
     }
-    let g = job.scan.rows().saturating_sub(1) * job.scan.cols();
-    let sheets = if job.opts.mode == Mode::Scene { 2 } else { 1 };
-    let pb = progress((g * sheets) as u64);
+    let pb = progress(orgmesh::io::stream::progress_rows(job.scan.rows(), format, job.opts.mode == Mode::Scene, false));
     pb.set_message("building and writing the solid");
     let sopts = StreamOptions { format, polygons: job.polygons, ..StreamOptions::default() };
     let tick = |n: u64| pb.inc(n);
@@ -1794,7 +1811,7 @@ impl RunEnd<'_> {
 /// applies when nothing needs the whole scan (no --filter, --modify, --resample, colour or
 /// status file) and the output streams. Returns `false` to read the scan in memory instead
 /// (also when the scan has voids to fill, unless `--stream` insists).
-fn run_rows(a: &ReconstructArgs, overrides: &MetaPatch) -> CliResult<bool> {
+fn run_rows(a: &ReconstructArgs, overrides: &MetaPatch, steps: &[(String, Step)]) -> CliResult<bool> {
     use orgmesh::io::stream::{not_streamable, reconstruct_rows, RowsError, StreamOptions, StreamWriteError, StreamedError};
     let t0 = Instant::now();
     if a.stream == StreamArg::Never || orgmesh::io::outputs::is_stdout(&a.scan) {
@@ -1806,7 +1823,7 @@ fn run_rows(a: &ReconstructArgs, overrides: &MetaPatch) -> CliResult<bool> {
         let mut magic = [0u8; 6];
         std::io::Read::read_exact(&mut f, &mut magic).map(|_| &magic == b"\x93NUMPY")
     }).unwrap_or(false);
-    if !npy || !a.filters.is_empty() || !a.modifications.is_empty() || a.resample.is_some() || a.rgb.is_some() || a.elements.is_some() || a.save_regions.is_some() || a.bem_elements.is_some() {
+    if !npy || a.resample.is_some() || a.rgb.is_some() || a.elements.is_some() || a.save_regions.is_some() || a.bem_elements.is_some() {
         return Ok(false);
     }
     let ModelFormat::Mesh(format) = model_format_of(&a.output, a.output_format)? else { return Ok(false) };
@@ -1847,22 +1864,42 @@ fn run_rows(a: &ReconstructArgs, overrides: &MetaPatch) -> CliResult<bool> {
     }
     let source = orgmesh::io::npy::NpyRows::open(&a.scan).map_err(|e| scan_unreadable(e.into()))?;
     let (rows, cols) = orgmesh::scan::rows::RowSource::shape(&source);
-    let sheets = if mode == Mode::Scene { 2 } else { 1 };
-    let pb = progress((rows.saturating_sub(1) * cols * sheets) as u64);
+    // Operators run band-wise (their halo rows read again by each band, their statistics by
+    // pre-passes): worth it where the scan is beyond what the in-memory path takes; there,
+    // each step's report (samples changed) comes from the in-memory run.
+    let beyond_memory = (rows as u64).saturating_mul(cols as u64) > limits.max_samples;
+    if !steps.is_empty() && a.stream == StreamArg::Auto && !beyond_memory {
+        return Ok(false);
+    }
+    let step_list: Vec<Step> = steps.iter().map(|(_, s)| s.clone()).collect();
+    let filtered = if steps.is_empty() {
+        None
+    } else {
+        let pb = spinner("operators: passes over the scan (largest radius, voids, statistics)");
+        let f = orgmesh::ops::rows::StepRows::new(&source, &meta, &step_list);
+        pb.finish_and_clear();
+        Some(f.map_err(|e| format!("{}: {e}", a.scan.display()))?)
+    };
+    let rows_in: &dyn orgmesh::scan::rows::RowSource = match &filtered {
+        Some(f) => f,
+        None => &source,
+    };
+    let halo = filtered.as_ref().map_or(0, |f| f.halo());
+    let pb = progress(orgmesh::io::stream::progress_rows(rows, format, mode == Mode::Scene, true));
     pb.set_message("building and writing the solid");
     let polygons = a.faces == Some(FacesArg::Polygons);
-    let sopts = StreamOptions { format, polygons, ..StreamOptions::default() };
+    let sopts = StreamOptions { format, polygons, min_rows: 4 * halo, ..StreamOptions::default() };
     let tick = |n: u64| pb.inc(n);
     let mut batch = Batch::new();
     let result = if to_stdout {
         let mut out = std::io::BufWriter::with_capacity(1 << 20, std::io::stdout());
-        let r = reconstruct_rows(&source, &meta, &opts, &sopts, &mut out, &tick);
+        let r = reconstruct_rows(rows_in, &meta, &opts, &sopts, &mut out, &tick);
         std::io::Write::flush(&mut out).map_err(|e| format!("standard output: {e}"))?;
         r
     } else {
         let mut res = None;
         let staged = batch.write_send(&a.output, |w| -> Result<(), RowsError> {
-            res = Some(reconstruct_rows(&source, &meta, &opts, &sopts, w, &tick)?);
+            res = Some(reconstruct_rows(rows_in, &meta, &opts, &sopts, w, &tick)?);
             Ok(())
         });
         staged.map(|()| res.expect("the staged writer ran"))
@@ -1877,7 +1914,9 @@ fn run_rows(a: &ReconstructArgs, overrides: &MetaPatch) -> CliResult<bool> {
         Err(e @ (RowsError::Voids { .. } | RowsError::Rows(_))) => return Err(format!("{source_name}: {e}").into()),
         Err(e) => return Err(format!("{}: {e}", a.output.display()).into()),
     };
-    let end = RunEnd { source: &source_name, output: &a.output, report: a.report.as_deref(), units: &meta.units, operators: &[], polygons: polygons && !format.triangles_only(), streamed: true };
+    // Streamed operators: no per-step counts (that would take another pass each).
+    let operators: Vec<serde_json::Value> = steps.iter().map(|(name, _)| serde_json::json!({ "step": name, "streamed": true, "halo_rows": halo })).collect();
+    let end = RunEnd { source: &source_name, output: &a.output, report: a.report.as_deref(), units: &meta.units, operators: &operators, polygons: polygons && !format.triangles_only(), streamed: true };
     end.finish(&rec.summary(), warnings, serde_json::Map::new(), batch, t0)?;
     Ok(true)
 }

@@ -3,7 +3,7 @@
 
 use orgmesh::io::stream::{reconstruct_streamed, StreamOptions};
 use orgmesh::io::{write_mesh_to, Encoding, MeshFormat, WriteOptions};
-use orgmesh::solid::stream::{BandFaces, BandGeometry, StreamCheck, StreamCheckOptions, StreamMode, StreamSolid};
+use orgmesh::solid::stream::{BandCheck, BandFaces, BandGeometry, StreamCheck, StreamCheckOptions, StreamMode, StreamSolid};
 use orgmesh::{reconstruct, synth, Condition, MeshKind, Mode, ReconstructOptions, Sampling, Scan};
 
 fn scan(rows: usize, cols: usize, sector: Option<f64>, interlaced: bool, rgb: bool) -> Scan {
@@ -31,6 +31,9 @@ fn streamed(scan: &Scan, opts: &ReconstructOptions, format: MeshFormat, polygons
     let sopts = StreamOptions { format, polygons, band_cells, window: 3, ..Default::default() };
     let rec = reconstruct_streamed(scan, opts, &sopts, &mut buf, &|_| {}).unwrap();
     assert_eq!(rec.outcome.bytes as usize, buf.len());
+    // Valid listings: every band's links decided by the grid.
+    let (bands, by_grid) = rec.outcome.bands;
+    assert!(bands > 0 && by_grid == bands, "{by_grid} of {bands} bands decided by the grid");
     (buf, rec.summary())
 }
 
@@ -67,17 +70,23 @@ fn streamed_files_are_the_in_memory_files_byte_for_byte() {
     assert_eq!(cases, 4 * 2 * 3 * 5 * 3 - 2 * 2 * 5 * 3);
 }
 
-/// The faces and positions of a small object solid, fed to the check in bands of `per` cell
-/// rows, with `fault` applied to the faces of the band holding cell row 4 first.
-fn check_with(per: usize, fault: impl Fn(&mut BandFaces)) -> orgmesh::MeshReport {
-    let s = scan(9, 12, None, false, false);
+/// A small object solid, its measured points and its axis points.
+fn small_object(rows: usize, cols: usize) -> (StreamSolid, Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    let s = scan(rows, cols, None, false, false);
     let placement = s.placement().unwrap();
     let topo = orgmesh::Topology::new(placement.grid, MeshKind::Quad).unwrap();
     let frame = orgmesh::geometry::CylFrame::new(&placement);
     let solid = StreamSolid::new(&topo, frame.clone(), StreamMode::Object).unwrap();
-    let (rows, cols) = (9, 12);
     let measured: Vec<[f64; 3]> = (0..rows * cols).map(|k| frame.point(k / cols, k % cols, s.radii()[k])).collect();
     let axis: Vec<[f64; 3]> = solid.axis_rows().iter().map(|&i| frame.axis_point(i)).collect();
+    (solid, measured, axis)
+}
+
+/// The faces and positions of a small object solid, fed to the check in bands of `per` cell
+/// rows, with `fault` applied to the faces of the band holding cell row 4 first.
+fn check_with(per: usize, fault: impl Fn(&mut BandFaces)) -> orgmesh::MeshReport {
+    let (rows, cols) = (9, 12);
+    let (solid, measured, axis) = small_object(rows, cols);
     let geo = BandGeometry { first: 0, cols, samples: rows * cols, measured: &measured, other: &[], axis: &axis, object: true };
     let mut check = StreamCheck::new(&solid, StreamCheckOptions::default());
     let mut a = 0;
@@ -95,6 +104,69 @@ fn check_with(per: usize, fault: impl Fn(&mut BandFaces)) -> orgmesh::MeshReport
     solid.closing_faces(&mut closing);
     check.closing(&closing, &geo);
     check.finish()
+}
+
+/// [`check_with`] through [`BandCheck::new`] (as the writer checks bands, in parallel) and
+/// [`StreamCheck::band_checked`]: the report, and which bands the grid decided.
+fn check_bands(per: usize, fault: impl Fn(&mut BandFaces)) -> (orgmesh::MeshReport, Vec<bool>) {
+    let (rows, cols) = (9, 12);
+    let (solid, measured, axis) = small_object(rows, cols);
+    let mut check = StreamCheck::new(&solid, StreamCheckOptions::default());
+    let mut by_grid = Vec::new();
+    let mut a = 0;
+    while a < rows - 1 {
+        let b = (a + per).min(rows - 1);
+        let mut f = BandFaces::default();
+        solid.outer_faces(a..b, &mut f);
+        if (a..b).contains(&4) {
+            fault(&mut f);
+        }
+        // The band's own rows, as the writer holds them.
+        let geo = BandGeometry { first: a, cols, samples: rows * cols, measured: &measured[a * cols..(b + 1) * cols], other: &[], axis: &axis, object: true };
+        let band = BandCheck::new(&solid, 0, &f, &geo, a..=b, false);
+        by_grid.push(band.decided_by_grid());
+        check.band_checked(band);
+        a = b;
+    }
+    let geo = BandGeometry { first: 0, cols, samples: rows * cols, measured: &measured, other: &[], axis: &axis, object: true };
+    let mut closing = BandFaces::default();
+    solid.closing_faces(&mut closing);
+    check.closing(&closing, &geo);
+    assert_eq!(check.bands(), (by_grid.len(), by_grid.iter().filter(|&&g| g).count()));
+    (check.finish(), by_grid)
+}
+
+#[test]
+fn bands_are_decided_by_the_grid_and_a_fault_has_its_links_walked() {
+    type Fault = Box<dyn Fn(&mut BandFaces)>;
+    let faults: [(&str, Fault); 5] = [
+        ("none", Box::new(|_| {})),
+        ("dropped", Box::new(|f| *f = rebuilt(f, |k, face| (k != 5).then(|| face.to_vec())))),
+        ("flipped", Box::new(|f| *f = rebuilt(f, |k, face| Some(if k == 5 { face.iter().rev().copied().collect() } else { face.to_vec() })))),
+        ("duplicated vertex", Box::new(|f| *f = rebuilt(f, |k, face| Some(if k == 5 { std::iter::once(9 * 12 + 2).chain(face[1..].iter().copied()).collect() } else { face.to_vec() })))),
+        ("twice", Box::new(|f| {
+            let mut g = f.clone();
+            let (face, tag) = f.iter().nth(5).map(|(a, t)| (a.to_vec(), t)).unwrap();
+            g.push(&face, tag);
+            *f = g;
+        })),
+    ];
+    for per in [1, 3, 8] {
+        for (name, fault) in &faults {
+            let (r, by_grid) = check_bands(per, fault);
+            let want = check_with(per, fault);
+            let what = format!("{name}, bands of {per}");
+            // The same verdict and counts as the check fed band by band in one thread.
+            assert_eq!((r.condition, r.boundary_edges, r.misoriented_edges, r.non_manifold_edges, r.euler, r.components), (want.condition, want.boundary_edges, want.misoriented_edges, want.non_manifold_edges, want.euler, want.components), "{what}");
+            assert_eq!((r.vertices, r.edges, r.faces), (want.vertices, want.edges, want.faces), "{what}");
+            assert!((r.volume - want.volume).abs() <= 1e-9 * want.volume.abs(), "{what}");
+            // Only the band holding the fault has its links walked.
+            for (k, &g) in by_grid.iter().enumerate() {
+                let faulty = *name != "none" && (k * per..(k + 1) * per).contains(&4);
+                assert_eq!(g, !faulty, "{what}: band {k}");
+            }
+        }
+    }
 }
 
 fn rebuilt(f: &BandFaces, edit: impl Fn(usize, &[u32]) -> Option<Vec<u32>>) -> BandFaces {
@@ -229,7 +301,7 @@ fn rows_with_voids_or_in_fortran_order_are_refused_by_the_rows_path() {
 fn the_cli_streams_by_default_and_says_so() {
     let dir = common::tmpdir("stream-cli");
     let s = scan(9, 12, None, false, false);
-    let path = npy_file(&dir, "s.npy", "<f8", 9, 12, s.radii());
+    npy_file(&dir, "s.npy", "<f8", 9, 12, s.radii());
     let bin = env!("CARGO_BIN_EXE_orgmesh");
     let run = |args: &[&str]| {
         let o = std::process::Command::new(bin).args(args).current_dir(&dir).output().unwrap();
@@ -251,6 +323,23 @@ fn the_cli_streams_by_default_and_says_so() {
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("vr.json")).unwrap()).unwrap();
     assert_eq!(r["voids_filled"], 1);
     assert_eq!(r["streamed"], true, "the mesh is still streamed, from the filled scan in memory");
+    // Operators: band-wise from the rows (byte-identical to the in-memory steps) where the
+    // scan is beyond the in-memory sample limit or --stream insists; in memory (with each
+    // step's counts) otherwise.
+    let read = |name: &str| -> serde_json::Value { serde_json::from_slice(&std::fs::read(dir.join(name)).unwrap()).unwrap() };
+    run(&["reconstruct", "s.npy", "-o", "m1.ply", "--filter", "median:3", "--filter", "gauss:1", "--report", "m1.json", "--stream", "-q"]);
+    run(&["reconstruct", "s.npy", "-o", "m2.ply", "--filter", "median:3", "--filter", "gauss:1", "--report", "m2.json", "--stream=never", "-q"]);
+    run(&["reconstruct", "s.npy", "-o", "m3.ply", "--filter", "median:3", "--filter", "gauss:1", "--report", "m3.json", "-q"]);
+    run(&["reconstruct", "s.npy", "-o", "m4.ply", "--filter", "median:3", "--filter", "gauss:1", "--report", "m4.json", "--max-samples", "50", "-q"]);
+    for f in ["m1.ply", "m3.ply", "m4.ply"] {
+        assert!(std::fs::read(dir.join(f)).unwrap() == std::fs::read(dir.join("m2.ply")).unwrap(), "{f}");
+    }
+    let (m1, m3, m4) = (read("m1.json"), read("m3.json"), read("m4.json"));
+    assert_eq!(m1["operators"][0]["streamed"], true);
+    assert_eq!(m1["operators"][1]["halo_rows"], 4, "median:3 (1 row) + gauss:1 (3 rows)");
+    assert_eq!(m4["operators"][0]["streamed"], true, "beyond --max-samples: band-wise");
+    assert!(m3["operators"][0]["changed"].as_u64().is_some(), "in memory: {m3}");
+    assert_eq!(m1["volume"], read("m2.json")["volume"]);
     // --stream insists: a kind that is not band-local is an error naming why.
     let o = std::process::Command::new(bin).args(["reconstruct", "s.npy", "-o", "h.ply", "--mesh", "hex", "--stream"]).current_dir(&dir).output().unwrap();
     assert_eq!(o.status.code(), Some(1));

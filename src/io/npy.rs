@@ -692,14 +692,20 @@ impl crate::scan::rows::RowSource for NpyRows {
         if n % self.cols != 0 || first + n / self.cols > self.rows {
             return Err(RowError::Range { first, len: n, rows: self.rows, cols: self.cols });
         }
-        let mut raw = vec![0u8; n * self.itemsize];
-        let at = self.offset + (first * self.cols * self.itemsize) as u64;
-        self.file.read_exact_at(&mut raw, at).map_err(|e| RowError::Io(format!("reading rows {first}..{}: {e}", first + n / self.cols)))?;
-        match (self.itemsize, self.little) {
-            (8, true) => raw.chunks_exact(8).zip(out.iter_mut()).for_each(|(c, o)| *o = f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))),
-            (8, false) => raw.chunks_exact(8).zip(out.iter_mut()).for_each(|(c, o)| *o = f64::from_be_bytes(c.try_into().unwrap_or([0; 8]))),
-            (_, true) => raw.chunks_exact(4).zip(out.iter_mut()).for_each(|(c, o)| *o = f32::from_le_bytes(c.try_into().unwrap_or([0; 4])) as f64),
-            (_, false) => raw.chunks_exact(4).zip(out.iter_mut()).for_each(|(c, o)| *o = f32::from_be_bytes(c.try_into().unwrap_or([0; 4])) as f64),
+        // Through a small buffer on the stack, a piece at a time: no allocation per read.
+        let mut raw = [0u8; 1 << 15];
+        let per = raw.len() / self.itemsize;
+        let mut at = self.offset + (first * self.cols * self.itemsize) as u64;
+        for piece in out.chunks_mut(per) {
+            let bytes = &mut raw[..piece.len() * self.itemsize];
+            self.file.read_exact_at(bytes, at).map_err(|e| RowError::Io(format!("reading rows {first}..{}: {e}", first + n / self.cols)))?;
+            at += bytes.len() as u64;
+            match (self.itemsize, self.little) {
+                (8, true) => bytes.chunks_exact(8).zip(piece.iter_mut()).for_each(|(c, o)| *o = f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))),
+                (8, false) => bytes.chunks_exact(8).zip(piece.iter_mut()).for_each(|(c, o)| *o = f64::from_be_bytes(c.try_into().unwrap_or([0; 8]))),
+                (_, true) => bytes.chunks_exact(4).zip(piece.iter_mut()).for_each(|(c, o)| *o = f32::from_le_bytes(c.try_into().unwrap_or([0; 4])) as f64),
+                (_, false) => bytes.chunks_exact(4).zip(piece.iter_mut()).for_each(|(c, o)| *o = f32::from_be_bytes(c.try_into().unwrap_or([0; 4])) as f64),
+            }
         }
         Ok(())
     }

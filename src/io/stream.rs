@@ -14,10 +14,9 @@ use super::float32::Float32Options;
 use super::MeshFormat;
 use crate::mesh::FaceTag;
 use crate::scan::rows::{RowError, RowSource};
-use crate::solid::stream::{BandFaces, BandGeometry, FaceMeasures, Positions, StreamCheck, StreamCheckOptions, StreamMode, StreamSolid};
+use crate::solid::stream::{BandCheck, BandFaces, BandGeometry, Positions, StreamCheck, StreamCheckOptions, StreamMode, StreamSolid};
 use crate::solid::validity::MeshReport;
 use rayon::prelude::*;
-use std::collections::HashMap;
 use std::io::Write;
 use std::ops::Range;
 
@@ -29,10 +28,19 @@ pub struct StreamOptions {
     /// PLY and OBJ: write the polygons (quads) rather than their triangulation. Default
     /// `false`, as the in-memory path (triangles read everywhere).
     pub polygons: bool,
-    /// Cells per band: the unit of parallel work and of memory (a band of 32,768 cells holds
-    /// ~4 MB of STL). Default 32,768.
+    /// Cells per band, at most (the unit of parallel work). Default `usize::MAX`: bands are
+    /// sized by [`StreamOptions::band_bytes`].
     pub band_cells: usize,
-    /// Bands formatted in parallel per window. Default 8.
+    /// Memory per band, at most (estimated: radii, points, faces and output bytes), but never
+    /// less than one row of cells. Default 4 MiB, about what one row of cells of the paper's
+    /// 33,333-column scans takes, so that a band holds about the same memory whatever the
+    /// column count and the peak memory does not depend on the grid's shape.
+    pub band_bytes: usize,
+    /// Cell rows per band, at least (the halo of band-wise operators, `ops::rows::StepRows`,
+    /// is read again by every band: bands of many times the halo keep that small). Default 1.
+    pub min_rows: usize,
+    /// Bands formatted in parallel per window, while the window before is checked and written.
+    /// Default 2 (one per core here; more only holds more memory).
     pub window: usize,
     /// The validity check's tolerances.
     pub check: StreamCheckOptions,
@@ -45,8 +53,10 @@ impl Default for StreamOptions {
         StreamOptions {
             format: MeshFormat::Stl,
             polygons: false,
-            band_cells: 32_768,
-            window: 8,
+            band_cells: usize::MAX,
+            band_bytes: 4 << 20,
+            min_rows: 1,
+            window: 2,
             check: StreamCheckOptions::default(),
             float32: Float32Options::default(),
         }
@@ -65,6 +75,9 @@ pub struct StreamOutcome {
     pub bytes: u64,
     /// STL: what float32 keeps of the triangles.
     pub float32: Option<Float32Image>,
+    /// Bands checked, and how many of them were decided by the grid ([`BandCheck`]; the
+    /// others had every link walked).
+    pub bands: (usize, usize),
 }
 
 /// What storing the vertices in float32 (STL) keeps: vertices that merge, coordinates that
@@ -124,16 +137,11 @@ pub enum StreamWriteError {
     TooManyTriangles(usize),
 }
 
-/// One band, computed in parallel: its faces, where their corners are, and their bytes.
+/// One band, computed in parallel: its bytes, and what the float32 proof and the closing
+/// faces need of its radii.
 struct Band {
-    rows: std::ops::RangeInclusive<usize>,
-    sheet_base: u32,
-    faces: BandFaces,
-    /// The faces measured (the check's geometric half, computed here in parallel).
-    measures: FaceMeasures,
-    measured: Vec<[f64; 3]>,
-    other: Vec<[f64; 3]>,
-    bytes: Vec<u8>,
+    /// The buffers it was computed in; `bytes` holds the formatted faces.
+    scratch: Scratch,
     /// STL: vertices of the rows this band proves that float32 merges or overflows.
     merged: usize,
     non_finite: usize,
@@ -144,8 +152,60 @@ struct Band {
     last_row: Option<Vec<f64>>,
 }
 
+/// The buffers a band is computed in, reused from band to band: a fresh allocation of this
+/// size costs its page faults every time.
+#[derive(Default)]
+struct Scratch {
+    r: Vec<f64>,
+    measured: Vec<[f64; 3]>,
+    other: Vec<[f64; 3]>,
+    faces: BandFaces,
+    bytes: Vec<u8>,
+}
+
+/// Scratch buffers between bands, taken in turn (first in, first out) from a fixed set of two
+/// windows' worth: whether the workers overlap or not, every run uses them all, so the memory
+/// a run holds does not depend on its schedule.
+type Pool = std::sync::Mutex<std::collections::VecDeque<Scratch>>;
+
+fn recycle(pool: &Pool, s: Scratch) {
+    pool.lock().unwrap_or_else(|e| e.into_inner()).push_back(s);
+}
+
+/// Cell rows per band: as many as [`StreamOptions::band_cells`] and
+/// [`StreamOptions::band_bytes`] allow, one at least.
+fn band_rows(solid: &StreamSolid, fmt: MeshFormat, triangles: bool, opts: &StreamOptions) -> usize {
+    let g = solid.grid();
+    let (cols, cc) = (g.cols(), g.cell_cols().max(1));
+    let scene = solid.cutoff().is_some();
+    // Per sample held: its radius and point(s); per cell: its faces and their bytes.
+    let per_sample = 8 + if scene { 48 } else { 24 };
+    let quads = solid.topology().kind() == crate::MeshKind::Quad;
+    let faces = if quads { 18 } else { 28 };
+    let out = match fmt {
+        MeshFormat::Stl => 100,
+        MeshFormat::Ply if triangles => 26,
+        MeshFormat::Ply => 17,
+        _ => 50,
+    };
+    let per_cell = faces + out;
+    // k cell rows hold (k + 1)·cols samples and k·cc cells.
+    let by_bytes = opts.band_bytes.saturating_sub(cols * per_sample) / (cols * per_sample + cc * per_cell).max(1);
+    by_bytes.min(opts.band_cells / cc).max(opts.min_rows).clamp(1, g.cell_rows().max(1))
+}
+
+/// Rows of work a streamed write of a `rows`-row grid does, as its `progress` counts them: the
+/// pre-pass over a row source (`pre_pass`), PLY's and OBJ's vertex pass, and the face pass,
+/// once per sheet (two in scene mode).
+pub fn progress_rows(rows: usize, format: MeshFormat, scene: bool, pre_pass: bool) -> u64 {
+    let sheets = if scene { 2 } else { 1 };
+    let vertex = if format == MeshFormat::Stl { 0 } else { rows * sheets };
+    (usize::from(pre_pass) * rows + vertex + rows.saturating_sub(1) * sheets) as u64
+}
+
 /// Writes `solid` with radii from `radii` (and per-sample `colors`, PLY and OBJ) to `w` in
-/// `opts.format`, checking the faces as they pass; `progress` gets the cells done.
+/// `opts.format`, checking the faces as they pass; `progress` gets the rows done (see
+/// [`progress_rows`]).
 pub fn write_streamed(
     solid: &StreamSolid,
     radii: &dyn RowSource,
@@ -197,70 +257,70 @@ pub fn write_streamed(
         _ => out.write_all(b"# orgmesh\n")?,
     }
     if fmt != MeshFormat::Stl {
-        vertex_pass(solid, radii, colors, &axis_rows, fmt, opts, &mut out)?;
+        vertex_pass(solid, radii, colors, &axis_rows, fmt, opts, &mut out, progress)?;
     }
 
     // Face passes: the measured-side (object) or cut-off (scene) sheet, the scene's inner
     // sheet, then the closing faces.
     let mut check = StreamCheck::new(solid, opts.check);
     let cc = g.cell_rows();
-    let per = (opts.band_cells / g.cell_cols().max(1)).max(1);
+    let per = band_rows(solid, fmt, triangles, opts);
     let bands: Vec<Range<usize>> = (0..cc).step_by(per).map(|a| a..(a + per).min(cc)).collect();
     let scene = matches!(solid.mode(), StreamMode::Scene { .. });
     let n = g.samples() as u32;
     let mut f32_acc = Float32Image { merged: 0, non_finite: 0, volume_change_bound: 0.0 };
 
     let mut border = BorderRadii::default();
+    let pool: Pool = std::sync::Mutex::new((0..2 * opts.window.max(1)).map(|_| Scratch::default()).collect());
     let sheets: Vec<(bool, u32)> = if scene { vec![(false, n), (true, 0)] } else { vec![(false, 0)] };
     for (si, &(inner, base)) in sheets.iter().enumerate() {
-        let make = |cells: &Range<usize>| -> Result<Band, StreamWriteError> {
-            let band = make_band(solid, radii, cells.clone(), inner, base, fmt, triangles, si == 0, &axis)?;
-            progress(((cells.end - cells.start) * g.cell_cols()) as u64);
+        let make = |cells: &Range<usize>| -> Result<(Band, BandCheck), StreamWriteError> {
+            let band = make_band(solid, radii, cells.clone(), inner, base, fmt, triangles, si == 0, &axis, &pool)?;
+            progress((cells.end - cells.start) as u64);
             Ok(band)
         };
-        let consume_check = |check: &mut StreamCheck, b: &Band| check.band_measured(b.sheet_base, &b.faces, &b.measures, b.rows.clone());
-        let mut prev: Option<Vec<Band>> = None;
+        let mut prev: Option<(Vec<Band>, Vec<BandCheck>)> = None;
         let mut at = 0usize;
         loop {
             let next = &bands[at.min(bands.len())..(at + opts.window.max(1)).min(bands.len())];
             let (computed, consumed) = rayon::join(
-                || next.par_iter().map(make).collect::<Result<Vec<Band>, StreamWriteError>>(),
+                || next.par_iter().map(make).collect::<Result<Vec<(Band, BandCheck)>, StreamWriteError>>(),
                 || -> Result<(), StreamWriteError> {
-                    let Some(p) = &prev else { return Ok(()) };
+                    let Some((p, checks)) = prev.take() else { return Ok(()) };
                     let (_, written) = rayon::join(
                         || {
-                            for b in p {
-                                consume_check(&mut check, b);
+                            for c in checks {
+                                check.band_checked(c);
                             }
                         },
                         || -> std::io::Result<()> {
-                            for b in p {
-                                out.write_all(&b.bytes)?;
+                            for b in &p {
+                                out.write_all(&b.scratch.bytes)?;
                             }
                             Ok(())
                         },
                     );
                     written?;
+                    for mut b in p {
+                        f32_acc.merged += b.merged;
+                        f32_acc.non_finite += b.non_finite;
+                        border.take(&mut b);
+                        recycle(&pool, b.scratch);
+                    }
                     Ok(())
                 },
             );
             consumed?;
-            if let Some(p) = prev.take() {
-                for b in p {
-                    f32_acc.merged += b.merged;
-                    f32_acc.non_finite += b.non_finite;
-                    border.take(b);
-                }
-            }
             if next.is_empty() {
                 break;
             }
-            prev = Some(computed?);
+            prev = Some(computed?.into_iter().unzip());
             at += next.len();
         }
     }
 
-    // The closing faces.
+    // The closing faces, in the memory the bands held.
+    drop(pool);
     let mut closing = BandFaces::default();
     solid.closing_faces(&mut closing);
     let pos = border.positions(solid, &axis);
@@ -271,6 +331,7 @@ pub fn write_streamed(
     out.flush()?;
 
     let check_f32_bound = 2.0 * 2f64.powi(-24) * check.rounding_moment();
+    let bands_checked = check.bands();
     let mut report = check.finish();
     report.faces_by_sides = solid.faces_by_sides();
     let float32 = (fmt == MeshFormat::Stl).then(|| {
@@ -284,7 +345,7 @@ pub fn write_streamed(
             return Err(StreamWriteError::NotFloat32(f));
         }
     }
-    Ok(StreamOutcome { report, faces_written, bytes: out.bytes, float32 })
+    Ok(StreamOutcome { report, faces_written, bytes: out.bytes, float32, bands: bands_checked })
 }
 
 /// A writer that counts what passes.
@@ -309,18 +370,6 @@ impl Write for Counting<'_> {
     }
 }
 
-fn geometry<'a>(solid: &StreamSolid, b: &'a Band, axis: &'a [[f64; 3]]) -> BandGeometry<'a> {
-    BandGeometry {
-        first: *b.rows.start(),
-        cols: solid.grid().cols(),
-        samples: solid.grid().samples(),
-        measured: &b.measured,
-        other: &b.other,
-        axis,
-        object: solid.mode() == StreamMode::Object,
-    }
-}
-
 /// The radii the closing faces need, gathered from the bands as they pass.
 #[derive(Default)]
 struct BorderRadii {
@@ -330,44 +379,60 @@ struct BorderRadii {
 }
 
 impl BorderRadii {
-    fn take(&mut self, b: Band) {
+    fn take(&mut self, b: &mut Band) {
         if b.first_row.is_some() {
-            self.first = b.first_row;
+            self.first = b.first_row.take();
         }
         if b.last_row.is_some() {
-            self.last = b.last_row;
+            self.last = b.last_row.take();
         }
-        self.ends.extend(b.ends);
+        self.ends.append(&mut b.ends);
     }
-    /// Positions of every vertex a closing face uses.
-    fn positions(&self, solid: &StreamSolid, axis: &[[f64; 3]]) -> HashMap<u32, [f64; 3]> {
-        let g = solid.grid();
-        let (rows, cols, n) = (g.rows(), g.cols(), g.samples() as u32);
-        let mut m = HashMap::new();
-        let mut put = |i: usize, j: usize, r: f64| {
-            let v = (i * cols + j) as u32;
-            m.insert(v, solid.point(i, j, r));
-            if let Some(c) = solid.cutoff() {
-                m.insert(n + v, solid.point(i, j, c));
-            }
-        };
-        for (i, row) in [(0, &self.first), (rows - 1, &self.last)] {
-            if let Some(row) = row {
-                for (j, &r) in row.iter().enumerate() {
-                    put(i, j, r);
-                }
-            }
-        }
+    /// Where every vertex a closing face uses is.
+    fn positions<'a>(&'a self, solid: &'a StreamSolid, axis: &'a [[f64; 3]]) -> ClosingGeometry<'a> {
+        let rows = solid.grid().rows();
+        let mut ends = vec![None; rows];
         for &(i, a, b) in &self.ends {
-            put(i, 0, a);
-            put(i, cols - 1, b);
-        }
-        if solid.mode() == StreamMode::Object {
-            for (k, p) in axis.iter().enumerate() {
-                m.insert(n + k as u32, *p);
+            if let Some(e) = ends.get_mut(i) {
+                *e = Some((a, b));
             }
         }
-        m
+        ClosingGeometry { solid, radii: self, ends, axis }
+    }
+}
+
+/// The positions of the closing faces' corners, computed when asked: the first and last rows
+/// and a sector's end columns of both sheets, and the axis points.
+struct ClosingGeometry<'a> {
+    solid: &'a StreamSolid,
+    radii: &'a BorderRadii,
+    /// `(r(i, 0), r(i, last))` by row, where known.
+    ends: Vec<Option<(f64, f64)>>,
+    axis: &'a [[f64; 3]],
+}
+
+impl Positions for ClosingGeometry<'_> {
+    fn get(&self, id: u32) -> Option<[f64; 3]> {
+        let g = self.solid.grid();
+        let (rows, cols, n) = (g.rows(), g.cols(), g.samples());
+        let id = id as usize;
+        let (k, cut) = match (id.checked_sub(n), self.solid.cutoff()) {
+            (None, _) => (id, None),
+            (Some(k), None) => return self.axis.get(k).copied(),
+            (Some(k), Some(c)) => (k, Some(c)),
+        };
+        let (i, j) = (k / cols, k % cols);
+        if i >= rows {
+            return None;
+        }
+        let r = match (i, j) {
+            (0, _) => self.radii.first.as_ref()?.get(j).copied()?,
+            (i, _) if i + 1 == rows => self.radii.last.as_ref()?.get(j).copied()?,
+            (i, 0) => self.ends[i]?.0,
+            (i, j) if j + 1 == cols => self.ends[i]?.1,
+            _ => return None,
+        };
+        Some(self.solid.point(i, j, cut.unwrap_or(r)))
     }
 }
 
@@ -382,55 +447,55 @@ fn make_band(
     triangles: bool,
     first_sheet: bool,
     axis: &[[f64; 3]],
-) -> Result<Band, StreamWriteError> {
+    pool: &Pool,
+) -> Result<(Band, BandCheck), StreamWriteError> {
     let g = solid.grid();
     let (rows, cols) = (g.rows(), g.cols());
     let vrows = cells.start..=cells.end;
     let (a, b) = (cells.start, cells.end);
-    let mut r = vec![0.0; (b - a + 1) * cols];
-    radii.read_rows(a, &mut r)?;
-    let points = |radius: &dyn Fn(usize) -> f64| -> Vec<[f64; 3]> {
-        let mut out = Vec::with_capacity(r.len());
-        for i in 0..=b - a {
-            out.extend((0..cols).map(|j| solid.point(a + i, j, radius(i * cols + j))));
+    let mut sc = pool.lock().unwrap_or_else(|e| e.into_inner()).pop_front().unwrap_or_default();
+    let Scratch { r, measured, other, faces, bytes } = &mut sc;
+    r.clear();
+    r.resize((b - a + 1) * cols, 0.0);
+    radii.read_rows(a, r)?;
+    let frame = solid.frame();
+    measured.clear();
+    other.clear();
+    for (k, row) in r.chunks_exact(cols).enumerate() {
+        frame.extend_row(a + k, row, measured);
+        if let Some(c) = solid.cutoff() {
+            frame.extend_row_at(a + k, c, other);
         }
-        out
-    };
-    let measured = points(&|k| r[k]);
-    let other: Vec<[f64; 3]> = match solid.cutoff() {
-        Some(c) => points(&|_| c),
-        None => Vec::new(),
-    };
-    let per_cell = if solid.topology().kind() == crate::MeshKind::Quad { 1 } else { 2 };
-    let nf = (b - a) * g.cell_cols() * per_cell;
-    let mut faces = BandFaces { indices: Vec::with_capacity(nf * 4), sides: Vec::with_capacity(nf), tags: Vec::with_capacity(nf) };
-    if inner {
-        solid.inner_faces(cells.clone(), &mut faces);
-    } else {
-        solid.outer_faces(cells.clone(), &mut faces);
     }
-    let mut band = Band {
-        rows: vrows,
-        sheet_base: base,
-        faces,
-        measures: FaceMeasures::default(),
+    faces.clear();
+    if inner {
+        solid.inner_faces(cells.clone(), faces);
+    } else {
+        solid.outer_faces(cells.clone(), faces);
+    }
+    let geo = BandGeometry {
+        first: a,
+        cols,
+        samples: g.samples(),
         measured,
         other,
-        bytes: Vec::new(),
-        merged: 0,
-        non_finite: 0,
-        ends: Vec::new(),
-        first_row: None,
-        last_row: None,
+        axis,
+        object: solid.mode() == StreamMode::Object,
     };
-    {
-        let geo = geometry(solid, &band, axis);
-        let mut bytes = Vec::with_capacity(band.faces.len() * if fmt == MeshFormat::Stl { 100 } else { 34 });
-        format_faces(&band.faces, &geo, fmt, triangles, &mut bytes);
-        let measures = FaceMeasures::of(&band.faces, &geo, solid.vertex_count());
-        band.bytes = bytes;
-        band.measures = measures;
+    let check = BandCheck::new(solid, base, faces, &geo, vrows, fmt == MeshFormat::Stl);
+    bytes.clear();
+    bytes.reserve(faces.len() * if fmt == MeshFormat::Stl { 100 } else { 34 });
+    let sheet = if base == 0 { &measured[..] } else { &other[..] };
+    if check.decided_by_grid() && fmt == MeshFormat::Stl {
+        // Every corner proved a vertex of the band's rows of this sheet.
+        stl_sheet(faces, sheet, base + (a * cols) as u32, bytes);
+    } else if check.decided_by_grid() && fmt == MeshFormat::Ply && triangles {
+        ply_sheet_triangles(faces, bytes);
+    } else {
+        format_faces(faces, &geo, fmt, triangles, bytes);
     }
+    let r = std::mem::take(r);
+    let mut band = Band { scratch: sc, merged: 0, non_finite: 0, ends: Vec::new(), first_row: None, last_row: None };
     if first_sheet {
         if fmt == MeshFormat::Stl {
             // Each vertex row is proved once: the band's rows but its last, which the next
@@ -453,7 +518,8 @@ fn make_band(
             band.last_row = Some(r[(b - a) * cols..].to_vec());
         }
     }
-    Ok(band)
+    band.scratch.r = r;
+    Ok((band, check))
 }
 
 /// Float32 image of one row (with its axis point, or the cut-off sheet's row): vertices that
@@ -530,6 +596,67 @@ fn triangle_corners(n: usize, tag: FaceTag, q: &[[f64; 3]; 4]) -> ([[usize; 3]; 
     }
 }
 
+/// Binary STL records of sheet faces (triangles, or quads fanned from their first corner)
+/// whose corners are vertices `first_id..` of `pts`, as [`format_faces`] writes them.
+fn stl_sheet(faces: &BandFaces, pts: &[[f64; 3]], first_id: u32, out: &mut Vec<u8>) {
+    let tris: usize = faces.sides.iter().map(|&s| s as usize - 2).sum();
+    out.reserve(50 * tris);
+    let mut at = 0usize;
+    for &s in &faces.sides {
+        let n = s as usize;
+        let f = &faces.indices[at..at + n];
+        at += n;
+        let p = |k: usize| pts[(f[k] - first_id) as usize];
+        if n == 3 {
+            let q = [p(0), p(1), p(2)];
+            out.extend_from_slice(&stl_record(q.map(f32_of), q));
+        } else {
+            let q = [p(0), p(1), p(2), p(3)];
+            let x = q.map(f32_of);
+            out.extend_from_slice(&stl_record([x[0], x[1], x[2]], [q[0], q[1], q[2]]));
+            out.extend_from_slice(&stl_record([x[0], x[2], x[3]], [q[0], q[2], q[3]]));
+        }
+    }
+}
+
+/// Binary PLY triangle records of sheet faces (triangles, or quads fanned from their first
+/// corner), as [`format_faces`] writes them.
+fn ply_sheet_triangles(faces: &BandFaces, out: &mut Vec<u8>) {
+    let tris: usize = faces.sides.iter().map(|&s| s as usize - 2).sum();
+    out.reserve(13 * tris);
+    let tri = |a: u32, b: u32, c: u32| {
+        let mut rec = [3u8; 13];
+        rec[1..5].copy_from_slice(&a.to_le_bytes());
+        rec[5..9].copy_from_slice(&b.to_le_bytes());
+        rec[9..13].copy_from_slice(&c.to_le_bytes());
+        rec
+    };
+    let mut at = 0usize;
+    for &s in &faces.sides {
+        let f = &faces.indices[at..at + s as usize];
+        at += s as usize;
+        if let [a, b, c] = *f {
+            out.extend_from_slice(&tri(a, b, c));
+        } else if let [a, b, c, d] = *f {
+            out.extend_from_slice(&tri(a, b, c));
+            out.extend_from_slice(&tri(a, c, d));
+        }
+    }
+}
+
+/// One binary STL record: the normal of the float32 triangle `c` (`exact`: its corners before
+/// rounding), the corners, a zero attribute count.
+#[inline(always)]
+fn stl_record(c: [[f32; 3]; 3], exact: [[f64; 3]; 3]) -> [u8; 50] {
+    let nrm = super::stl::normal(c, exact);
+    let vals = [nrm[0], nrm[1], nrm[2], c[0][0], c[0][1], c[0][2], c[1][0], c[1][1], c[1][2], c[2][0], c[2][1], c[2][2]];
+    let mut rec = [0u8; 50];
+    for k in 0..12 {
+        rec[4 * k..4 * k + 4].copy_from_slice(&vals[k].to_le_bytes());
+    }
+    rec
+}
+
 /// Formats faces in `fmt`.
 fn format_faces<P: Positions>(faces: &BandFaces, pos: &P, fmt: MeshFormat, triangles: bool, out: &mut Vec<u8>) {
     let mut q = [[0.0f64; 3]; 4];
@@ -546,29 +673,23 @@ fn format_faces<P: Positions>(faces: &BandFaces, pos: &P, fmt: MeshFormat, trian
             MeshFormat::Stl => {
                 let x = q.map(f32_of);
                 for t in &tris[..count] {
-                    let c = [x[t[0]], x[t[1]], x[t[2]]];
-                    let nrm = super::stl::normal(c, [q[t[0]], q[t[1]], q[t[2]]]);
-                    let vals = [nrm[0], nrm[1], nrm[2], c[0][0], c[0][1], c[0][2], c[1][0], c[1][1], c[1][2], c[2][0], c[2][1], c[2][2]];
-                    let mut rec = [0u8; 50];
-                    for k in 0..12 {
-                        rec[4 * k..4 * k + 4].copy_from_slice(&vals[k].to_le_bytes());
-                    }
-                    out.extend_from_slice(&rec);
+                    out.extend_from_slice(&stl_record([x[t[0]], x[t[1]], x[t[2]]], [q[t[0]], q[t[1]], q[t[2]]]));
                 }
             }
             MeshFormat::Ply => {
-                let mut put = |ids: &mut dyn Iterator<Item = u32>, len: usize| {
-                    out.push(len as u8);
-                    for i in ids {
-                        out.extend_from_slice(&i.to_le_bytes());
-                    }
-                };
                 if triangles {
                     for t in &tris[..count] {
-                        put(&mut t.iter().map(|&k| f[k]), 3);
+                        let mut rec = [3u8; 13];
+                        for (k, &c) in t.iter().enumerate() {
+                            rec[1 + 4 * k..5 + 4 * k].copy_from_slice(&f[c].to_le_bytes());
+                        }
+                        out.extend_from_slice(&rec);
                     }
                 } else {
-                    put(&mut f.iter().copied(), f.len());
+                    out.push(f.len() as u8);
+                    for &i in f {
+                        out.extend_from_slice(&i.to_le_bytes());
+                    }
                 }
             }
             _ => {
@@ -594,6 +715,7 @@ fn format_faces<P: Positions>(faces: &BandFaces, pos: &P, fmt: MeshFormat, trian
 
 /// PLY and OBJ: every vertex in id order (the measured sheet's rows, then the axis points or
 /// the cut-off sheet's rows), in parallel bands of rows.
+#[allow(clippy::too_many_arguments)]
 fn vertex_pass(
     solid: &StreamSolid,
     radii: &dyn RowSource,
@@ -602,10 +724,13 @@ fn vertex_pass(
     fmt: MeshFormat,
     opts: &StreamOptions,
     out: &mut Counting<'_>,
+    progress: &(dyn Fn(u64) + Sync),
 ) -> Result<(), StreamWriteError> {
     let g = solid.grid();
     let (rows, cols) = (g.rows(), g.cols());
-    let per = (opts.band_cells / cols.max(1)).max(1);
+    // Radii, points and bytes of a sample.
+    let per_sample = 8 + 24 + if fmt == MeshFormat::Ply { 27 } else { 64 };
+    let per = (opts.band_cells / cols.max(1)).min(opts.band_bytes / (per_sample * cols).max(1)).max(opts.min_rows).max(1);
     let chunks: Vec<Range<usize>> = (0..rows).step_by(per).map(|a| a..(a + per).min(rows)).collect();
     let put = |buf: &mut Vec<u8>, p: [f64; 3], c: Option<[u8; 3]>| match fmt {
         MeshFormat::Ply => {
@@ -629,29 +754,64 @@ fn vertex_pass(
         Some(c) => &[None, Some(c)],
         None => &[None],
     };
-    for &radius in sheets {
-        for window in chunks.chunks(opts.window.max(1)) {
-            let parts: Vec<Vec<u8>> = window
-                .par_iter()
-                .map(|rr| -> Result<Vec<u8>, StreamWriteError> {
-                    let mut r = vec![0.0; rr.len() * cols];
-                    if radius.is_none() {
-                        radii.read_rows(rr.start, &mut r)?;
-                    }
-                    let mut buf = Vec::with_capacity(r.len() * if fmt == MeshFormat::Ply { 27 } else { 64 });
-                    for (row, xs) in r.chunks_exact(cols).enumerate() {
-                        let i = rr.start + row;
-                        for (j, &x) in xs.iter().enumerate() {
-                            put(&mut buf, solid.point(i, j, radius.unwrap_or(x)), colors.map(|c| c[i * cols + j]));
+    // A window of chunks formatted in parallel while the one before is written; buffers
+    // reused (radii, points, bytes).
+    type Bufs = (Vec<f64>, Vec<[f64; 3]>, Vec<u8>);
+    // As the face pass's pool: two windows' worth, taken in turn.
+    let pool: std::sync::Mutex<std::collections::VecDeque<Bufs>> = std::sync::Mutex::new((0..2 * opts.window.max(1)).map(|_| Bufs::default()).collect());
+    let frame = solid.frame();
+    let make = |radius: Option<f64>, rr: &Range<usize>| -> Result<Bufs, StreamWriteError> {
+        let (mut r, mut pts, mut buf) = pool.lock().unwrap_or_else(|e| e.into_inner()).pop_front().unwrap_or_default();
+        r.clear();
+        r.resize(rr.len() * cols, 0.0);
+        if radius.is_none() {
+            radii.read_rows(rr.start, &mut r)?;
+        }
+        buf.clear();
+        buf.reserve(r.len() * if fmt == MeshFormat::Ply { 27 } else { 64 });
+        for (row, xs) in r.chunks_exact(cols).enumerate() {
+            let i = rr.start + row;
+            pts.clear();
+            match radius {
+                Some(c) => frame.extend_row_at(i, c, &mut pts),
+                None => frame.extend_row(i, xs, &mut pts),
+            }
+            match (fmt, colors) {
+                (MeshFormat::Ply, None) => {
+                    for p in &pts {
+                        let mut rec = [0u8; 24];
+                        for d in 0..3 {
+                            rec[8 * d..8 * d + 8].copy_from_slice(&p[d].to_le_bytes());
                         }
+                        buf.extend_from_slice(&rec);
                     }
-                    Ok(buf)
-                })
-                .collect::<Result<_, _>>()?;
-            for p in parts {
-                out.write_all(&p)?;
+                }
+                _ => {
+                    for (j, p) in pts.iter().enumerate() {
+                        put(&mut buf, *p, colors.map(|c| c[i * cols + j]));
+                    }
+                }
             }
         }
+        Ok((r, pts, buf))
+    };
+    let windows: Vec<(Option<f64>, &[Range<usize>])> = sheets.iter().flat_map(|&radius| chunks.chunks(opts.window.max(1)).map(move |w| (radius, w))).collect();
+    let mut prev: Option<Vec<Bufs>> = None;
+    for k in 0..=windows.len() {
+        let (computed, written) = rayon::join(
+            || windows.get(k).map(|&(radius, w)| w.par_iter().map(|rr| make(radius, rr).inspect(|_| progress(rr.len() as u64))).collect::<Result<Vec<Bufs>, StreamWriteError>>()),
+            || -> std::io::Result<()> {
+                if let Some(p) = prev.take() {
+                    for b in p {
+                        out.write_all(&b.2)?;
+                        pool.lock().unwrap_or_else(|e| e.into_inner()).push_back(b);
+                    }
+                }
+                Ok(())
+            },
+        );
+        written?;
+        prev = computed.transpose()?;
     }
     let mut buf = Vec::new();
     for &i in axis_rows {
@@ -757,69 +917,7 @@ pub fn reconstruct_streamed(
     Ok(StreamedReconstruction { prepared, mode: opts.mode, outcome })
 }
 
-/// What the pre-pass over a row source found.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct RowsScan {
-    /// Largest usable radius.
-    pub r_max: f64,
-    /// Samples [`crate::Scan::new`] would mark void (not finite, ≤ 0, beyond the sensor
-    /// range, or below the range floor).
-    pub voids: usize,
-    /// The first of them (row, column).
-    pub first_void: Option<(usize, usize)>,
-}
-
-/// Classifies every sample of `source` as [`crate::Scan::new`] does, a band of rows at a time
-/// in parallel.
-pub fn scan_rows(source: &dyn RowSource, meta: &crate::ScanMeta) -> Result<RowsScan, RowError> {
-    let (rows, cols) = source.shape();
-    let per = (1usize << 16).div_ceil(cols.max(1)).max(1);
-    let chunks: Vec<Range<usize>> = (0..rows).step_by(per).map(|a| a..(a + per).min(rows)).collect();
-    let in_range = |r: f64| r.is_finite() && r > 0.0 && r <= meta.max_range;
-    // (r_max, r_min over usable radii, out-of-range count, first out-of-range sample)
-    let parts: Vec<(f64, f64, usize, Option<usize>)> = chunks
-        .par_iter()
-        .map(|rr| -> Result<_, RowError> {
-            let mut r = vec![0.0; rr.len() * cols];
-            source.read_rows(rr.start, &mut r)?;
-            let (mut hi, mut lo, mut bad, mut first) = (0.0f64, f64::INFINITY, 0usize, None);
-            for (k, &x) in r.iter().enumerate() {
-                if in_range(x) {
-                    hi = hi.max(x);
-                    lo = lo.min(x);
-                } else {
-                    bad += 1;
-                    first = first.or(Some(rr.start * cols + k));
-                }
-            }
-            Ok((hi, lo, bad, first))
-        })
-        .collect::<Result<_, _>>()?;
-    let r_max = parts.iter().fold(0.0f64, |m, p| m.max(p.0));
-    let r_min = parts.iter().fold(f64::INFINITY, |m, p| m.min(p.1));
-    let mut voids: usize = parts.iter().map(|p| p.2).sum();
-    let mut first = parts.iter().find_map(|p| p.3);
-    // Radii below the range floor are voids too (rare: a second pass finds them).
-    let floor = meta.min_range_ratio * r_max;
-    if r_min < floor {
-        let below: Vec<(usize, Option<usize>)> = chunks
-            .par_iter()
-            .map(|rr| -> Result<_, RowError> {
-                let mut r = vec![0.0; rr.len() * cols];
-                source.read_rows(rr.start, &mut r)?;
-                let hits = r.iter().enumerate().filter(|(_, &x)| in_range(x) && x < floor);
-                let n = hits.clone().count();
-                Ok((n, hits.map(|(k, _)| rr.start * cols + k).next()))
-            })
-            .collect::<Result<_, _>>()?;
-        voids += below.iter().map(|b| b.0).sum::<usize>();
-        first = match (first, below.iter().find_map(|b| b.1)) {
-            (Some(a), Some(b)) => Some(a.min(b)),
-            (a, b) => a.or(b),
-        };
-    }
-    Ok(RowsScan { r_max, voids, first_void: first.map(|k| (k / cols, k % cols)) })
-}
+pub use crate::scan::rows::{scan_rows, RowsScan};
 
 /// A reconstruction of a scan read by rows, never held in memory ([`reconstruct_rows`]).
 #[derive(Clone, Debug)]
@@ -891,7 +989,7 @@ pub fn reconstruct_rows(
         return Err(StreamedError::NotStreamable(why).into());
     }
     let (rows, cols) = source.shape();
-    let found = scan_rows(source, meta)?;
+    let found = crate::scan::rows::scan_rows_with(source, meta, progress)?;
     if let (Some(first), true) = (found.first_void, found.voids > 0) {
         return Err(RowsError::Voids { count: found.voids, first, beyond_cutoff: false });
     }

@@ -19,6 +19,7 @@
 pub mod graft;
 pub mod kernels;
 pub mod modify;
+pub mod rows;
 pub mod spikes;
 
 pub use crate::scan::lattice::Lattice;

@@ -366,7 +366,7 @@ impl Target {
 
     /// The rectangle's middle for an `rows × cols` operator, as fractional `(row, column)`
     /// coordinates in which sample `(i, j)` sits at `(i, j + shift(i))`.
-    fn centre(&self, lat: &Lattice, rows: usize, cols: usize) -> Result<(f64, f64), OpError> {
+    pub(crate) fn centre(&self, lat: &Lattice, rows: usize, cols: usize) -> Result<(f64, f64), OpError> {
         let (i, j) = self.sample(lat)?;
         match *self {
             Target::Sample { .. } => {

@@ -2,7 +2,11 @@
 //!
 //! Owns [`RowSource`]: what the streamed reconstruction reads, a band of rows at a time, so a
 //! scan larger than memory (a memory-mapped NPY, `crate::io::npy::NpyRows`) and an in-memory
-//! scan ([`SliceRows`]) go through one path.
+//! scan ([`SliceRows`]) go through one path; and [`scan_rows`], the pre-pass that classifies every
+//! sample of a source as [`crate::Scan::new`] would.
+
+use rayon::prelude::*;
+use std::ops::Range;
 
 /// A radius matrix read by rows.
 pub trait RowSource: Sync {
@@ -74,4 +78,75 @@ impl RowSource for SliceRows<'_> {
             None => Err(RowError::Range { first, len: out.len(), rows: self.values.len() / self.cols, cols: self.cols }),
         }
     }
+}
+
+/// What the pre-pass over a row source found.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RowsScan {
+    /// Largest usable radius.
+    pub r_max: f64,
+    /// Samples [`crate::Scan::new`] would mark void (not finite, ≤ 0, beyond the sensor
+    /// range, or below the range floor).
+    pub voids: usize,
+    /// The first of them (row, column).
+    pub first_void: Option<(usize, usize)>,
+}
+
+/// Classifies every sample of `source` as [`crate::Scan::new`] does, a band of rows at a time
+/// in parallel.
+pub fn scan_rows(source: &dyn RowSource, meta: &crate::ScanMeta) -> Result<RowsScan, RowError> {
+    scan_rows_with(source, meta, &|_| {})
+}
+
+/// [`scan_rows`], telling `progress` the rows done.
+pub fn scan_rows_with(source: &dyn RowSource, meta: &crate::ScanMeta, progress: &(dyn Fn(u64) + Sync)) -> Result<RowsScan, RowError> {
+    let (rows, cols) = source.shape();
+    let per = (1usize << 16).div_ceil(cols.max(1)).max(1);
+    let chunks: Vec<Range<usize>> = (0..rows).step_by(per).map(|a| a..(a + per).min(rows)).collect();
+    let in_range = |r: f64| r.is_finite() && r > 0.0 && r <= meta.max_range;
+    // (r_max, r_min over usable radii, out-of-range count, first out-of-range sample)
+    let parts: Vec<(f64, f64, usize, Option<usize>)> = chunks
+        .par_iter()
+        .map_init(Vec::new, |r, rr| -> Result<_, RowError> {
+            r.clear();
+            r.resize(rr.len() * cols, 0.0);
+            source.read_rows(rr.start, r)?;
+            let (mut hi, mut lo, mut bad, mut first) = (0.0f64, f64::INFINITY, 0usize, None);
+            for (k, &x) in r.iter().enumerate() {
+                if in_range(x) {
+                    hi = hi.max(x);
+                    lo = lo.min(x);
+                } else {
+                    bad += 1;
+                    first = first.or(Some(rr.start * cols + k));
+                }
+            }
+            progress(rr.len() as u64);
+            Ok((hi, lo, bad, first))
+        })
+        .collect::<Result<_, _>>()?;
+    let r_max = parts.iter().fold(0.0f64, |m, p| m.max(p.0));
+    let r_min = parts.iter().fold(f64::INFINITY, |m, p| m.min(p.1));
+    let mut voids: usize = parts.iter().map(|p| p.2).sum();
+    let mut first = parts.iter().find_map(|p| p.3);
+    // Radii below the range floor are voids too (rare: a second pass finds them).
+    let floor = meta.min_range_ratio * r_max;
+    if r_min < floor {
+        let below: Vec<(usize, Option<usize>)> = chunks
+            .par_iter()
+            .map(|rr| -> Result<_, RowError> {
+                let mut r = vec![0.0; rr.len() * cols];
+                source.read_rows(rr.start, &mut r)?;
+                let hits = r.iter().enumerate().filter(|(_, &x)| in_range(x) && x < floor);
+                let n = hits.clone().count();
+                Ok((n, hits.map(|(k, _)| rr.start * cols + k).next()))
+            })
+            .collect::<Result<_, _>>()?;
+        voids += below.iter().map(|b| b.0).sum::<usize>();
+        first = match (first, below.iter().find_map(|b| b.1)) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+    }
+    Ok(RowsScan { r_max, voids, first_void: first.map(|k| (k / cols, k % cols)) })
 }

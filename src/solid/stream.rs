@@ -11,18 +11,21 @@
 //! holds a whole mesh: a band needs its rows' radii, and the closing faces need the first and
 //! last rows and the two end columns.
 //!
-//! **The check.** [`StreamCheck`] does not trust the generator: it takes the faces as they are
-//! written and keeps, for every vertex, its *link*, the `(predecessor, successor)` pairs of the
-//! faces' corners there. A polygon mesh without degenerate faces is a closed, oriented,
-//! edge- and vertex-manifold surface exactly when every vertex's link is one closed cycle in
-//! which each neighbour comes once as a predecessor and once as a successor. A vertex's corners
-//! all arrive within two consecutive bands, except on the grid's border rows and columns, whose
-//! links wait for the caps and walls at the end (memory: the border, `O(rows + cols)`). The
-//! same pass counts vertices, edges and faces (Euler), components (two-row labelling, as in
-//! image connected-component labelling), the signed volume and area (the polygons fanned from
-//! their first vertex, as [`super::validity::analyze`] measures them) and zero-area faces.
-//! Self-intersection is not tested, as the in-memory gate does not test it for these kinds (the
-//! construction rules it out: docs/DESIGN.md, "Embedding").
+//! **The check.** [`BandCheck`] and [`StreamCheck`] do not trust the generator: they take the
+//! faces as they are written. A polygon mesh without degenerate faces is a closed, oriented,
+//! edge- and vertex-manifold surface exactly when every vertex's *link* (the `(predecessor,
+//! successor)` pairs of the faces' corners there) is one closed cycle in which each neighbour
+//! comes once as a predecessor and once as a successor. Each band is checked on its own, in
+//! parallel ([`BandCheck`]): the links of its inner rows are decided there, by the grid when
+//! every cell holds exactly a decomposition of its quad (ids derived here from `(i, j)`; then
+//! every inner link is one cycle by construction) and by walking every link otherwise, which
+//! locates and counts any fault. [`StreamCheck`] merges the bands in order: it decides the rows
+//! two bands share and keeps the border (first and last rows, a sector's end columns, axis
+//! points) for the caps and walls, in memory independent of the row count. The same pass counts
+//! vertices, edges and faces (Euler), components (labels united across bands), the signed volume
+//! and area (the polygons fanned from their first vertex, as [`super::validity::analyze`]
+//! measures them) and zero-area faces. Self-intersection is not tested, as the in-memory gate does
+//! not test it for these kinds (the construction rules it out: docs/DESIGN.md, "Embedding").
 
 use super::validity::{Condition, MeshReport};
 use crate::geometry::CylFrame;
@@ -626,23 +629,140 @@ impl FaceMeasures {
     /// Volume, area, rounding moment, bounding box and thinness of a face with valid corners.
     #[inline]
     fn measure(&mut self, p: &[[f64; 3]]) {
-        let n = p.len();
         let (mut lo, mut hi) = (self.lo, self.hi);
-        let mut reach = [0.0f64; 3];
+        for q in p {
+            for d in 0..3 {
+                lo[d] = lo[d].min(q[d]);
+                hi[d] = hi[d].max(q[d]);
+            }
+        }
+        self.lo = lo;
+        self.hi = hi;
+        self.core(p, true);
+    }
+
+    /// [`FaceMeasures::of`] for faces whose corners are proved to be distinct vertices of `pts`
+    /// (ids `first_id..first_id + pts.len()`: a band decided by the grid, [`BandCheck`]), which
+    /// are the band's rows. The bounding box and finiteness come from `pts`, once per vertex
+    /// (the first `owned` counted as non-finite, so that a row two bands share counts once),
+    /// not per corner; the rounding moment only when `moment` (STL's float32 proof needs it).
+    pub fn of_sheet(faces: &BandFaces, pts: &[[f64; 3]], first_id: u32, owned: usize, moment: bool) -> Self {
+        let mut m = FaceMeasures::default();
+        let (mut lo, mut hi) = (m.lo, m.hi);
+        for (k, q) in pts.iter().enumerate() {
+            if q.iter().all(|x| x.is_finite()) {
+                for d in 0..3 {
+                    lo[d] = lo[d].min(q[d]);
+                    hi[d] = hi[d].max(q[d]);
+                }
+            } else if k < owned {
+                m.non_finite += 1;
+            }
+        }
+        m.lo = lo;
+        m.hi = hi;
+        let mut at = 0usize;
+        let mut p = [[0.0f64; 3]; 4];
+        // Triangles inline, with the sums in registers (the common case: tri and tri-alt
+        // listings); the same arithmetic as `core`.
+        let (mut v6, mut area, mut mom) = (0.0f64, 0.0f64, 0.0f64);
+        let mut thin63 = f64::INFINITY;
+        for &s in &faces.sides {
+            let n = s as usize;
+            if n == 3 {
+                let f = &faces.indices[at..at + 3];
+                let (a, b, c) = (pts[(f[0] - first_id) as usize], pts[(f[1] - first_id) as usize], pts[(f[2] - first_id) as usize]);
+                at += 3;
+                let (ab, ac, bc) = (sub(b, a), sub(c, a), sub(c, b));
+                let l2 = (ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2]).max(bc[0] * bc[0] + bc[1] * bc[1] + bc[2] * bc[2]).max(ac[0] * ac[0] + ac[1] * ac[1] + ac[2] * ac[2]);
+                let cr = cross(ab, ac);
+                v6 += a[0] * cr[0] + a[1] * cr[1] + a[2] * cr[2];
+                let vx2 = cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2];
+                area += 0.5 * vx2.sqrt();
+                if moment {
+                    let mut reach = [0.0f64; 3];
+                    for d in 0..3 {
+                        reach[d] = a[d].abs().max(b[d].abs()).max(c[d].abs());
+                    }
+                    mom += 0.5 * (reach[0] * cr[0].abs() + reach[1] * cr[1].abs() + reach[2] * cr[2].abs());
+                }
+                m.sheet_face(3, vx2, l2, &mut thin63);
+                continue;
+            }
+            if n == 4 {
+                // A quad fanned from its first corner: triangles (a, b, c) and (a, c, d).
+                let f = &faces.indices[at..at + 4];
+                let (a, b, c, d) = (pts[(f[0] - first_id) as usize], pts[(f[1] - first_id) as usize], pts[(f[2] - first_id) as usize], pts[(f[3] - first_id) as usize]);
+                at += 4;
+                let (ab, bc, cd, da) = (sub(b, a), sub(c, b), sub(d, c), sub(a, d));
+                let l2 = [ab, bc, cd, da].iter().fold(0.0f64, |m, e| m.max(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]));
+                let (ac, ad) = (sub(c, a), sub(d, a));
+                let (c1, c2) = (cross(ab, ac), cross(ac, ad));
+                v6 += (a[0] * c1[0] + a[1] * c1[1] + a[2] * c1[2]) + (a[0] * c2[0] + a[1] * c2[1] + a[2] * c2[2]);
+                area += 0.5 * (norm(c1) + norm(c2));
+                if moment {
+                    let mut reach = [0.0f64; 3];
+                    for dd in 0..3 {
+                        reach[dd] = a[dd].abs().max(b[dd].abs()).max(c[dd].abs()).max(d[dd].abs());
+                    }
+                    let r = |cr: [f64; 3]| reach[0] * cr[0].abs() + reach[1] * cr[1].abs() + reach[2] * cr[2].abs();
+                    mom += 0.5 * (r(c1) + r(c2));
+                }
+                let vx = [c1[0] + c2[0], c1[1] + c2[1], c1[2] + c2[2]];
+                let vx2 = vx[0] * vx[0] + vx[1] * vx[1] + vx[2] * vx[2];
+                m.sheet_face(4, vx2, l2, &mut thin63);
+                continue;
+            }
+            let n = n.min(4);
+            for k in 0..n {
+                p[k] = pts[(faces.indices[at + k] - first_id) as usize];
+            }
+            at += s as usize;
+            m.faces += 1;
+            m.corners += s as usize;
+            m.core(&p[..n], moment);
+            thin63 = if m.thin.len() >= 64 { m.thin[63] } else { f64::INFINITY };
+        }
+        m.volume6 += v6;
+        m.area += area;
+        m.moment += mom;
+        m
+    }
+
+    /// Counts a face of `corners` corners measured inline by [`FaceMeasures::of_sheet`]
+    /// (`vx2`: its squared doubled vector area, `l2`: its longest edge squared); `thin63` is
+    /// the bar a face must pass to be among the thinnest kept.
+    #[inline]
+    fn sheet_face(&mut self, corners: usize, vx2: f64, l2: f64, thin63: &mut f64) {
+        self.faces += 1;
+        self.corners += corners;
+        if !(vx2.is_finite() && l2.is_finite()) {
+            self.degenerate += 1;
+        } else if self.thin.len() < 64 || vx2 < *thin63 * l2 {
+            self.thin_candidate(vx2, l2);
+            *thin63 = if self.thin.len() >= 64 { self.thin[63] } else { f64::INFINITY };
+        }
+    }
+
+    /// Volume, area, rounding moment (when `moment`) and thinness of a face.
+    #[inline]
+    fn core(&mut self, p: &[[f64; 3]], moment: bool) {
+        let n = p.len();
         let mut longest2 = 0.0f64;
         let mut prev = p[n - 1];
         for q in p {
             let e = sub(*q, prev);
             longest2 = longest2.max(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
-            for d in 0..3 {
-                reach[d] = reach[d].max(q[d].abs());
-                lo[d] = lo[d].min(q[d]);
-                hi[d] = hi[d].max(q[d]);
-            }
             prev = *q;
         }
-        self.lo = lo;
-        self.hi = hi;
+        let mut reach = [0.0f64; 3];
+        if moment {
+            for q in p {
+                for d in 0..3 {
+                    reach[d] = reach[d].max(q[d].abs());
+                }
+            }
+        }
         let a = p[0];
         let mut vx = [0.0f64; 3];
         let (mut v6, mut area2, mut moment2) = (0.0, 0.0, 0.0);
@@ -652,7 +772,9 @@ impl FaceMeasures {
             let cr = cross(sub(p[k], a), sub(p[k + 1], a));
             v6 += a[0] * cr[0] + a[1] * cr[1] + a[2] * cr[2];
             area2 += norm(cr);
-            moment2 += reach[0] * cr[0].abs() + reach[1] * cr[1].abs() + reach[2] * cr[2].abs();
+            if moment {
+                moment2 += reach[0] * cr[0].abs() + reach[1] * cr[1].abs() + reach[2] * cr[2].abs();
+            }
             vx = [vx[0] + cr[0], vx[1] + cr[1], vx[2] + cr[2]];
         }
         self.volume6 += v6;
@@ -665,6 +787,12 @@ impl FaceMeasures {
             self.degenerate += 1;
             return;
         }
+        self.thin_candidate(vx2, longest2);
+    }
+
+    /// Keeps a face of squared thinness `vx2 / longest2` if it is among the 64 thinnest.
+    #[inline]
+    fn thin_candidate(&mut self, vx2: f64, longest2: f64) {
         // `thin[..64]` is sorted once there are 64, so `thin[63]` is the 64th thinnest.
         if self.thin.len() < 64 {
             self.thin.push(vx2 / longest2.max(f64::MIN_POSITIVE));
@@ -684,68 +812,45 @@ impl FaceMeasures {
     }
 }
 
-/// The streaming validity check (see the module docs). Feed it every face once: the sheets in
-/// bands of ascending vertex rows ([`StreamCheck::band`]), then the closing faces
-/// ([`StreamCheck::closing`]), then [`StreamCheck::finish`].
-///
-/// It uses the grid only to know when a vertex can get no more corners: the rows below a band's
-/// last row, once the band is fed, except the border (first and last rows, a sector's end
-/// columns, axis points), which waits for the closing faces. A face fed out of that order
-/// leaves a vertex finished with a partial link, which is a defect, never trusted.
-pub struct StreamCheck {
-    rows: usize,
-    cols: usize,
-    vertices: usize,
-    sector: bool,
-    opts: StreamCheckOptions,
-    /// Live rows `win_lo..win_lo + win_rows` of the sheet whose ids start at `sheet_base`.
-    win: Vec<Slot>,
-    win_lo: usize,
-    win_rows: usize,
-    sheet_base: u32,
-    /// Links that wait for the closing faces, and any corner outside the live rows.
-    border: HashMap<u32, Link>,
-    /// Union-find over component labels; compacted when it outgrows the live vertices.
-    labels: Vec<u32>,
-    finished_components: usize,
-    measures: FaceMeasures,
+/// Finished vertices: how many, their edges (each counted at its lower end) and their links'
+/// defects.
+#[derive(Clone, Copy, Debug, Default)]
+struct Tally {
     used: usize,
     edges: usize,
     defects: LinkDefects,
     pinched: usize,
-    scratch: Vec<(u32, u8, u8)>,
 }
 
-impl StreamCheck {
-    /// A check for `solid`'s boundary.
-    pub fn new(solid: &StreamSolid, opts: StreamCheckOptions) -> Self {
-        let g = solid.grid();
-        StreamCheck {
-            rows: g.rows(),
-            cols: g.cols(),
-            vertices: solid.vertex_count(),
-            sector: g.closure() == Closure::Sector,
-            opts,
-            win: Vec::new(),
-            win_lo: 0,
-            win_rows: 0,
-            sheet_base: 0,
-            border: HashMap::new(),
-            labels: Vec::new(),
-            finished_components: 0,
-            measures: FaceMeasures::default(),
-            used: 0,
-            edges: 0,
-            defects: LinkDefects::default(),
-            pinched: 0,
-            scratch: Vec::new(),
-        }
+impl Tally {
+    #[inline]
+    fn count(&mut self, d: LinkDefects) {
+        self.used += 1;
+        self.edges += d.edges_up;
+        self.defects.boundary += d.boundary;
+        self.defects.non_manifold += d.non_manifold;
+        self.defects.misoriented += d.misoriented;
+        self.pinched += d.pinched as usize;
     }
+    fn merge(&mut self, o: &Tally) {
+        self.used += o.used;
+        self.edges += o.edges;
+        self.defects.boundary += o.defects.boundary;
+        self.defects.non_manifold += o.defects.non_manifold;
+        self.defects.misoriented += o.defects.misoriented;
+        self.pinched += o.pinched;
+    }
+}
 
+/// Union-find over component labels.
+#[derive(Clone, Debug, Default)]
+struct Labels(Vec<u32>);
+
+impl Labels {
     fn find(&mut self, mut x: u32) -> u32 {
-        while self.labels[x as usize] != x {
-            let p = self.labels[self.labels[x as usize] as usize];
-            self.labels[x as usize] = p;
+        while self.0[x as usize] != x {
+            let p = self.0[self.0[x as usize] as usize];
+            self.0[x as usize] = p;
             x = p;
         }
         x
@@ -753,21 +858,451 @@ impl StreamCheck {
     fn union(&mut self, a: u32, b: u32) {
         let (ra, rb) = (self.find(a), self.find(b));
         if ra != rb {
-            self.labels[ra.max(rb) as usize] = ra.min(rb);
+            self.0[ra.max(rb) as usize] = ra.min(rb);
         }
     }
-    fn new_label(&mut self) -> u32 {
-        let l = self.labels.len() as u32;
-        self.labels.push(l);
+    fn fresh(&mut self) -> u32 {
+        let l = self.0.len() as u32;
+        self.0.push(l);
         l
     }
+    fn len(&self) -> usize {
+        self.0.len()
+    }
+    fn roots(&self) -> usize {
+        (0..self.0.len()).filter(|&x| self.0[x] as usize == x).count()
+    }
+    /// The label of a vertex met with label `a` and label `b` (either may be none).
+    #[inline]
+    fn meet(&mut self, a: u32, b: u32) -> u32 {
+        match (a, b) {
+            (u32::MAX, l) | (l, u32::MAX) => l,
+            (a, b) => {
+                self.union(a, b);
+                a
+            }
+        }
+    }
+}
 
-    /// The live slot of vertex `v`, if it is on a live row of the current sheet.
+/// What the check needs of the grid: where a vertex is, and which wait for the closing faces.
+#[derive(Clone, Copy, Debug)]
+struct CheckGrid {
+    rows: usize,
+    cols: usize,
+    cell_cols: usize,
+    vertices: usize,
+    sector: bool,
+}
+
+impl CheckGrid {
+    fn of(solid: &StreamSolid) -> Self {
+        let g = solid.grid();
+        CheckGrid { rows: g.rows(), cols: g.cols(), cell_cols: g.cell_cols(), vertices: solid.vertex_count(), sector: g.closure() == Closure::Sector }
+    }
+    /// A vertex whose link waits for the closing faces: on the first or last row, or on a
+    /// sector's end column.
+    #[inline]
+    fn border(&self, i: usize, j: usize) -> bool {
+        i == 0 || i + 1 == self.rows || (self.sector && (j == 0 || j + 1 == self.cols))
+    }
+}
+
+/// Adds `link` to `store`'s link of `v` (uniting their labels).
+fn put_link(store: &mut HashMap<u32, Link>, labels: &mut Labels, v: u32, link: Link) {
+    match store.entry(v) {
+        std::collections::hash_map::Entry::Occupied(mut e) => {
+            let l = e.get_mut();
+            l.corners.extend_from_slice(&link.corners);
+            l.label = labels.meet(l.label, link.label);
+        }
+        std::collections::hash_map::Entry::Vacant(e) => {
+            e.insert(link);
+        }
+    }
+}
+
+/// A cell's faces as positions in its corner cycle `[A, B, C, D]` (`A = (i, j)`, `B = (i, j+1)`,
+/// `C = (i+1, j+1)`, `D = (i+1, j)`): one quad (4 entries) or two triangles (6), turning the
+/// cycle's way or against it, and the diagonal the triangles share.
+#[derive(Clone, Copy, Debug)]
+struct CellPattern {
+    corners: [u8; 6],
+    len: u8,
+    /// Against the cycle (`A, D, C, B`).
+    reversed: bool,
+    /// 0: none (a quad); 1: A–C; 2: B–D.
+    diagonal: u8,
+}
+
+/// Every way a cell's faces can decompose its quad: a quad in any rotation, or two triangles
+/// on either diagonal in either order and any rotations, each turning either way (8 + 72).
+fn cell_patterns() -> &'static [CellPattern] {
+    static PATTERNS: std::sync::OnceLock<Vec<CellPattern>> = std::sync::OnceLock::new();
+    PATTERNS.get_or_init(|| {
+        let mut out = Vec::new();
+        for reversed in [false, true] {
+            let cyc: [u8; 4] = if reversed { [0, 3, 2, 1] } else { [0, 1, 2, 3] };
+            for r in 0..4 {
+                let mut c = [0u8; 6];
+                for k in 0..4 {
+                    c[k] = cyc[(k + r) % 4];
+                }
+                out.push(CellPattern { corners: c, len: 4, reversed, diagonal: 0 });
+            }
+            // Diagonal cyc[0]–cyc[2] (A–C either way) or cyc[1]–cyc[3] (B–D).
+            for (d, tris) in [(1u8, [[0usize, 1, 2], [0, 2, 3]]), (2, [[1, 2, 3], [1, 3, 0]])] {
+                for order in [[0usize, 1], [1, 0]] {
+                    for r1 in 0..3 {
+                        for r2 in 0..3 {
+                            let (t1, t2) = (tris[order[0]], tris[order[1]]);
+                            let mut c = [0u8; 6];
+                            for k in 0..3 {
+                                c[k] = cyc[t1[(k + r1) % 3]];
+                                c[3 + k] = cyc[t2[(k + r2) % 3]];
+                            }
+                            out.push(CellPattern { corners: c, len: 6, reversed, diagonal: d });
+                        }
+                    }
+                }
+            }
+        }
+        out
+    })
+}
+
+/// A band's corners on its first or last vertex row, for the merge with its neighbour's.
+#[derive(Clone, Debug)]
+enum RowPart {
+    /// Collected corners, by column (the general path).
+    Slots(Vec<Slot>),
+    /// The row's cells, decided by the grid: cell row `cell_row`'s patterns (indices into
+    /// [`cell_patterns`]), all turning the same way (`reversed`); `up_edges` counts the
+    /// diagonals that leave the cell row's lower vertices upwards, as inside vertices count
+    /// them; every corner in component `label`.
+    Cells { cell_row: usize, patterns: Vec<u8>, reversed: bool, up_edges: usize, label: u32 },
+}
+
+impl RowPart {
+    fn relabel(&mut self, mut f: impl FnMut(u32) -> u32) {
+        match self {
+            RowPart::Slots(s) => s.iter_mut().for_each(|x| x.label = f(x.label)),
+            RowPart::Cells { label, .. } => *label = f(*label),
+        }
+    }
+    /// The label the part gives column `j`'s vertex (none: `u32::MAX`).
+    fn label_at(&self, j: usize) -> u32 {
+        match self {
+            RowPart::Slots(s) => s.get(j).map_or(u32::MAX, |x| x.label),
+            RowPart::Cells { label, .. } => *label,
+        }
+    }
+    fn labels(&self) -> Vec<u32> {
+        match self {
+            RowPart::Slots(s) => s.iter().map(|x| x.label).filter(|&l| l != u32::MAX).collect(),
+            RowPart::Cells { label, .. } => vec![*label],
+        }
+    }
+    /// Appends the corners this part gives vertex `(i, j)` of the sheet at `base`; returns
+    /// its label and whether some corners wait in the store (an overflowing slot).
+    fn corners_at(&self, g: &CheckGrid, base: u32, i: usize, j: usize, out: &mut Vec<Corner>) -> (u32, bool) {
+        match self {
+            RowPart::Slots(s) => match s.get(j) {
+                Some(x) => {
+                    out.extend_from_slice(&x.c[..x.n as usize]);
+                    (x.label, x.spilled)
+                }
+                None => (u32::MAX, false),
+            },
+            RowPart::Cells { cell_row, patterns, label, .. } => {
+                let (ci, cols, cc) = (*cell_row, g.cols, g.cell_cols);
+                // The vertex is corner A of cell j and B of cell j−1 (the cells' lower row), or
+                // D of cell j and C of cell j−1 (their upper row).
+                let (q_here, q_left) = if ci == i { (0u8, 1u8) } else { (3, 2) };
+                let left = if j > 0 { Some(j - 1) } else if g.sector { None } else { Some(cc - 1) };
+                for (jj, q) in [(Some(j).filter(|&j| j < cc), q_here), (left, q_left)] {
+                    let Some(jj) = jj else { continue };
+                    let Some(&k) = patterns.get(jj) else { continue };
+                    let c = &cell_patterns()[k as usize];
+                    let j1 = if jj + 1 == cols { 0 } else { jj + 1 };
+                    let p = [(ci * cols + jj) as u32, (ci * cols + j1) as u32, ((ci + 1) * cols + j1) as u32, ((ci + 1) * cols + jj) as u32].map(|x| base + x);
+                    let n = if c.len == 4 { 4 } else { 3 };
+                    for t in 0..c.len as usize {
+                        if c.corners[t] == q {
+                            let (f, k) = (t / n * n, t % n);
+                            out.push(Corner { prev: p[c.corners[f + (k + n - 1) % n] as usize], next: p[c.corners[f + (k + 1) % n] as usize] });
+                        }
+                    }
+                }
+                (*label, false)
+            }
+        }
+    }
+}
+
+/// One band's part of the check, made on its own so that bands are checked in parallel;
+/// [`StreamCheck::band_checked`] merges them in order. The band's vertex rows but its first
+/// and last get every corner from its faces, so their links are decided here; the first and
+/// last rows' partial links, and those of vertices that wait for the closing faces (a sector's
+/// end columns) or lie outside the band's rows (a defect), go to the merge.
+///
+/// Two ways to decide the links. **By the grid**, when every cell holds exactly a
+/// decomposition of its quad `[A, B, C, D]`, whose ids the check derives from `(i, j)` itself
+/// (one quad, or two triangles sharing a diagonal), all turning the same way: then every grid
+/// edge inside the band is met once each way and every vertex inside is surrounded by the fans
+/// of its four cells, so its link is one cycle, and its up-edges are its grid neighbours above
+/// it and the diagonals that leave it upwards. **By the links** otherwise: every corner is
+/// collected and every link walked, so a fault is located and counted (dropped, flipped or
+/// repeated faces, foreign ids).
+#[derive(Clone, Debug)]
+pub struct BandCheck {
+    sheet_base: u32,
+    first_row: usize,
+    last_row: usize,
+    measures: FaceMeasures,
+    tally: Tally,
+    finished_components: usize,
+    /// Corners of the first and last vertex rows, labelled `0..labels`.
+    first: RowPart,
+    last: RowPart,
+    others: Vec<(u32, Link)>,
+    labels: u32,
+    by_grid: bool,
+}
+
+impl BandCheck {
+    /// Checks one band of one sheet: its faces, whose sample corners lie on vertex rows `rows`
+    /// of the sheet whose ids start at `sheet_base` (0; `samples` for the scene's cut-off
+    /// sheet), and measures them ([`FaceMeasures`]) where `pos` places them; the rounding
+    /// moment only when `moment`.
+    pub fn new(solid: &StreamSolid, sheet_base: u32, faces: &BandFaces, pos: &BandGeometry, rows: std::ops::RangeInclusive<usize>, moment: bool) -> BandCheck {
+        let g = CheckGrid::of(solid);
+        let mut c = Self::with_grid(&g, sheet_base, faces, rows);
+        let (a, b, cols) = (c.first_row, c.last_row, g.cols);
+        let held = (b + 1 - a) * cols;
+        let sheet = if sheet_base == 0 { pos.measured } else { pos.other };
+        let first_id = sheet_base as usize + a * cols;
+        c.measures = if c.by_grid && pos.first == a && sheet.len() >= held && (sheet_base == 0 || sheet_base as usize == pos.samples) {
+            let owned = if b + 1 == g.rows { held } else { held - cols };
+            FaceMeasures::of_sheet(faces, &sheet[..held], first_id as u32, owned, moment)
+        } else {
+            FaceMeasures::of(faces, pos, g.vertices)
+        };
+        c
+    }
+
+    fn with_grid(g: &CheckGrid, sheet_base: u32, faces: &BandFaces, rows: std::ops::RangeInclusive<usize>) -> BandCheck {
+        let (a, b) = (*rows.start(), (*rows.end()).max(*rows.start()));
+        let mut out = BandCheck {
+            sheet_base,
+            first_row: a,
+            last_row: b,
+            measures: FaceMeasures::default(),
+            tally: Tally::default(),
+            finished_components: 0,
+            first: RowPart::Slots(Vec::new()),
+            last: RowPart::Slots(Vec::new()),
+            others: Vec::new(),
+            labels: 0,
+            by_grid: false,
+        };
+        if !out.by_grid(g, faces) {
+            out.by_links(g, faces);
+        }
+        out
+    }
+
+    /// True when the band's links were decided by the grid (every cell a decomposition of its
+    /// quad), false when each was walked.
+    pub fn decided_by_grid(&self) -> bool {
+        self.by_grid
+    }
+
+    /// The fast path (see the type's docs); false, leaving `self` as it was, at the first cell
+    /// that is not a decomposition of its quad.
+    fn by_grid(&mut self, g: &CheckGrid, faces: &BandFaces) -> bool {
+        let (a, b, cols, cc) = (self.first_row, self.last_row, g.cols, g.cell_cols);
+        let base = self.sheet_base as usize;
+        // Distinct ids around every vertex (a full turn of 3 columns at least), ids in range.
+        if a >= b || b >= g.rows || cols < 3 || cc == 0 || base + (b + 1) * cols > g.vertices || faces.is_empty() {
+            return false;
+        }
+        let patterns = cell_patterns();
+        let mut first = vec![0u8; cc];
+        let mut last = vec![0u8; cc];
+        let mut ends: HashMap<u32, Link> = HashMap::new();
+        let (ids, sides) = (&faces.indices, &faces.sides);
+        let (mut at, mut fk) = (0usize, 0usize);
+        // The patterns the last cells matched (tri-alt alternates two), and the band's turn.
+        let mut memo = [usize::MAX; 2];
+        let mut reversed: Option<bool> = None;
+        let (mut edges, mut first_edges) = (0usize, 0usize);
+        for i in a..b {
+            for j in 0..cc {
+                let j1 = if j + 1 == cols { 0 } else { j + 1 };
+                let (r0, r1) = ((base + i * cols) as u32, (base + (i + 1) * cols) as u32);
+                let p = [r0 + j as u32, r0 + j1 as u32, r1 + j1 as u32, r1 + j as u32];
+                let len = match sides.get(fk) {
+                    Some(4) => 4,
+                    Some(3) if sides.get(fk + 1) == Some(&3) => 6,
+                    _ => return false,
+                };
+                let Some(f) = ids.get(at..at + len) else { return false };
+                let fits = |k: usize| {
+                    let c = &patterns[k];
+                    c.len as usize == len && reversed.is_none_or(|r| r == c.reversed) && f.iter().zip(&c.corners).all(|(&x, &q)| x == p[q as usize])
+                };
+                let k = if memo[0] != usize::MAX && fits(memo[0]) {
+                    memo[0]
+                } else if memo[1] != usize::MAX && fits(memo[1]) {
+                    memo.swap(0, 1);
+                    memo[0]
+                } else {
+                    match (0..patterns.len()).find(|&k| fits(k)) {
+                        Some(k) => {
+                            memo = [k, memo[0]];
+                            k
+                        }
+                        None => return false,
+                    }
+                };
+                let c = &patterns[k];
+                reversed = Some(c.reversed);
+                // Up-edges of the row's lower vertices that this cell's diagonal leaves from:
+                // A–C from A (unless A is a sector's first column), B–D from B (unless B is
+                // its last).
+                let up = match c.diagonal {
+                    1 => !(g.sector && j == 0),
+                    2 => !(g.sector && j + 1 == cc),
+                    _ => false,
+                };
+                if i == a {
+                    first[j] = k as u8;
+                    first_edges += usize::from(up);
+                } else {
+                    edges += usize::from(up);
+                }
+                if i + 1 == b {
+                    last[j] = k as u8;
+                }
+                // Corners at a sector's end columns on the inside rows wait for the walls.
+                if g.sector && (j == 0 || j + 1 == cc) {
+                    let n = if len == 4 { 4 } else { 3 };
+                    for (t, face) in f.chunks_exact(n).enumerate() {
+                        for k in 0..n {
+                            let q = c.corners[t * n + k];
+                            let row = i + usize::from(q >= 2);
+                            let col = if q == 0 || q == 3 { j } else { j1 };
+                            if row > a && row < b && (col == 0 || col + 1 == cols) {
+                                let corner = Corner { prev: face[(k + n - 1) % n], next: face[(k + 1) % n] };
+                                ends.entry(face[k]).or_insert_with(|| Link { corners: Vec::new(), label: 0 }).corners.push(corner);
+                            }
+                        }
+                    }
+                }
+                at += len;
+                fk += len / 3;
+            }
+        }
+        if fk != sides.len() {
+            return false;
+        }
+        // Inside vertices: one cycle each; up-edges: the row above, the grid neighbours of
+        // higher id along the row (on a full turn, column 0 has two and the last none), and the
+        // diagonals counted above.
+        let inside_rows = b - a - 1;
+        let inside_cols = if g.sector { cols - 2 } else { cols };
+        let reversed = reversed.unwrap_or(false);
+        self.tally.used = inside_rows * inside_cols;
+        self.tally.edges = 2 * inside_rows * inside_cols + edges;
+        self.first = RowPart::Cells { cell_row: a, patterns: first, reversed, up_edges: first_edges, label: 0 };
+        self.last = RowPart::Cells { cell_row: b - 1, patterns: last, reversed, up_edges: 0, label: 0 };
+        self.others = ends.into_iter().collect();
+        self.labels = 1;
+        self.by_grid = true;
+        true
+    }
+
+    /// The general path: every corner collected, every inside link walked.
+    fn by_links(&mut self, g: &CheckGrid, faces: &BandFaces) {
+        let (a, b, cols) = (self.first_row, self.last_row, g.cols);
+        let mut c = Collector::new(g, self.sheet_base, a, b + 1 - a);
+        for (f, _) in faces.iter() {
+            c.add_face(f);
+        }
+        let mut scratch = Vec::new();
+        for i in a + 1..b {
+            for j in 0..cols {
+                let s = (i - a) * cols + j;
+                let slot = c.slots[s];
+                let n = slot.n as usize;
+                if n == 0 && !slot.spilled {
+                    continue;
+                }
+                let v = self.sheet_base + (i * cols + j) as u32;
+                if g.border(i, j) {
+                    let link = Link { corners: slot.c[..n].to_vec(), label: slot.label };
+                    put_link(&mut c.extra, &mut c.labels, v, link);
+                } else if slot.spilled {
+                    let mut link = c.extra.remove(&v).unwrap_or_default();
+                    link.corners.extend_from_slice(&slot.c[..n]);
+                    self.tally.count(link_defects(v, &link.corners, &mut scratch));
+                } else {
+                    self.tally.count(link_defects(v, &slot.c[..n], &mut scratch));
+                }
+            }
+        }
+        let rows_held = b + 1 - a;
+        let mut first = c.slots[..cols].to_vec();
+        let mut last = c.slots[(rows_held - 1) * cols..rows_held * cols].to_vec();
+        self.others = c.extra.drain().collect();
+        // Labels the merge needs, renumbered; the other components are finished.
+        let mut map: HashMap<u32, u32> = HashMap::new();
+        let labels = &mut c.labels;
+        let mut remap = |l: u32| -> u32 {
+            if l == u32::MAX {
+                return l;
+            }
+            let r = labels.find(l);
+            let next = map.len() as u32;
+            *map.entry(r).or_insert(next)
+        };
+        for s in first.iter_mut().chain(last.iter_mut()) {
+            s.label = remap(s.label);
+        }
+        for (_, l) in self.others.iter_mut() {
+            l.label = remap(l.label);
+        }
+        self.labels = map.len() as u32;
+        self.finished_components = c.labels.roots() - map.len();
+        self.first = RowPart::Slots(first);
+        self.last = RowPart::Slots(last);
+    }
+}
+
+/// The corners of one band's faces, by vertex: inline slots for the band's rows, a store for
+/// the rest (overflowing slots, vertices outside the rows).
+struct Collector<'g> {
+    g: &'g CheckGrid,
+    base: u32,
+    first: usize,
+    rows: usize,
+    slots: Vec<Slot>,
+    extra: HashMap<u32, Link>,
+    labels: Labels,
+}
+
+impl<'g> Collector<'g> {
+    fn new(g: &'g CheckGrid, base: u32, first: usize, rows: usize) -> Self {
+        let empty = Slot { n: 0, spilled: false, label: u32::MAX, c: [Corner::default(); SLOT_CORNERS] };
+        Collector { g, base, first, rows, slots: vec![empty; rows * g.cols], extra: HashMap::new(), labels: Labels::default() }
+    }
+
     #[inline]
     fn slot_of(&self, v: u32) -> Option<usize> {
-        let k = (v as usize).checked_sub(self.sheet_base as usize)?;
-        let k = k.checked_sub(self.win_lo * self.cols)?;
-        (k < self.win_rows * self.cols && (v as usize) < self.vertices).then_some(k)
+        let k = (v as usize).checked_sub(self.base as usize)?;
+        let k = k.checked_sub(self.first * self.g.cols)?;
+        (k < self.rows * self.g.cols && (v as usize) < self.g.vertices).then_some(k)
     }
 
     fn add_face(&mut self, f: &[u32]) {
@@ -779,8 +1314,8 @@ impl StreamCheck {
             let v = f[k];
             let c = Corner { prev: f[(k + n - 1) % n], next: f[(k + 1) % n] };
             match self.slot_of(v) {
-                Some(s) if (self.win[s].n as usize) < SLOT_CORNERS && !self.win[s].spilled => {
-                    let slot = &mut self.win[s];
+                Some(s) if (self.slots[s].n as usize) < SLOT_CORNERS && !self.slots[s].spilled => {
+                    let slot = &mut self.slots[s];
                     slot.c[slot.n as usize] = c;
                     slot.n += 1;
                     if k < 4 {
@@ -790,18 +1325,18 @@ impl StreamCheck {
                 }
                 Some(s) => {
                     // More corners than any listing here gives: keep them all, in the store.
-                    let slot = self.win[s];
-                    let link = self.border.entry(v).or_insert_with(|| Link { corners: Vec::new(), label: slot.label });
+                    let slot = self.slots[s];
+                    let link = self.extra.entry(v).or_insert_with(|| Link { corners: Vec::new(), label: slot.label });
                     link.corners.extend_from_slice(&slot.c[..slot.n as usize]);
                     link.corners.push(c);
-                    self.win[s].n = 0;
-                    self.win[s].spilled = true;
+                    self.slots[s].n = 0;
+                    self.slots[s].spilled = true;
                     if k < 4 {
                         labels[k] = link.label;
                     }
                 }
                 None => {
-                    let link = self.border.entry(v).or_insert_with(|| Link { corners: Vec::new(), label: u32::MAX });
+                    let link = self.extra.entry(v).or_insert_with(|| Link { corners: Vec::new(), label: u32::MAX });
                     link.corners.push(c);
                     if k < 4 {
                         labels[k] = link.label;
@@ -810,150 +1345,307 @@ impl StreamCheck {
             }
         }
         // Components: a face's corners are one component. A corner without a label takes the
-        // face's (so a sweep over the grid makes few labels); different labels are united.
+        // face's; different labels are united.
         let m = n.min(4);
-        let first = labels[..m].iter().copied().find(|&l| l != u32::MAX).unwrap_or_else(|| self.new_label());
+        let first = labels[..m].iter().copied().find(|&l| l != u32::MAX).unwrap_or_else(|| self.labels.fresh());
         for k in 0..m {
             if labels[k] == u32::MAX {
                 if where_[k] != usize::MAX {
-                    self.win[where_[k]].label = first;
-                } else if let Some(x) = self.border.get_mut(&f[k]) {
+                    self.slots[where_[k]].label = first;
+                } else if let Some(x) = self.extra.get_mut(&f[k]) {
                     x.label = first;
                 }
             } else if labels[k] != first {
-                self.union(first, labels[k]);
+                self.labels.union(first, labels[k]);
             }
         }
     }
+}
 
-    fn count_vertex(&mut self, v: u32, corners: &[Corner]) {
-        let d = link_defects(v, corners, &mut self.scratch);
-        self.count(d);
-    }
+/// The last row of the band merged last: its links wait for the next band's first row.
+struct PendingRow {
+    base: u32,
+    row: usize,
+    part: RowPart,
+}
 
-    #[inline]
-    fn count(&mut self, d: LinkDefects) {
-        self.used += 1;
-        self.edges += d.edges_up;
-        self.defects.boundary += d.boundary;
-        self.defects.non_manifold += d.non_manifold;
-        self.defects.misoriented += d.misoriented;
-        self.pinched += d.pinched as usize;
-    }
+/// The streaming validity check (see the module docs). Feed it every face once: the sheets in
+/// bands of ascending vertex rows ([`StreamCheck::band`], or [`BandCheck::new`] in parallel and
+/// [`StreamCheck::band_checked`] in order), then the closing faces ([`StreamCheck::closing`]),
+/// then [`StreamCheck::finish`].
+///
+/// It uses the grid only to know when a vertex can get no more corners: a band's inside rows
+/// once the band is fed, its last row once the next band is, except the border (first and last
+/// rows, a sector's end columns, axis points), which waits for the closing faces. A face fed
+/// out of that order leaves a vertex finished with a partial link, which is a defect, never
+/// trusted.
+pub struct StreamCheck {
+    grid: CheckGrid,
+    opts: StreamCheckOptions,
+    pending: Option<PendingRow>,
+    /// Links that wait for the closing faces, and any corner outside a band's rows.
+    border: HashMap<u32, Link>,
+    /// Union-find over component labels; compacted when it outgrows the live vertices.
+    labels: Labels,
+    finished_components: usize,
+    measures: FaceMeasures,
+    tally: Tally,
+    scratch: Vec<(u32, u8, u8)>,
+    corners: Vec<Corner>,
+    /// The sheets' first and last rows, as the bands gave them, until the caps come.
+    border_rows: Vec<(u32, usize, Option<RowPart>, Option<RowPart>)>,
+    /// Bands merged, and those decided by the grid.
+    bands: (usize, usize),
+}
 
-    /// Finishes the live slots of rows `rows` (absolute rows of the current sheet): border
-    /// vertices move to the store, the others are counted.
-    fn finish_rows(&mut self, rows: std::ops::Range<usize>) {
-        let cols = self.cols;
-        for i in rows {
-            let Some(r) = i.checked_sub(self.win_lo).filter(|&r| r < self.win_rows) else { continue };
-            let border_row = i == 0 || i + 1 == self.rows;
-            for j in 0..cols {
-                let s = r * cols + j;
-                let (n, spilled, label) = (self.win[s].n as usize, self.win[s].spilled, self.win[s].label);
-                if n == 0 && !spilled {
-                    continue;
-                }
-                self.win[s].n = 0;
-                self.win[s].spilled = false;
-                let v = self.sheet_base + (i * cols + j) as u32;
-                if border_row || (self.sector && (j == 0 || j + 1 == cols)) {
-                    let corners = self.win[s].c;
-                    let link = self.border.entry(v).or_insert_with(|| Link { corners: Vec::new(), label });
-                    link.corners.extend_from_slice(&corners[..n]);
-                    if link.label == u32::MAX {
-                        link.label = label;
-                    } else if label != u32::MAX {
-                        let a = link.label;
-                        self.union(a, label);
-                    }
-                } else if spilled {
-                    // Corners that overflowed the slot.
-                    let mut link = self.border.remove(&v).unwrap_or_default();
-                    link.corners.extend_from_slice(&self.win[s].c[..n]);
-                    self.count_vertex(v, &link.corners);
-                } else {
-                    let d = link_defects(v, &self.win[s].c[..n], &mut self.scratch);
-                    self.count(d);
-                }
-            }
+impl StreamCheck {
+    /// A check for `solid`'s boundary.
+    pub fn new(solid: &StreamSolid, opts: StreamCheckOptions) -> Self {
+        StreamCheck {
+            grid: CheckGrid::of(solid),
+            opts,
+            pending: None,
+            border: HashMap::new(),
+            labels: Labels::default(),
+            finished_components: 0,
+            measures: FaceMeasures::default(),
+            tally: Tally::default(),
+            scratch: Vec::new(),
+            corners: Vec::new(),
+            border_rows: Vec::new(),
+            bands: (0, 0),
         }
     }
 
-    /// Moves the window to rows `lo..=hi` of the sheet at `base`, finishing what leaves it.
-    fn shift_window(&mut self, base: u32, lo: usize, hi: usize) {
-        if base != self.sheet_base {
-            self.finish_rows(self.win_lo..self.win_lo + self.win_rows);
-            self.sheet_base = base;
-            self.win_rows = 0;
-        }
-        let old = self.win_lo..self.win_lo + self.win_rows;
-        // Rows leaving: below lo or above hi.
-        self.finish_rows(old.start..lo.min(old.end));
-        self.finish_rows(old.start.max(hi + 1)..old.end);
-        let keep = lo.max(old.start)..(hi + 1).min(old.end);
-        let rows = hi + 1 - lo;
-        let empty = Slot { n: 0, spilled: false, label: u32::MAX, c: [Corner::default(); SLOT_CORNERS] };
-        // Kept rows move in place (towards the front when the window advances), the rest is
-        // cleared.
-        let cols = self.cols;
-        if self.win.len() < rows * cols {
-            self.win.resize(rows * cols, empty);
-        }
-        let kept: Vec<usize> = keep.collect();
-        let forward = lo >= old.start;
-        let order: Box<dyn Iterator<Item = &usize>> = if forward { Box::new(kept.iter()) } else { Box::new(kept.iter().rev()) };
-        for &i in order {
-            let (from, to) = ((i - old.start) * cols, (i - lo) * cols);
-            self.win.copy_within(from..from + cols, to);
-        }
-        let (k0, k1) = match (kept.first(), kept.last()) {
-            (Some(&a), Some(&b)) => ((a - lo) * cols, (b - lo + 1) * cols),
-            _ => (0, 0),
-        };
-        for (k, s) in self.win[..rows * cols].iter_mut().enumerate() {
-            if k < k0 || k >= k1 {
-                s.n = 0;
-                s.spilled = false;
-                s.label = u32::MAX;
-            }
-        }
-        self.win_lo = lo;
-        self.win_rows = rows;
-    }
-
-    /// Feeds one band of one sheet: its faces, whose sample corners lie on vertex rows `rows`
-    /// of the sheet whose ids start at `sheet_base` (0; `samples` for the scene's cut-off
-    /// sheet), and where they are. Afterwards the rows below the band's last row get no more
-    /// corners from this sheet, so their links are final (but for the border's).
+    /// Feeds one band of one sheet ([`BandCheck::new`] and [`StreamCheck::band_checked`] in
+    /// one): its faces, whose sample corners lie on vertex rows `rows` of the sheet whose ids
+    /// start at `sheet_base`, and where they are.
     pub fn band<P: Positions>(&mut self, sheet_base: u32, faces: &BandFaces, pos: &P, rows: std::ops::RangeInclusive<usize>) {
-        let m = FaceMeasures::of(faces, pos, self.vertices);
-        self.band_measured(sheet_base, faces, &m, rows);
+        let mut b = BandCheck::with_grid(&self.grid, sheet_base, faces, rows);
+        b.measures = FaceMeasures::of(faces, pos, self.grid.vertices);
+        self.band_checked(b);
     }
 
-    /// [`StreamCheck::band`] with the band's faces measured already (in parallel, by
-    /// [`FaceMeasures::of`] on the same faces and positions).
-    pub fn band_measured(&mut self, sheet_base: u32, faces: &BandFaces, measures: &FaceMeasures, rows: std::ops::RangeInclusive<usize>) {
-        self.measures.merge(measures);
-        let (lo, hi) = (*rows.start(), *rows.end());
-        self.shift_window(sheet_base, lo, hi.max(lo));
-        for (f, _) in faces.iter() {
-            self.add_face(f);
+    /// Merges the next band's check: its first row completes the previous band's last row
+    /// (same sheet, same row), whose links are then decided.
+    pub fn band_checked(&mut self, b: BandCheck) {
+        self.bands.0 += 1;
+        self.bands.1 += usize::from(b.by_grid);
+        self.measures.merge(&b.measures);
+        self.tally.merge(&b.tally);
+        self.finished_components += b.finished_components;
+        let off = self.labels.len() as u32;
+        for _ in 0..b.labels {
+            self.labels.fresh();
         }
-        self.finish_rows(lo..hi);
+        let global = |l: u32| if l == u32::MAX { l } else { off + l };
+        for (v, mut link) in b.others {
+            link.label = global(link.label);
+            put_link(&mut self.border, &mut self.labels, v, link);
+        }
+        let (mut first, mut last) = (b.first, b.last);
+        first.relabel(global);
+        last.relabel(global);
+        match self.pending.take() {
+            Some(p) if p.base == b.sheet_base && p.row == b.first_row => self.finish_row(p.base, p.row, Some(&p.part), Some(&first)),
+            Some(p) => {
+                self.finish_row(p.base, p.row, Some(&p.part), None);
+                self.finish_row(b.sheet_base, b.first_row, None, Some(&first));
+            }
+            None => self.finish_row(b.sheet_base, b.first_row, None, Some(&first)),
+        }
+        self.pending = Some(PendingRow { base: b.sheet_base, row: b.last_row, part: last });
         self.maybe_compact_labels();
+    }
+
+    /// Decides the links of row `i` of the sheet at `base` from the corners the band below
+    /// (`below`, its last row) and the band above (`above`, its first row) give it; border
+    /// vertices move to the store.
+    fn finish_row(&mut self, base: u32, i: usize, below: Option<&RowPart>, above: Option<&RowPart>) {
+        let g = self.grid;
+        let (cols, grid_border) = (g.cols, i == 0 || i + 1 == g.rows);
+        // The first and last rows wait for the caps, as they came (a pattern per cell when
+        // decided by the grid).
+        if grid_border {
+            if self.border_rows.iter().any(|r| r.0 == base && r.1 == i) {
+                // The row came twice (bands fed out of order): this time into the store.
+                for j in 0..cols {
+                    self.finish_vertex(base, i, j, below, above);
+                }
+            } else {
+                self.border_rows.push((base, i, below.cloned(), above.cloned()));
+            }
+            return;
+        }
+        // Both sides decided by the grid, turning the same way: the row is inside their union,
+        // so its vertices are counted as a band's inside vertices are (and a sector's end
+        // columns wait for the walls).
+        if let (Some(RowPart::Cells { reversed: r0, label: l0, .. }), Some(RowPart::Cells { reversed: r1, up_edges, label: l1, .. })) = (below, above) {
+            if r0 == r1 && !grid_border && cols >= 3 {
+                self.labels.meet(*l0, *l1);
+                let inside = if g.sector { cols - 2 } else { cols };
+                self.tally.used += inside;
+                self.tally.edges += 2 * inside + up_edges;
+                if g.sector {
+                    for j in [0, cols - 1] {
+                        self.finish_vertex(base, i, j, below, above);
+                    }
+                }
+                return;
+            }
+        }
+        for j in 0..cols {
+            self.finish_vertex(base, i, j, below, above);
+        }
+    }
+
+    fn finish_vertex(&mut self, base: u32, i: usize, j: usize, below: Option<&RowPart>, above: Option<&RowPart>) {
+        let g = self.grid;
+        let mut corners = std::mem::take(&mut self.corners);
+        corners.clear();
+        let (mut label, mut spilled) = (u32::MAX, false);
+        for part in [below, above].into_iter().flatten() {
+            let (l, s) = part.corners_at(&g, base, i, j, &mut corners);
+            label = self.labels.meet(label, l);
+            spilled |= s;
+        }
+        if corners.is_empty() && !spilled {
+            self.corners = corners;
+            return;
+        }
+        let v = base + (i * g.cols + j) as u32;
+        if g.border(i, j) {
+            put_link(&mut self.border, &mut self.labels, v, Link { corners: corners.clone(), label });
+        } else if spilled {
+            let mut link = self.border.remove(&v).unwrap_or_default();
+            link.corners.extend_from_slice(&corners);
+            let d = link_defects(v, &link.corners, &mut self.scratch);
+            self.tally.count(d);
+        } else {
+            let d = link_defects(v, &corners, &mut self.scratch);
+            self.tally.count(d);
+        }
+        self.corners = corners;
+    }
+
+    fn finish_pending(&mut self) {
+        if let Some(p) = self.pending.take() {
+            self.finish_row(p.base, p.row, Some(&p.part), None);
+        }
     }
 
     /// Feeds the closing faces (caps and walls), with a geometry that holds every vertex they
     /// use.
     pub fn closing<P: Positions>(&mut self, faces: &BandFaces, pos: &P) {
-        self.finish_rows(self.win_lo..self.win_lo + self.win_rows);
-        self.win_rows = 0;
-        let m = FaceMeasures::of(faces, pos, self.vertices);
+        self.finish_pending();
+        let g = self.grid;
+        let cols = g.cols;
+        let held = std::mem::take(&mut self.border_rows);
+        // A sector's end columns meet the walls too: they go to the store with the axis points.
+        if g.sector {
+            for (base, i, below, above) in &held {
+                for j in [0, cols - 1] {
+                    self.finish_vertex(*base, *i, j, below.as_ref(), above.as_ref());
+                }
+            }
+        }
+        // The other vertices of the held rows, densely: the caps' corners (two each in a valid
+        // solid; more overflow to a map) and a label, first the bands'.
+        let at_row = |v: u32| -> Option<(usize, usize)> {
+            held.iter().enumerate().find_map(|(e, (base, i, _, _))| {
+                let k = (v as usize).checked_sub(*base as usize + i * cols).filter(|&k| k < cols)?;
+                (!(g.sector && (k == 0 || k + 1 == cols))).then_some((e, k))
+            })
+        };
+        // The labels the two bands beside a held row gave a vertex meet (one component).
+        let mut dense: Vec<Vec<([Corner; 2], u8, u32)>> = Vec::with_capacity(held.len());
+        for (_, _, below, above) in &held {
+            let part_label = |p: &Option<RowPart>, j: usize| p.as_ref().map_or(u32::MAX, |p| p.label_at(j));
+            dense.push((0..cols).map(|j| ([Corner::default(); 2], 0u8, self.labels.meet(part_label(below, j), part_label(above, j)))).collect());
+        }
+        let mut overflow: HashMap<u32, Vec<Corner>> = HashMap::new();
+        let m = FaceMeasures::of(faces, pos, self.grid.vertices);
         self.measures.merge(&m);
         for (f, _) in faces.iter() {
-            self.add_face(f);
+            let n = f.len();
+            let mut label = u32::MAX;
+            for k in 0..n {
+                let c = Corner { prev: f[(k + n - 1) % n], next: f[(k + 1) % n] };
+                let l = match at_row(f[k]) {
+                    Some((e, j)) => {
+                        let d = &mut dense[e][j];
+                        if (d.1 as usize) < d.0.len() {
+                            d.0[d.1 as usize] = c;
+                            d.1 += 1;
+                        } else {
+                            overflow.entry(f[k]).or_default().push(c);
+                        }
+                        d.2
+                    }
+                    None => {
+                        let link = self.border.entry(f[k]).or_insert_with(|| Link { corners: Vec::new(), label: u32::MAX });
+                        link.corners.push(c);
+                        link.label
+                    }
+                };
+                label = self.labels.meet(label, l);
+            }
+            // Every corner of the face in one component.
+            let label = if label == u32::MAX { self.labels.fresh() } else { label };
+            for &v in f {
+                match at_row(v) {
+                    Some((e, j)) if dense[e][j].2 == u32::MAX => dense[e][j].2 = label,
+                    Some(_) => {}
+                    None => {
+                        if let Some(x) = self.border.get_mut(&v) {
+                            if x.label == u32::MAX {
+                                x.label = label;
+                            }
+                        }
+                    }
+                }
+            }
         }
+        // Decide the held vertices: the bands' corners, the caps', and any in the store (an
+        // overflowing slot, a row held twice).
+        let mut corners = std::mem::take(&mut self.corners);
+        for ((base, i, below, above), row) in held.iter().zip(&dense) {
+            for (j, d) in row.iter().enumerate() {
+                if g.sector && (j == 0 || j + 1 == cols) {
+                    continue;
+                }
+                let v = base + (i * cols + j) as u32;
+                corners.clear();
+                for part in [below, above].into_iter().flatten() {
+                    part.corners_at(&g, *base, *i, j, &mut corners);
+                }
+                corners.extend_from_slice(&d.0[..d.1 as usize]);
+                if let Some(x) = overflow.remove(&v) {
+                    corners.extend_from_slice(&x);
+                }
+                if let Some(link) = self.border.remove(&v) {
+                    corners.extend_from_slice(&link.corners);
+                    if link.label != u32::MAX && d.2 != u32::MAX {
+                        self.labels.union(link.label, d.2);
+                    }
+                }
+                if !corners.is_empty() {
+                    let d = link_defects(v, &corners, &mut self.scratch);
+                    self.tally.count(d);
+                }
+            }
+        }
+        self.corners = corners;
+        // Corners met nowhere else (a face naming a vertex of no row): decided at the end.
+        for (v, c) in overflow {
+            let link = self.border.entry(v).or_insert_with(|| Link { corners: Vec::new(), label: u32::MAX });
+            link.corners.extend_from_slice(&c);
+        }
+    }
+
+    /// Bands merged so far, and how many of them were decided by the grid.
+    pub fn bands(&self) -> (usize, usize) {
+        self.bands
     }
 
     /// The rounding moment of the faces fed so far (see [`FaceMeasures::rounding_moment`]).
@@ -961,70 +1653,70 @@ impl StreamCheck {
         self.measures.moment
     }
 
-    /// Labels still referenced by live vertices keep their components; a component no live
-    /// vertex belongs to can grow no more and is counted. Runs when the label table outgrows
-    /// the live vertices, so its size stays bounded by them.
+    /// Labels still referenced by the pending row or the store keep their components; a
+    /// component neither references can grow no more and is counted. Runs when the label
+    /// table outgrows them, so its size stays bounded by them.
     fn maybe_compact_labels(&mut self) {
-        let live = self.win_rows * self.cols + self.border.len();
+        let live = (1 + self.border_rows.len()) * self.grid.cols + self.border.len();
         if self.labels.len() <= 4 * live + 1024 {
             return;
         }
         let mut map: HashMap<u32, u32> = HashMap::new();
         let mut refs: Vec<u32> = Vec::new();
-        for s in 0..self.win.len().min(self.win_rows * self.cols) {
-            if self.win[s].n > 0 && self.win[s].label != u32::MAX {
-                refs.push(self.win[s].label);
-            }
+        if let Some(p) = &self.pending {
+            refs.extend(p.part.labels());
         }
-        refs.extend(self.border.values().filter(|l| l.label != u32::MAX).map(|l| l.label));
+        for (_, _, a, b) in &self.border_rows {
+            refs.extend(a.iter().chain(b).flat_map(|p| p.labels()));
+        }
+        refs.extend(self.border.values().map(|l| l.label).filter(|&l| l != u32::MAX));
         for &l in &refs {
-            let r = self.find(l);
+            let r = self.labels.find(l);
             let next = map.len() as u32;
             map.entry(r).or_insert(next);
         }
-        let roots = (0..self.labels.len() as u32).filter(|&x| self.labels[x as usize] == x).count();
-        self.finished_components += roots - map.len();
-        let remap = |this: &mut Self, l: u32| -> u32 {
-            let r = this.find(l);
-            map[&r]
-        };
-        let mut new_win = std::mem::take(&mut self.win);
-        for s in new_win.iter_mut().take(self.win_rows * self.cols) {
-            if s.n > 0 && s.label != u32::MAX {
-                s.label = remap(self, s.label);
+        self.finished_components += self.labels.roots() - map.len();
+        let mut labels = std::mem::take(&mut self.labels);
+        let mut remap = |l: u32| if l == u32::MAX { l } else { map[&labels.find(l)] };
+        if let Some(p) = &mut self.pending {
+            p.part.relabel(&mut remap);
+        }
+        for (_, _, a, b) in &mut self.border_rows {
+            for p in a.iter_mut().chain(b.iter_mut()) {
+                p.relabel(&mut remap);
             }
         }
-        let mut border = std::mem::take(&mut self.border);
-        for l in border.values_mut() {
-            if l.label != u32::MAX {
-                l.label = remap(self, l.label);
-            }
+        for l in self.border.values_mut() {
+            l.label = remap(l.label);
         }
-        self.win = new_win;
-        self.border = border;
-        self.labels = (0..map.len() as u32).collect();
+        self.labels = Labels((0..map.len() as u32).collect());
     }
 
     /// Finalizes every link and returns the report ([`MeshReport::faces_by_sides`] is left
     /// empty: the caller knows the listing's histogram).
     pub fn finish(mut self) -> MeshReport {
-        self.finish_rows(self.win_lo..self.win_lo + self.win_rows);
-        self.win_rows = 0;
+        self.finish_pending();
+        for (base, i, below, above) in std::mem::take(&mut self.border_rows) {
+            for j in 0..self.grid.cols {
+                self.finish_vertex(base, i, j, below.as_ref(), above.as_ref());
+            }
+        }
         let border: Vec<(u32, Link)> = self.border.drain().collect();
         for (v, link) in &border {
-            self.count_vertex(*v, &link.corners);
+            let d = link_defects(*v, &link.corners, &mut self.scratch);
+            self.tally.count(d);
         }
-        let roots = (0..self.labels.len() as u32).filter(|&x| self.labels[x as usize] == x).count();
-        let components = self.finished_components + roots;
+        let components = self.finished_components + self.labels.roots();
         let m = &self.measures;
         let diag = if m.lo[0] <= m.hi[0] { norm(sub(m.hi, m.lo)) } else { 0.0 };
         let limit = self.opts.zero_area_tolerance * diag;
         let zero_area = m.thin.iter().filter(|&&h2| h2 <= limit * limit).count();
         let degenerate = m.degenerate + zero_area;
         let (faces, corners, non_finite, volume6, area) = (m.faces, m.corners, m.non_finite, m.volume6, m.area);
-        let d = self.defects;
+        let t = self.tally;
+        let d = t.defects;
         let closed_ok = d.boundary == 0 && d.misoriented == 0 && d.non_manifold == 0;
-        let euler = self.used as i64 - self.edges as i64 + faces as i64;
+        let euler = t.used as i64 - t.edges as i64 + faces as i64;
         let condition = if faces == 0 {
             Condition::Empty
         } else if d.non_manifold > 0 || degenerate > 0 || non_finite > 0 {
@@ -1033,7 +1725,7 @@ impl StreamCheck {
             Condition::Regular
         } else if d.boundary > 0 {
             Condition::Oriented
-        } else if self.pinched > 0 {
+        } else if t.pinched > 0 {
             Condition::Closed
         } else if volume6.is_nan() || volume6 <= 0.0 {
             Condition::VertexManifold
@@ -1043,9 +1735,9 @@ impl StreamCheck {
         let genus = (closed_ok && (2 * components as i64 - euler) % 2 == 0).then(|| (2 * components as i64 - euler) / 2);
         MeshReport {
             condition,
-            vertices: self.used,
-            unused_vertices: self.vertices.saturating_sub(self.used),
-            edges: self.edges,
+            vertices: t.used,
+            unused_vertices: self.grid.vertices.saturating_sub(t.used),
+            edges: t.edges,
             faces,
             faces_by_sides: Vec::new(),
             triangles: corners.saturating_sub(2 * faces),
@@ -1055,7 +1747,7 @@ impl StreamCheck {
             boundary_edges: d.boundary,
             non_manifold_edges: d.non_manifold,
             misoriented_edges: d.misoriented,
-            pinched_vertices: if closed_ok { self.pinched } else { 0 },
+            pinched_vertices: if closed_ok { t.pinched } else { 0 },
             components,
             euler,
             genus,
