@@ -641,87 +641,70 @@ impl FaceMeasures {
         self.core(p, true);
     }
 
-    /// [`FaceMeasures::of`] for faces whose corners are proved to be distinct vertices of `pts`
-    /// (ids `first_id..first_id + pts.len()`: a band decided by the grid, [`BandCheck`]), which
-    /// are the band's rows. The bounding box and finiteness come from `pts`, once per vertex
-    /// (the first `owned` counted as non-finite, so that a row two bands share counts once),
-    /// not per corner; the rounding moment only when `moment` (STL's float32 proof needs it).
-    pub fn of_sheet(faces: &BandFaces, pts: &[[f64; 3]], first_id: u32, owned: usize, moment: bool) -> Self {
+    /// [`FaceMeasures::of`] for a band decided by the grid, from its cells' patterns
+    /// (`cells`: indices into [`cell_patterns`], `cell_cols` per cell row) instead of its face
+    /// list: the same faces in the same order, with the same arithmetic per face and the sums
+    /// taken in the same order, so the figures are bit-identical. The corners come as rows of
+    /// coordinates (A, B of the lower row, C, D of the upper), so each run of cells of one
+    /// pattern is a straight loop over columns that the compiler vectorizes.
+    pub(crate) fn of_grid(cells: &[u8], cell_cols: usize, pts: &[[f64; 3]], cols: usize, owned: usize, moment: bool) -> Self {
         let mut m = FaceMeasures::default();
-        let (mut lo, mut hi) = (m.lo, m.hi);
-        for (k, q) in pts.iter().enumerate() {
-            if q.iter().all(|x| x.is_finite()) {
-                for d in 0..3 {
-                    lo[d] = lo[d].min(q[d]);
-                    hi[d] = hi[d].max(q[d]);
-                }
-            } else if k < owned {
-                m.non_finite += 1;
-            }
+        m.bound(pts, owned);
+        if cell_cols == 0 || cols == 0 {
+            return m;
         }
-        m.lo = lo;
-        m.hi = hi;
-        let mut at = 0usize;
-        let mut p = [[0.0f64; 3]; 4];
-        // Triangles inline, with the sums in registers (the common case: tri and tri-alt
-        // listings); the same arithmetic as `core`.
-        let (mut v6, mut area, mut mom) = (0.0f64, 0.0f64, 0.0f64);
+        let patterns = cell_patterns();
+        let mut sc = GridScratch::default();
         let mut thin63 = f64::INFINITY;
-        for &s in &faces.sides {
-            let n = s as usize;
-            if n == 3 {
-                let f = &faces.indices[at..at + 3];
-                let (a, b, c) = (pts[(f[0] - first_id) as usize], pts[(f[1] - first_id) as usize], pts[(f[2] - first_id) as usize]);
-                at += 3;
-                let (ab, ac, bc) = (sub(b, a), sub(c, a), sub(c, b));
-                let l2 = (ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2]).max(bc[0] * bc[0] + bc[1] * bc[1] + bc[2] * bc[2]).max(ac[0] * ac[0] + ac[1] * ac[1] + ac[2] * ac[2]);
-                let cr = cross(ab, ac);
-                v6 += a[0] * cr[0] + a[1] * cr[1] + a[2] * cr[2];
-                let vx2 = cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2];
-                area += 0.5 * vx2.sqrt();
-                if moment {
-                    let mut reach = [0.0f64; 3];
-                    for d in 0..3 {
-                        reach[d] = a[d].abs().max(b[d].abs()).max(c[d].abs());
+        let (mut v6, mut area, mut mom) = (0.0f64, 0.0f64, 0.0f64);
+        let cell_rows = cells.len() / cell_cols;
+        sc.row(0, &pts[..cols]);
+        for ci in 0..cell_rows {
+            sc.row(1, &pts[(ci + 1) * cols..(ci + 2) * cols]);
+            let row = &cells[ci * cell_cols..(ci + 1) * cell_cols];
+            let mut j0 = 0usize;
+            while j0 < cell_cols {
+                let k = row[j0];
+                let j1 = j0 + row[j0..].iter().take_while(|&&x| x == k).count();
+                let c = &patterns[k as usize];
+                let n = j1 - j0;
+                let GridScratch { rows, out } = &mut sc;
+                let q = |t: usize| corner(rows, c.corners[t], j0, n);
+                if c.len == 4 {
+                    out.resize(5 * n, 0.0);
+                    quad_run(q(0), q(1), q(2), q(3), out, moment);
+                    let (tv, rest) = out.split_at(n);
+                    let (ta, rest) = rest.split_at(n);
+                    let (tm, rest) = rest.split_at(n);
+                    let (vx2, l2) = rest.split_at(n);
+                    for t in 0..n {
+                        v6 += tv[t];
+                        area += ta[t];
+                        if moment {
+                            mom += tm[t];
+                        }
+                        m.sheet_face(4, vx2[t], l2[t], &mut thin63);
                     }
-                    mom += 0.5 * (reach[0] * cr[0].abs() + reach[1] * cr[1].abs() + reach[2] * cr[2].abs());
-                }
-                m.sheet_face(3, vx2, l2, &mut thin63);
-                continue;
-            }
-            if n == 4 {
-                // A quad fanned from its first corner: triangles (a, b, c) and (a, c, d).
-                let f = &faces.indices[at..at + 4];
-                let (a, b, c, d) = (pts[(f[0] - first_id) as usize], pts[(f[1] - first_id) as usize], pts[(f[2] - first_id) as usize], pts[(f[3] - first_id) as usize]);
-                at += 4;
-                let (ab, bc, cd, da) = (sub(b, a), sub(c, b), sub(d, c), sub(a, d));
-                let l2 = [ab, bc, cd, da].iter().fold(0.0f64, |m, e| m.max(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]));
-                let (ac, ad) = (sub(c, a), sub(d, a));
-                let (c1, c2) = (cross(ab, ac), cross(ac, ad));
-                v6 += (a[0] * c1[0] + a[1] * c1[1] + a[2] * c1[2]) + (a[0] * c2[0] + a[1] * c2[1] + a[2] * c2[2]);
-                area += 0.5 * (norm(c1) + norm(c2));
-                if moment {
-                    let mut reach = [0.0f64; 3];
-                    for dd in 0..3 {
-                        reach[dd] = a[dd].abs().max(b[dd].abs()).max(c[dd].abs()).max(d[dd].abs());
+                } else {
+                    out.resize(10 * n, 0.0);
+                    let (first, second) = out.split_at_mut(5 * n);
+                    tri_run(q(0), q(1), q(2), first, moment);
+                    tri_run(q(3), q(4), q(5), second, moment);
+                    let o = &out[..];
+                    for t in 0..n {
+                        for h in [0, 5 * n] {
+                            v6 += o[h + t];
+                            area += o[h + n + t];
+                            if moment {
+                                mom += o[h + 2 * n + t];
+                            }
+                            m.sheet_face(3, o[h + 3 * n + t], o[h + 4 * n + t], &mut thin63);
+                        }
                     }
-                    let r = |cr: [f64; 3]| reach[0] * cr[0].abs() + reach[1] * cr[1].abs() + reach[2] * cr[2].abs();
-                    mom += 0.5 * (r(c1) + r(c2));
                 }
-                let vx = [c1[0] + c2[0], c1[1] + c2[1], c1[2] + c2[2]];
-                let vx2 = vx[0] * vx[0] + vx[1] * vx[1] + vx[2] * vx[2];
-                m.sheet_face(4, vx2, l2, &mut thin63);
-                continue;
+                j0 = j1;
             }
-            let n = n.min(4);
-            for k in 0..n {
-                p[k] = pts[(faces.indices[at + k] - first_id) as usize];
-            }
-            at += s as usize;
-            m.faces += 1;
-            m.corners += s as usize;
-            m.core(&p[..n], moment);
-            thin63 = if m.thin.len() >= 64 { m.thin[63] } else { f64::INFINITY };
+            sc.swap();
         }
         m.volume6 += v6;
         m.area += area;
@@ -729,7 +712,50 @@ impl FaceMeasures {
         m
     }
 
-    /// Counts a face of `corners` corners measured inline by [`FaceMeasures::of_sheet`]
+    /// The bounding box and non-finite count of `pts` (the first `owned` counted as non-finite,
+    /// so that a row two bands share counts once).
+    fn bound(&mut self, pts: &[[f64; 3]], owned: usize) {
+        // The common case first: every coordinate finite (an exponent test, OR-reduced), then
+        // a comparison min/max in lanes of four points, which vectorizes.
+        const EXP: u64 = 0x7ff0_0000_0000_0000;
+        let flat = pts.as_flattened();
+        let finite = flat.iter().fold(0u64, |bad, x| bad | u64::from(x.to_bits() & EXP == EXP)) == 0;
+        if finite {
+            let (mut lo, mut hi) = ([f64::INFINITY; 12], [f64::NEG_INFINITY; 12]);
+            let mut chunks = flat.chunks_exact(12);
+            for c in &mut chunks {
+                for k in 0..12 {
+                    lo[k] = if c[k] < lo[k] { c[k] } else { lo[k] };
+                    hi[k] = if c[k] > hi[k] { c[k] } else { hi[k] };
+                }
+            }
+            for (k, &x) in chunks.remainder().iter().enumerate() {
+                lo[k] = lo[k].min(x);
+                hi[k] = hi[k].max(x);
+            }
+            for k in 0..12 {
+                let d = k % 3;
+                self.lo[d] = self.lo[d].min(lo[k]);
+                self.hi[d] = self.hi[d].max(hi[k]);
+            }
+            return;
+        }
+        let (mut lo, mut hi) = (self.lo, self.hi);
+        for (k, q) in pts.iter().enumerate() {
+            if q.iter().all(|x| x.is_finite()) {
+                for d in 0..3 {
+                    lo[d] = lo[d].min(q[d]);
+                    hi[d] = hi[d].max(q[d]);
+                }
+            } else if k < owned {
+                self.non_finite += 1;
+            }
+        }
+        self.lo = lo;
+        self.hi = hi;
+    }
+
+    /// Counts a face of `corners` corners measured inline by [`FaceMeasures::of_grid`]
     /// (`vx2`: its squared doubled vector area, `l2`: its longest edge squared); `thin63` is
     /// the bar a face must pass to be among the thinnest kept.
     #[inline]
@@ -971,6 +997,48 @@ fn cell_patterns() -> &'static [CellPattern] {
     })
 }
 
+/// How many cells from column `j` (up to `end`, none closing a full turn) are exactly
+/// pattern `c`: faces from id offset `at` and face offset `fk`, whose quad corners in column
+/// `j` are `base + j` (A, B, C, D). A straight comparison, no early exit within a block.
+#[inline]
+fn run_length(c: &CellPattern, ids: &[u32], sides: &[u8], at: usize, fk: usize, base: [u32; 4], j: usize, end: usize) -> usize {
+    let len = c.len as usize;
+    let per = len / 3;
+    let want_sides: [u8; 2] = if len == 4 { [4, 4] } else { [3, 3] };
+    let mut expect = [0u32; 6];
+    for t in 0..len {
+        expect[t] = base[c.corners[t] as usize] + j as u32;
+    }
+    let cells = (end - j).min((ids.len().saturating_sub(at)) / len).min((sides.len().saturating_sub(fk)) / per);
+    const BLOCK: usize = 64;
+    let mut n = 0;
+    while n < cells {
+        let m = BLOCK.min(cells - n);
+        let f = &ids[at + n * len..at + (n + m) * len];
+        let sd = &sides[fk + n * per..fk + (n + m) * per];
+        let mut bad = 0u32;
+        for (q, cell) in f.chunks_exact(len).enumerate() {
+            let d = (n + q) as u32;
+            for t in 0..len {
+                bad |= cell[t] ^ (expect[t] + d);
+            }
+        }
+        for &x in sd {
+            bad |= u32::from(x != want_sides[0]);
+        }
+        if bad != 0 {
+            // The block holds a mismatch: count its matching cells one by one.
+            let ok = f.chunks_exact(len).zip(sd.chunks_exact(per)).enumerate().take_while(|(q, (cell, sdq))| {
+                let d = (n + q) as u32;
+                sdq.iter().all(|&x| x == want_sides[0]) && (0..len).all(|t| cell[t] == expect[t] + d)
+            });
+            return n + ok.count();
+        }
+        n += m;
+    }
+    n
+}
+
 /// A band's corners on its first or last vertex row, for the merge with its neighbour's.
 #[derive(Clone, Debug)]
 enum RowPart {
@@ -1068,6 +1136,9 @@ pub struct BandCheck {
     others: Vec<(u32, Link)>,
     labels: u32,
     by_grid: bool,
+    /// The band's cell patterns when decided by the grid (indices into [`cell_patterns`],
+    /// row-major), until measured.
+    cells: Vec<u8>,
 }
 
 impl BandCheck {
@@ -1081,10 +1152,9 @@ impl BandCheck {
         let (a, b, cols) = (c.first_row, c.last_row, g.cols);
         let held = (b + 1 - a) * cols;
         let sheet = if sheet_base == 0 { pos.measured } else { pos.other };
-        let first_id = sheet_base as usize + a * cols;
         c.measures = if c.by_grid && pos.first == a && sheet.len() >= held && (sheet_base == 0 || sheet_base as usize == pos.samples) {
             let owned = if b + 1 == g.rows { held } else { held - cols };
-            FaceMeasures::of_sheet(faces, &sheet[..held], first_id as u32, owned, moment)
+            FaceMeasures::of_grid(&std::mem::take(&mut c.cells), g.cell_cols, &sheet[..held], cols, owned, moment)
         } else {
             FaceMeasures::of(faces, pos, g.vertices)
         };
@@ -1105,6 +1175,7 @@ impl BandCheck {
             others: Vec::new(),
             labels: 0,
             by_grid: false,
+            cells: Vec::new(),
         };
         if !out.by_grid(g, faces) {
             out.by_links(g, faces);
@@ -1128,19 +1199,47 @@ impl BandCheck {
             return false;
         }
         let patterns = cell_patterns();
-        let mut first = vec![0u8; cc];
-        let mut last = vec![0u8; cc];
+        let mut cells = Vec::with_capacity((b - a) * cc);
         let mut ends: HashMap<u32, Link> = HashMap::new();
-        let (ids, sides) = (&faces.indices, &faces.sides);
+        let (ids, sides) = (&faces.indices[..], &faces.sides[..]);
         let (mut at, mut fk) = (0usize, 0usize);
         // The patterns the last cells matched (tri-alt alternates two), and the band's turn.
         let mut memo = [usize::MAX; 2];
         let mut reversed: Option<bool> = None;
         let (mut edges, mut first_edges) = (0usize, 0usize);
+        // Whether the cell's faces `f` (`len` ids) are pattern `k` of quad `p`.
+        let fits = |k: usize, f: &[u32], len: usize, p: &[u32; 4], reversed: Option<bool>| {
+            let c = &patterns[k];
+            c.len as usize == len && reversed.is_none_or(|r| r == c.reversed) && (0..len).all(|t| f[t] == p[c.corners[t] as usize])
+        };
         for i in a..b {
-            for j in 0..cc {
+            let (r0, r1) = ((base + i * cols) as u32, (base + (i + 1) * cols) as u32);
+            // Inside a row (not a sector's end cells, not the cell that closes a full turn),
+            // cells of the pattern the last cell matched are checked a run at a time.
+            let run_end = cc.min(cols - 1) - usize::from(g.sector);
+            let mut j = 0;
+            while j < cc {
+                if j > 0 && j < run_end && memo[0] != usize::MAX {
+                    let c = &patterns[memo[0]];
+                    let n = run_length(c, ids, sides, at, fk, [r0, r0 + 1, r1 + 1, r1], j, run_end);
+                    if n > 0 {
+                        cells.extend(std::iter::repeat_n(memo[0] as u8, n));
+                        let len = c.len as usize;
+                        // A diagonal up-edge per cell (all inside a row, so none is at a
+                        // sector's end columns).
+                        let up = if c.diagonal != 0 { n } else { 0 };
+                        if i == a {
+                            first_edges += up;
+                        } else {
+                            edges += up;
+                        }
+                        at += n * len;
+                        fk += n * (len / 3);
+                        j += n;
+                        continue;
+                    }
+                }
                 let j1 = if j + 1 == cols { 0 } else { j + 1 };
-                let (r0, r1) = ((base + i * cols) as u32, (base + (i + 1) * cols) as u32);
                 let p = [r0 + j as u32, r0 + j1 as u32, r1 + j1 as u32, r1 + j as u32];
                 let len = match sides.get(fk) {
                     Some(4) => 4,
@@ -1148,17 +1247,13 @@ impl BandCheck {
                     _ => return false,
                 };
                 let Some(f) = ids.get(at..at + len) else { return false };
-                let fits = |k: usize| {
-                    let c = &patterns[k];
-                    c.len as usize == len && reversed.is_none_or(|r| r == c.reversed) && f.iter().zip(&c.corners).all(|(&x, &q)| x == p[q as usize])
-                };
-                let k = if memo[0] != usize::MAX && fits(memo[0]) {
+                let k = if memo[0] != usize::MAX && fits(memo[0], f, len, &p, reversed) {
                     memo[0]
-                } else if memo[1] != usize::MAX && fits(memo[1]) {
+                } else if memo[1] != usize::MAX && fits(memo[1], f, len, &p, reversed) {
                     memo.swap(0, 1);
                     memo[0]
                 } else {
-                    match (0..patterns.len()).find(|&k| fits(k)) {
+                    match (0..patterns.len()).find(|&k| fits(k, f, len, &p, reversed)) {
                         Some(k) => {
                             memo = [k, memo[0]];
                             k
@@ -1168,6 +1263,7 @@ impl BandCheck {
                 };
                 let c = &patterns[k];
                 reversed = Some(c.reversed);
+                cells.push(k as u8);
                 // Up-edges of the row's lower vertices that this cell's diagonal leaves from:
                 // A–C from A (unless A is a sector's first column), B–D from B (unless B is
                 // its last).
@@ -1177,13 +1273,9 @@ impl BandCheck {
                     _ => false,
                 };
                 if i == a {
-                    first[j] = k as u8;
                     first_edges += usize::from(up);
                 } else {
                     edges += usize::from(up);
-                }
-                if i + 1 == b {
-                    last[j] = k as u8;
                 }
                 // Corners at a sector's end columns on the inside rows wait for the walls.
                 if g.sector && (j == 0 || j + 1 == cc) {
@@ -1202,11 +1294,14 @@ impl BandCheck {
                 }
                 at += len;
                 fk += len / 3;
+                j += 1;
             }
         }
         if fk != sides.len() {
             return false;
         }
+        let first = cells[..cc].to_vec();
+        let last = cells[(b - a - 1) * cc..].to_vec();
         // Inside vertices: one cycle each; up-edges: the row above, the grid neighbours of
         // higher id along the row (on a full turn, column 0 has two and the last none), and the
         // diagonals counted above.
@@ -1220,6 +1315,7 @@ impl BandCheck {
         self.others = ends.into_iter().collect();
         self.labels = 1;
         self.by_grid = true;
+        self.cells = cells;
         true
     }
 
@@ -1771,4 +1867,151 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 #[inline]
 fn norm(a: [f64; 3]) -> f64 {
     (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+/// Two vertex rows of a band decided by the grid as coordinate columns, each one longer than
+/// the row (the first sample repeated, a full turn's closing column), and a run's outputs.
+#[derive(Default)]
+struct GridScratch {
+    /// `[lower, upper]` rows, `x, y, z` each.
+    rows: [[Vec<f64>; 3]; 2],
+    out: Vec<f64>,
+}
+
+/// Coordinates of `n` consecutive corners of one kind.
+type Lane<'a> = [&'a [f64]; 3];
+
+impl GridScratch {
+    fn row(&mut self, at: usize, pts: &[[f64; 3]]) {
+        for d in 0..3 {
+            let v = &mut self.rows[at][d];
+            v.clear();
+            v.extend(pts.iter().map(|p| p[d]));
+            v.push(pts[0][d]);
+        }
+    }
+    fn swap(&mut self) {
+        self.rows.swap(0, 1);
+    }
+}
+
+/// Corner `q` (0: A, 1: B, 2: C, 3: D) of cells `j0..j0 + n` of the two rows.
+fn corner(rows: &[[Vec<f64>; 3]; 2], q: u8, j0: usize, n: usize) -> Lane<'_> {
+    let (r, off) = match q {
+        0 => (0, 0),
+        1 => (0, 1),
+        2 => (1, 1),
+        _ => (1, 0),
+    };
+    let at = j0 + off;
+    [&rows[r][0][at..at + n], &rows[r][1][at..at + n], &rows[r][2][at..at + n]]
+}
+
+/// Per face of a run of quads `(a, b, c, d)` fanned from `a`, as [`FaceMeasures::of`]
+/// computes them: `out` = `[a·(c1 + c2) terms | area | moment | |c1 + c2|² | longest edge²]`,
+/// `n` each.
+#[inline(never)]
+fn quad_run(a: Lane, b: Lane, c: Lane, d: Lane, out: &mut [f64], moment: bool) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked above); the function is otherwise safe.
+            unsafe { quad_run_avx2(a, b, c, d, out, moment) };
+            return;
+        }
+    }
+    quad_run_generic(a, b, c, d, out, moment)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn quad_run_avx2(a: Lane, b: Lane, c: Lane, d: Lane, out: &mut [f64], moment: bool) {
+    quad_run_generic(a, b, c, d, out, moment)
+}
+
+#[inline(always)]
+fn quad_run_generic(a: Lane, b: Lane, c: Lane, d: Lane, out: &mut [f64], moment: bool) {
+    let n = a[0].len();
+    let (tv, rest) = out.split_at_mut(n);
+    let (ta, rest) = rest.split_at_mut(n);
+    let (tm, rest) = rest.split_at_mut(n);
+    let (tx, rest) = rest.split_at_mut(n);
+    let tl = &mut rest[..n];
+    let (ax, ay, az) = (&a[0][..n], &a[1][..n], &a[2][..n]);
+    let (bx, by, bz) = (&b[0][..n], &b[1][..n], &b[2][..n]);
+    let (cx, cy, cz) = (&c[0][..n], &c[1][..n], &c[2][..n]);
+    let (dx, dy, dz) = (&d[0][..n], &d[1][..n], &d[2][..n]);
+    let tm = &mut tm[..n];
+    for t in 0..n {
+        let (pa, pb, pc, pd) = ([ax[t], ay[t], az[t]], [bx[t], by[t], bz[t]], [cx[t], cy[t], cz[t]], [dx[t], dy[t], dz[t]]);
+        let (ab, bc, cd, da) = (sub(pb, pa), sub(pc, pb), sub(pd, pc), sub(pa, pd));
+        let l2 = [ab, bc, cd, da].iter().fold(0.0f64, |m, e| m.max(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]));
+        let (ac, ad) = (sub(pc, pa), sub(pd, pa));
+        let (c1, c2) = (cross(ab, ac), cross(ac, ad));
+        tv[t] = (pa[0] * c1[0] + pa[1] * c1[1] + pa[2] * c1[2]) + (pa[0] * c2[0] + pa[1] * c2[1] + pa[2] * c2[2]);
+        ta[t] = 0.5 * (norm(c1) + norm(c2));
+        if moment {
+            let mut reach = [0.0f64; 3];
+            for dd in 0..3 {
+                reach[dd] = pa[dd].abs().max(pb[dd].abs()).max(pc[dd].abs()).max(pd[dd].abs());
+            }
+            let r = |cr: [f64; 3]| reach[0] * cr[0].abs() + reach[1] * cr[1].abs() + reach[2] * cr[2].abs();
+            tm[t] = 0.5 * (r(c1) + r(c2));
+        }
+        let vx = [c1[0] + c2[0], c1[1] + c2[1], c1[2] + c2[2]];
+        tx[t] = vx[0] * vx[0] + vx[1] * vx[1] + vx[2] * vx[2];
+        tl[t] = l2;
+    }
+}
+
+/// Per face of a run of triangles `(a, b, c)`, as [`FaceMeasures::of`] computes them:
+/// `out` = `[a·cr | area | moment | |cr|² | longest edge²]`, `n` each.
+#[inline(never)]
+fn tri_run(a: Lane, b: Lane, c: Lane, out: &mut [f64], moment: bool) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked above); the function is otherwise safe.
+            unsafe { tri_run_avx2(a, b, c, out, moment) };
+            return;
+        }
+    }
+    tri_run_generic(a, b, c, out, moment)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn tri_run_avx2(a: Lane, b: Lane, c: Lane, out: &mut [f64], moment: bool) {
+    tri_run_generic(a, b, c, out, moment)
+}
+
+#[inline(always)]
+fn tri_run_generic(a: Lane, b: Lane, c: Lane, out: &mut [f64], moment: bool) {
+    let n = a[0].len();
+    let (tv, rest) = out.split_at_mut(n);
+    let (ta, rest) = rest.split_at_mut(n);
+    let (tm, rest) = rest.split_at_mut(n);
+    let (tx, rest) = rest.split_at_mut(n);
+    let tl = &mut rest[..n];
+    let (ax, ay, az) = (&a[0][..n], &a[1][..n], &a[2][..n]);
+    let (bx, by, bz) = (&b[0][..n], &b[1][..n], &b[2][..n]);
+    let (cx, cy, cz) = (&c[0][..n], &c[1][..n], &c[2][..n]);
+    let tm = &mut tm[..n];
+    for t in 0..n {
+        let (pa, pb, pc) = ([ax[t], ay[t], az[t]], [bx[t], by[t], bz[t]], [cx[t], cy[t], cz[t]]);
+        let (ab, ac, bc) = (sub(pb, pa), sub(pc, pa), sub(pc, pb));
+        tl[t] = (ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2]).max(bc[0] * bc[0] + bc[1] * bc[1] + bc[2] * bc[2]).max(ac[0] * ac[0] + ac[1] * ac[1] + ac[2] * ac[2]);
+        let cr = cross(ab, ac);
+        tv[t] = pa[0] * cr[0] + pa[1] * cr[1] + pa[2] * cr[2];
+        let vx2 = cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2];
+        ta[t] = 0.5 * vx2.sqrt();
+        if moment {
+            let mut reach = [0.0f64; 3];
+            for d in 0..3 {
+                reach[d] = pa[d].abs().max(pb[d].abs()).max(pc[d].abs());
+            }
+            tm[t] = 0.5 * (reach[0] * cr[0].abs() + reach[1] * cr[1].abs() + reach[2] * cr[2].abs());
+        }
+        tx[t] = vx2;
+    }
 }
