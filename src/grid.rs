@@ -158,7 +158,8 @@ impl GridSpec {
     #[inline]
     pub fn cell_corners(&self, c: CellIdx) -> [VertexId; 4] {
         let (i, j) = (c.i as usize, c.j as usize);
-        let j1 = (j + 1) % self.cols;
+        // No division: `j < cols` (the wrap is the full turn's last cell).
+        let j1 = if j + 1 >= self.cols { 0 } else { j + 1 };
         [self.vertex(i, j), self.vertex(i, j1), self.vertex(i + 1, j1), self.vertex(i + 1, j)]
     }
     /// All cells, row-major.

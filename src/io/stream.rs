@@ -623,23 +623,27 @@ fn stl_sheet(faces: &BandFaces, pts: &[[f64; 3]], first_id: u32, out: &mut Vec<u
 /// corner), as [`format_faces`] writes them.
 fn ply_sheet_triangles(faces: &BandFaces, out: &mut Vec<u8>) {
     let tris: usize = faces.sides.iter().map(|&s| s as usize - 2).sum();
-    out.reserve(13 * tris);
-    let tri = |a: u32, b: u32, c: u32| {
-        let mut rec = [3u8; 13];
-        rec[1..5].copy_from_slice(&a.to_le_bytes());
-        rec[5..9].copy_from_slice(&b.to_le_bytes());
-        rec[9..13].copy_from_slice(&c.to_le_bytes());
-        rec
+    // Records written in place (no capacity check per record).
+    let start = out.len();
+    out.resize(start + 13 * tris, 0);
+    let mut recs = out[start..].chunks_exact_mut(13);
+    let mut tri = |a: u32, b: u32, c: u32| {
+        if let Some(rec) = recs.next() {
+            rec[0] = 3;
+            rec[1..5].copy_from_slice(&a.to_le_bytes());
+            rec[5..9].copy_from_slice(&b.to_le_bytes());
+            rec[9..13].copy_from_slice(&c.to_le_bytes());
+        }
     };
     let mut at = 0usize;
     for &s in &faces.sides {
         let f = &faces.indices[at..at + s as usize];
         at += s as usize;
         if let [a, b, c] = *f {
-            out.extend_from_slice(&tri(a, b, c));
+            tri(a, b, c);
         } else if let [a, b, c, d] = *f {
-            out.extend_from_slice(&tri(a, b, c));
-            out.extend_from_slice(&tri(a, c, d));
+            tri(a, b, c);
+            tri(a, c, d);
         }
     }
 }
@@ -778,12 +782,12 @@ fn vertex_pass(
             }
             match (fmt, colors) {
                 (MeshFormat::Ply, None) => {
-                    for p in &pts {
-                        let mut rec = [0u8; 24];
+                    let start = buf.len();
+                    buf.resize(start + 24 * pts.len(), 0);
+                    for (rec, p) in buf[start..].chunks_exact_mut(24).zip(&pts) {
                         for d in 0..3 {
                             rec[8 * d..8 * d + 8].copy_from_slice(&p[d].to_le_bytes());
                         }
-                        buf.extend_from_slice(&rec);
                     }
                 }
                 _ => {

@@ -111,18 +111,29 @@ pub fn scan_rows_with(source: &dyn RowSource, meta: &crate::ScanMeta, progress: 
             r.clear();
             r.resize(rr.len() * cols, 0.0);
             source.read_rows(rr.start, r)?;
-            let (mut hi, mut lo, mut bad, mut first) = (0.0f64, f64::INFINITY, 0usize, None);
-            for (k, &x) in r.iter().enumerate() {
-                if in_range(x) {
-                    hi = hi.max(x);
-                    lo = lo.min(x);
-                } else {
-                    bad += 1;
-                    first = first.or(Some(rr.start * cols + k));
+            // Branch-free in lanes of eight (it vectorizes); the first void by a second look
+            // only when there is one.
+            let (mut hi, mut lo, mut bad) = ([0.0f64; 8], [f64::INFINITY; 8], [0usize; 8]);
+            let mut chunks = r.chunks_exact(8);
+            for c in &mut chunks {
+                for k in 0..8 {
+                    let x = c[k];
+                    let ok = in_range(x);
+                    bad[k] += usize::from(!ok);
+                    hi[k] = if ok && x > hi[k] { x } else { hi[k] };
+                    lo[k] = if ok && x < lo[k] { x } else { lo[k] };
                 }
             }
+            for (k, &x) in chunks.remainder().iter().enumerate() {
+                let ok = in_range(x);
+                bad[k] += usize::from(!ok);
+                hi[k] = if ok && x > hi[k] { x } else { hi[k] };
+                lo[k] = if ok && x < lo[k] { x } else { lo[k] };
+            }
+            let bad: usize = bad.iter().sum();
+            let first = if bad > 0 { r.iter().position(|&x| !in_range(x)).map(|k| rr.start * cols + k) } else { None };
             progress(rr.len() as u64);
-            Ok((hi, lo, bad, first))
+            Ok((hi.iter().fold(0.0f64, |m, &x| m.max(x)), lo.iter().fold(f64::INFINITY, |m, &x| m.min(x)), bad, first))
         })
         .collect::<Result<_, _>>()?;
     let r_max = parts.iter().fold(0.0f64, |m, p| m.max(p.0));

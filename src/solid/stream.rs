@@ -92,6 +92,12 @@ impl BandFaces {
         self.sides.clear();
         self.tags.clear();
     }
+    /// Room for the faces of `cells` more cells (two triangles, or one quad, each).
+    pub fn reserve_cells(&mut self, cells: usize) {
+        self.indices.reserve(6 * cells);
+        self.sides.reserve(2 * cells);
+        self.tags.reserve(2 * cells);
+    }
     /// Appends a face.
     #[inline]
     pub fn push(&mut self, f: &[u32], tag: FaceTag) {
@@ -247,6 +253,7 @@ impl StreamSolid {
             StreamMode::Scene { .. } => self.samples() as u32,
         };
         let g = *self.grid();
+        out.reserve_cells(cells.len() * g.cell_cols());
         let mut buf = [0u32; 4];
         for i in cells {
             for j in 0..g.cell_cols() {
@@ -267,6 +274,7 @@ impl StreamSolid {
             return;
         }
         let g = *self.grid();
+        out.reserve_cells(cells.len() * g.cell_cols());
         let mut buf = [0u32; 4];
         for i in cells {
             for j in 0..g.cell_cols() {
