@@ -600,50 +600,81 @@ fn triangle_corners(n: usize, tag: FaceTag, q: &[[f64; 3]; 4]) -> ([[usize; 3]; 
 /// whose corners are vertices `first_id..` of `pts`, as [`format_faces`] writes them.
 fn stl_sheet(faces: &BandFaces, pts: &[[f64; 3]], first_id: u32, out: &mut Vec<u8>) {
     let tris: usize = faces.sides.iter().map(|&s| s as usize - 2).sum();
-    out.reserve(50 * tris);
-    let mut at = 0usize;
-    for &s in &faces.sides {
-        let n = s as usize;
-        let f = &faces.indices[at..at + n];
-        at += n;
-        let p = |k: usize| pts[(f[k] - first_id) as usize];
-        if n == 3 {
-            let q = [p(0), p(1), p(2)];
-            out.extend_from_slice(&stl_record(q.map(f32_of), q));
-        } else {
-            let q = [p(0), p(1), p(2), p(3)];
-            let x = q.map(f32_of);
-            out.extend_from_slice(&stl_record([x[0], x[1], x[2]], [q[0], q[1], q[2]]));
-            out.extend_from_slice(&stl_record([x[0], x[2], x[3]], [q[0], q[2], q[3]]));
+    append_records::<50>(out, tris, |slots| {
+        let mut at = 0usize;
+        for &s in &faces.sides {
+            let n = s as usize;
+            let f = &faces.indices[at..at + n];
+            at += n;
+            let p = |k: usize| pts[(f[k] - first_id) as usize];
+            if n == 3 {
+                let q = [p(0), p(1), p(2)];
+                slots.put(stl_record(q.map(f32_of), q));
+            } else {
+                let q = [p(0), p(1), p(2), p(3)];
+                let x = q.map(f32_of);
+                slots.put(stl_record([x[0], x[1], x[2]], [q[0], q[1], q[2]]));
+                slots.put(stl_record([x[0], x[2], x[3]], [q[0], q[2], q[3]]));
+            }
         }
-    }
+    });
 }
 
 /// Binary PLY triangle records of sheet faces (triangles, or quads fanned from their first
 /// corner), as [`format_faces`] writes them.
 fn ply_sheet_triangles(faces: &BandFaces, out: &mut Vec<u8>) {
     let tris: usize = faces.sides.iter().map(|&s| s as usize - 2).sum();
-    // Records written in place (no capacity check per record).
-    let start = out.len();
-    out.resize(start + 13 * tris, 0);
-    let mut recs = out[start..].chunks_exact_mut(13);
-    let mut tri = |a: u32, b: u32, c: u32| {
-        if let Some(rec) = recs.next() {
-            rec[0] = 3;
-            rec[1..5].copy_from_slice(&a.to_le_bytes());
-            rec[5..9].copy_from_slice(&b.to_le_bytes());
-            rec[9..13].copy_from_slice(&c.to_le_bytes());
-        }
+    let tri = |a: u32, b: u32, c: u32| {
+        let mut rec = [3u8; 13];
+        rec[1..5].copy_from_slice(&a.to_le_bytes());
+        rec[5..9].copy_from_slice(&b.to_le_bytes());
+        rec[9..13].copy_from_slice(&c.to_le_bytes());
+        rec
     };
-    let mut at = 0usize;
-    for &s in &faces.sides {
-        let f = &faces.indices[at..at + s as usize];
-        at += s as usize;
-        if let [a, b, c] = *f {
-            tri(a, b, c);
-        } else if let [a, b, c, d] = *f {
-            tri(a, b, c);
-            tri(a, c, d);
+    append_records::<13>(out, tris, |slots| {
+        let mut at = 0usize;
+        for &s in &faces.sides {
+            let f = &faces.indices[at..at + s as usize];
+            at += s as usize;
+            if let [a, b, c] = *f {
+                slots.put(tri(a, b, c));
+            } else if let [a, b, c, d] = *f {
+                slots.put(tri(a, b, c));
+                slots.put(tri(a, c, d));
+            }
+        }
+    });
+}
+
+/// Appends at most `n` records of `N` bytes, which `fill` puts into the [`Slots`] it is
+/// given, straight into `out`'s spare capacity: no zero fill of bytes about to be overwritten
+/// (a reused buffer would otherwise be cleared and filled twice per band), no capacity check
+/// per record.
+fn append_records<const N: usize>(out: &mut Vec<u8>, n: usize, fill: impl FnOnce(&mut Slots<'_, N>)) {
+    out.reserve(n * N);
+    let len = out.len();
+    let written = {
+        let mut slots = Slots { it: out.spare_capacity_mut()[..n * N].chunks_exact_mut(N), written: 0 };
+        fill(&mut slots);
+        slots.written
+    };
+    // SAFETY: the first `written * N` spare bytes were initialised by `Slots::put`, within the
+    // capacity reserved.
+    unsafe { out.set_len(len + written * N) };
+}
+
+/// The record slots [`append_records`] hands out, in order.
+struct Slots<'a, const N: usize> {
+    it: std::slice::ChunksExactMut<'a, std::mem::MaybeUninit<u8>>,
+    written: usize,
+}
+
+impl<const N: usize> Slots<'_, N> {
+    #[inline(always)]
+    fn put(&mut self, rec: [u8; N]) {
+        if let Some(slot) = self.it.next() {
+            slot.copy_from_slice(&rec.map(std::mem::MaybeUninit::new));
+            self.written += 1;
         }
     }
 }
@@ -781,15 +812,15 @@ fn vertex_pass(
                 None => frame.extend_row(i, xs, &mut pts),
             }
             match (fmt, colors) {
-                (MeshFormat::Ply, None) => {
-                    let start = buf.len();
-                    buf.resize(start + 24 * pts.len(), 0);
-                    for (rec, p) in buf[start..].chunks_exact_mut(24).zip(&pts) {
+                (MeshFormat::Ply, None) => append_records::<24>(&mut buf, pts.len(), |slots| {
+                    for p in &pts {
+                        let mut rec = [0u8; 24];
                         for d in 0..3 {
                             rec[8 * d..8 * d + 8].copy_from_slice(&p[d].to_le_bytes());
                         }
+                        slots.put(rec);
                     }
-                }
+                }),
                 _ => {
                     for (j, p) in pts.iter().enumerate() {
                         put(&mut buf, *p, colors.map(|c| c[i * cols + j]));

@@ -662,7 +662,9 @@ impl FaceMeasures {
             return m;
         }
         let patterns = cell_patterns();
-        let mut sc = GridScratch::default();
+        // The rows and run outputs are kept per thread between bands: wide rows would
+        // otherwise be fresh allocations (mapped and faulted in) for every band.
+        let mut sc = GRID_SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
         let mut thin63 = f64::INFINITY;
         let (mut v6, mut area, mut mom) = (0.0f64, 0.0f64, 0.0f64);
         let cell_rows = cells.len() / cell_cols;
@@ -714,6 +716,7 @@ impl FaceMeasures {
             }
             sc.swap();
         }
+        GRID_SCRATCH.with(|s| *s.borrow_mut() = sc);
         m.volume6 += v6;
         m.area += area;
         m.moment += mom;
@@ -1884,6 +1887,10 @@ struct GridScratch {
     /// `[lower, upper]` rows, `x, y, z` each.
     rows: [[Vec<f64>; 3]; 2],
     out: Vec<f64>,
+}
+
+thread_local! {
+    static GRID_SCRATCH: std::cell::RefCell<GridScratch> = std::cell::RefCell::new(GridScratch::default());
 }
 
 /// Coordinates of `n` consecutive corners of one kind.
