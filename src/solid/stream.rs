@@ -668,18 +668,22 @@ impl FaceMeasures {
         let mut thin63 = f64::INFINITY;
         let (mut v6, mut area, mut mom) = (0.0f64, 0.0f64, 0.0f64);
         let cell_rows = cells.len() / cell_cols;
-        sc.row(0, &pts[..cols]);
+        // Runs are taken a block of columns at a time, so that the scratch (and the resident
+        // set) does not grow with the row's width, and stays in cache.
+        const BLOCK: usize = 1024;
         for ci in 0..cell_rows {
-            sc.row(1, &pts[(ci + 1) * cols..(ci + 2) * cols]);
+            let (lower, upper) = (&pts[ci * cols..(ci + 1) * cols], &pts[(ci + 1) * cols..(ci + 2) * cols]);
             let row = &cells[ci * cell_cols..(ci + 1) * cell_cols];
             let mut j0 = 0usize;
             while j0 < cell_cols {
                 let k = row[j0];
-                let j1 = j0 + row[j0..].iter().take_while(|&&x| x == k).count();
+                let j1 = j0 + row[j0..].iter().take(BLOCK).take_while(|&&x| x == k).count();
                 let c = &patterns[k as usize];
                 let n = j1 - j0;
+                sc.block(0, lower, j0, n);
+                sc.block(1, upper, j0, n);
                 let GridScratch { rows, out } = &mut sc;
-                let q = |t: usize| corner(rows, c.corners[t], j0, n);
+                let q = |t: usize| corner(rows, c.corners[t], 0, n);
                 if c.len == 4 {
                     out.resize(5 * n, 0.0);
                     quad_run(q(0), q(1), q(2), q(3), out, moment);
@@ -714,7 +718,6 @@ impl FaceMeasures {
                 }
                 j0 = j1;
             }
-            sc.swap();
         }
         GRID_SCRATCH.with(|s| *s.borrow_mut() = sc);
         m.volume6 += v6;
@@ -1880,8 +1883,8 @@ fn norm(a: [f64; 3]) -> f64 {
     (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
 }
 
-/// Two vertex rows of a band decided by the grid as coordinate columns, each one longer than
-/// the row (the first sample repeated, a full turn's closing column), and a run's outputs.
+/// A block of columns of two vertex rows of a band decided by the grid, as coordinate columns
+/// (one column more than the block's cells), and a run's outputs.
 #[derive(Default)]
 struct GridScratch {
     /// `[lower, upper]` rows, `x, y, z` each.
@@ -1897,16 +1900,18 @@ thread_local! {
 type Lane<'a> = [&'a [f64]; 3];
 
 impl GridScratch {
-    fn row(&mut self, at: usize, pts: &[[f64; 3]]) {
+    /// Loads columns `j0..=j0 + n` of a vertex row (the column past a full turn's last is its
+    /// first) as `rows[at]`.
+    fn block(&mut self, at: usize, row: &[[f64; 3]], j0: usize, n: usize) {
+        let cols = row.len();
         for d in 0..3 {
             let v = &mut self.rows[at][d];
             v.clear();
-            v.extend(pts.iter().map(|p| p[d]));
-            v.push(pts[0][d]);
+            v.extend(row[j0..(j0 + n + 1).min(cols)].iter().map(|p| p[d]));
+            if j0 + n + 1 > cols {
+                v.push(row[0][d]);
+            }
         }
-    }
-    fn swap(&mut self) {
-        self.rows.swap(0, 1);
     }
 }
 
