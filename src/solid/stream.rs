@@ -1949,14 +1949,20 @@ unsafe fn quad_run_avx2(a: Lane, b: Lane, c: Lane, d: Lane, out: &mut [f64], mom
     quad_run_generic(a, b, c, d, out, moment)
 }
 
+/// A run's five output columns of `n` each (see [`quad_run`]).
 #[inline(always)]
-fn quad_run_generic(a: Lane, b: Lane, c: Lane, d: Lane, out: &mut [f64], moment: bool) {
-    let n = a[0].len();
+fn outputs(out: &mut [f64], n: usize) -> [&mut [f64]; 5] {
     let (tv, rest) = out.split_at_mut(n);
     let (ta, rest) = rest.split_at_mut(n);
     let (tm, rest) = rest.split_at_mut(n);
     let (tx, rest) = rest.split_at_mut(n);
-    let tl = &mut rest[..n];
+    [tv, ta, tm, tx, &mut rest[..n]]
+}
+
+#[inline(always)]
+fn quad_run_generic(a: Lane, b: Lane, c: Lane, d: Lane, out: &mut [f64], moment: bool) {
+    let n = a[0].len();
+    let [tv, ta, tm, tx, tl] = outputs(out, n);
     let (ax, ay, az) = (&a[0][..n], &a[1][..n], &a[2][..n]);
     let (bx, by, bz) = (&b[0][..n], &b[1][..n], &b[2][..n]);
     let (cx, cy, cz) = (&c[0][..n], &c[1][..n], &c[2][..n]);
@@ -2008,11 +2014,7 @@ unsafe fn tri_run_avx2(a: Lane, b: Lane, c: Lane, out: &mut [f64], moment: bool)
 #[inline(always)]
 fn tri_run_generic(a: Lane, b: Lane, c: Lane, out: &mut [f64], moment: bool) {
     let n = a[0].len();
-    let (tv, rest) = out.split_at_mut(n);
-    let (ta, rest) = rest.split_at_mut(n);
-    let (tm, rest) = rest.split_at_mut(n);
-    let (tx, rest) = rest.split_at_mut(n);
-    let tl = &mut rest[..n];
+    let [tv, ta, tm, tx, tl] = outputs(out, n);
     let (ax, ay, az) = (&a[0][..n], &a[1][..n], &a[2][..n]);
     let (bx, by, bz) = (&b[0][..n], &b[1][..n], &b[2][..n]);
     let (cx, cy, cz) = (&c[0][..n], &c[1][..n], &c[2][..n]);
