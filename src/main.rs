@@ -1885,10 +1885,15 @@ fn run_rows(a: &ReconstructArgs, overrides: &MetaPatch, steps: &[(String, Step)]
         None => &source,
     };
     let halo = filtered.as_ref().map_or(0, |f| f.halo());
-    let pb = progress(orgmesh::io::stream::progress_rows(rows, format, mode == Mode::Scene, true));
+    // A staged file is discarded on error, so a void found mid-way costs nothing there: the
+    // radii are classified as the passes read them (standard output keeps the pre-pass, so
+    // nothing is written before a void is refused).
+    let screen_as_read = !to_stdout;
+    let pre_pass = !screen_as_read || (mode == Mode::Scene && meta.cutoff.is_none());
+    let pb = progress(orgmesh::io::stream::progress_rows(rows, format, mode == Mode::Scene, pre_pass));
     pb.set_message("building and writing the solid");
     let polygons = a.faces == Some(FacesArg::Polygons);
-    let sopts = StreamOptions { format, polygons, min_rows: 4 * halo, ..StreamOptions::default() };
+    let sopts = StreamOptions { format, polygons, min_rows: 4 * halo, screen_as_read, ..StreamOptions::default() };
     let tick = |n: u64| pb.inc(n);
     let mut batch = Batch::new();
     let result = if to_stdout {

@@ -258,13 +258,16 @@ fn scans_read_by_rows_give_the_in_memory_files() {
             let opts = ReconstructOptions { mode, ..Default::default() };
             for format in [MeshFormat::Stl, MeshFormat::Ply, MeshFormat::Obj] {
                 let (want, a) = in_memory(&reference, &opts, format, false);
-                let mut got = Vec::new();
-                let sopts = StreamOptions { format, band_cells: 30, window: 2, ..Default::default() };
-                let rec = reconstruct_rows(&rows, &s.meta, &opts, &sopts, &mut got, &|_| {}).unwrap();
-                assert!(got == want, "{descr} {mode:?} {format:?}");
-                let b = rec.summary();
-                assert_eq!((a.vertices, a.faces, a.euler, a.genus, a.condition), (b.vertices, b.faces, b.euler, b.genus, b.condition));
-                assert_eq!(a.cutoff, b.cutoff);
+                // Classified by a pre-pass, or as the passes read the rows (band halos read twice).
+                for screen_as_read in [false, true] {
+                    let mut got = Vec::new();
+                    let sopts = StreamOptions { format, band_cells: 30, window: 2, screen_as_read, ..Default::default() };
+                    let rec = reconstruct_rows(&rows, &s.meta, &opts, &sopts, &mut got, &|_| {}).unwrap();
+                    assert!(got == want, "{descr} {mode:?} {format:?} screen_as_read={screen_as_read}");
+                    let b = rec.summary();
+                    assert_eq!((a.vertices, a.faces, a.euler, a.genus, a.condition), (b.vertices, b.faces, b.euler, b.genus, b.condition));
+                    assert_eq!(a.cutoff, b.cutoff);
+                }
             }
         }
     }
@@ -281,10 +284,39 @@ fn rows_with_voids_or_in_fortran_order_are_refused_by_the_rows_path() {
     v[4 * 8 + 1] = -1.0;
     let path = npy_file(&dir, "voids.npy", "<f8", 6, 8, &v);
     let rows = NpyRows::open(&path).unwrap();
-    let err = reconstruct_rows(&rows, &s.meta, &ReconstructOptions::default(), &StreamOptions::default(), &mut Vec::new(), &|_| {}).unwrap_err();
-    match err {
-        RowsError::Voids { count, first, .. } => assert_eq!((count, first), (2, (2, 5))),
-        other => panic!("{other}"),
+    // A pre-pass refuses them before anything is written; classified as read, the same
+    // refusal comes after the passes (with bands of one row, halos read twice).
+    for screen_as_read in [false, true] {
+        let sopts = StreamOptions { screen_as_read, band_cells: 8, ..Default::default() };
+        let mut out = Vec::new();
+        let err = reconstruct_rows(&rows, &s.meta, &ReconstructOptions::default(), &sopts, &mut out, &|_| {}).unwrap_err();
+        match err {
+            RowsError::Voids { count, first, beyond_cutoff: false } => assert_eq!((count, first), (2, (2, 5))),
+            other => panic!("{other}"),
+        }
+        assert_eq!(out.is_empty(), !screen_as_read);
+    }
+    // Below the range floor (a fraction of the largest radius): voids only the largest radius
+    // reveals; and, in scene mode with a cut-off given, a sample beyond it.
+    let mut low = s.radii().to_vec();
+    low[3 * 8 + 3] = 1e-12;
+    let low_path = npy_file(&dir, "floor.npy", "<f8", 6, 8, &low);
+    let r_max = s.radii().iter().fold(0.0f64, |m, &r| m.max(r));
+    let mut scene_meta = s.meta.clone();
+    scene_meta.cutoff = Some(r_max * 0.99);
+    let scene = ReconstructOptions { mode: Mode::Scene, ..Default::default() };
+    for screen_as_read in [false, true] {
+        let sopts = StreamOptions { screen_as_read, ..Default::default() };
+        let low_rows = NpyRows::open(&low_path).unwrap();
+        match reconstruct_rows(&low_rows, &s.meta, &ReconstructOptions::default(), &sopts, &mut Vec::new(), &|_| {}).unwrap_err() {
+            RowsError::Voids { count, first, beyond_cutoff: false } => assert_eq!((count, first), (1, (3, 3))),
+            other => panic!("{other}"),
+        }
+        let clean = orgmesh::scan::rows::SliceRows::new(s.radii(), 8);
+        match reconstruct_rows(&clean, &scene_meta, &scene, &sopts, &mut Vec::new(), &|_| {}).unwrap_err() {
+            RowsError::Voids { beyond_cutoff: true, .. } => {}
+            other => panic!("{other}"),
+        }
     }
     let mut bytes = std::fs::read(&path).unwrap();
     let at = bytes.windows(5).position(|w| w == b"False").unwrap();

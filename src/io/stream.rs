@@ -46,6 +46,13 @@ pub struct StreamOptions {
     pub check: StreamCheckOptions,
     /// STL: what float32 must keep (as [`super::float32::place_for_stl`]).
     pub float32: Float32Options,
+    /// [`reconstruct_rows`]: classify the radii (voids, largest radius) as the passes read
+    /// them ([`crate::scan::rows::ScreenedRows`]) rather than in a pre-pass of their own,
+    /// which saves one read of the whole scan. A void is then found after bytes were
+    /// written, so only for writers whose output is discarded on error (a staged file), and
+    /// only where nothing is placed by the largest radius before the passes (object mode, or
+    /// scene mode with its cut-off given; otherwise the pre-pass runs). Default `false`.
+    pub screen_as_read: bool,
 }
 
 impl Default for StreamOptions {
@@ -59,6 +66,7 @@ impl Default for StreamOptions {
             window: 2,
             check: StreamCheckOptions::default(),
             float32: Float32Options::default(),
+            screen_as_read: false,
         }
     }
 }
@@ -632,6 +640,21 @@ fn ply_sheet_triangles(faces: &BandFaces, out: &mut Vec<u8>) {
         rec
     };
     append_records::<13>(out, tris, |slots| {
+        // A band of one face size (the sheets of every band-local kind) in fixed chunks.
+        let n = faces.sides.len();
+        if tris == n && faces.indices.len() == 3 * n {
+            for f in faces.indices.chunks_exact(3) {
+                slots.put(tri(f[0], f[1], f[2]));
+            }
+            return;
+        }
+        if tris == 2 * n && faces.indices.len() == 4 * n {
+            for f in faces.indices.chunks_exact(4) {
+                slots.put(tri(f[0], f[1], f[2]));
+                slots.put(tri(f[0], f[2], f[3]));
+            }
+            return;
+        }
         let mut at = 0usize;
         for &s in &faces.sides {
             let f = &faces.indices[at..at + s as usize];
@@ -1024,12 +1047,21 @@ pub fn reconstruct_rows(
         return Err(StreamedError::NotStreamable(why).into());
     }
     let (rows, cols) = source.shape();
-    let found = crate::scan::rows::scan_rows_with(source, meta, progress)?;
-    if let (Some(first), true) = (found.first_void, found.voids > 0) {
-        return Err(RowsError::Voids { count: found.voids, first, beyond_cutoff: false });
-    }
     let reject = |e: crate::scan::ScanError| -> RowsError { StreamedError::Reconstruct(crate::ReconstructError::Scan(e)).into() };
-    let placement = crate::scan::placement_for(rows, cols, meta, found.r_max).map_err(reject)?;
+    // Classified as read (nothing is placed by the largest radius before the passes), or by a
+    // pre-pass that also finds the largest radius first.
+    let screen = (sopts.screen_as_read && (opts.mode == crate::Mode::Object || meta.cutoff.is_some())).then(|| crate::scan::rows::ScreenedRows::new(source, meta));
+    let r_max = match screen {
+        Some(_) => 0.0,
+        None => {
+            let found = crate::scan::rows::scan_rows_with(source, meta, progress)?;
+            if let (Some(first), true) = (found.first_void, found.voids > 0) {
+                return Err(RowsError::Voids { count: found.voids, first, beyond_cutoff: false });
+            }
+            found.r_max
+        }
+    };
+    let placement = crate::scan::placement_for(rows, cols, meta, r_max).map_err(reject)?;
     let span = opts.kind.span_steps(placement.grid.sampling()) * placement.theta_step_deg;
     if span >= 180.0 {
         return Err(reject(crate::scan::ScanError::WideCell { step_deg: placement.theta_step_deg, cell_span_deg: span }));
@@ -1041,8 +1073,8 @@ pub fn reconstruct_rows(
             if !(factor.is_finite() && factor > 1.0) {
                 return Err(reject(crate::scan::ScanError::NonPositive { name: "cut-off factor minus one", value: factor - 1.0 }));
             }
-            let c = meta.cutoff.unwrap_or(found.r_max * factor);
-            if found.r_max >= c {
+            let c = meta.cutoff.unwrap_or(r_max * factor);
+            if r_max >= c {
                 // Some sample lies at or beyond the cut-off: in memory it becomes a void.
                 return Err(RowsError::Voids { count: 1, first: (0, 0), beyond_cutoff: true });
             }
@@ -1051,7 +1083,29 @@ pub fn reconstruct_rows(
     };
     let topology = crate::Topology::new(placement.grid, opts.kind).map_err(|e| StreamedError::Reconstruct(e.into()))?;
     let solid = StreamSolid::new(&topology, crate::geometry::CylFrame::new(&placement), mode).map_err(|e| StreamedError::NotStreamable(e.to_string()))?;
-    let outcome = write_streamed(&solid, source, None, sopts, w, progress).map_err(StreamedError::from)?;
+    let read: &dyn RowSource = match &screen {
+        Some(s) => s,
+        None => source,
+    };
+    let written = write_streamed(&solid, read, None, sopts, w, progress);
+    // Screened as read: voids come first (whatever else failed with them follows from them),
+    // then what the pre-pass would have refused before the passes.
+    if let Some(s) = &screen {
+        let found = match s.found() {
+            Some(f) if f.voids == 0 && f.r_min >= meta.min_range_ratio * f.r_max => crate::scan::rows::RowsScan { r_max: f.r_max, voids: 0, first_void: None },
+            // Voids (their exact count and the first, the range floor included), or rows the
+            // passes did not read (a write that failed early): a pass of its own.
+            _ => crate::scan::rows::scan_rows(source, meta)?,
+        };
+        if let (Some(first), true) = (found.first_void, found.voids > 0) {
+            return Err(RowsError::Voids { count: found.voids, first, beyond_cutoff: false });
+        }
+        if cutoff.is_some_and(|c| found.r_max >= c) {
+            return Err(RowsError::Voids { count: 1, first: (0, 0), beyond_cutoff: true });
+        }
+        crate::scan::placement_for(rows, cols, meta, found.r_max).map_err(reject)?;
+    }
+    let outcome = written.map_err(StreamedError::from)?;
     if !outcome.report.is_solid() {
         return Err(StreamedError::Reconstruct(crate::ReconstructError::Invalid(Box::new(outcome.report))).into());
     }

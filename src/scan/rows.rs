@@ -111,29 +111,9 @@ pub fn scan_rows_with(source: &dyn RowSource, meta: &crate::ScanMeta, progress: 
             r.clear();
             r.resize(rr.len() * cols, 0.0);
             source.read_rows(rr.start, r)?;
-            // Branch-free in lanes of eight (it vectorizes); the first void by a second look
-            // only when there is one.
-            let (mut hi, mut lo, mut bad) = ([0.0f64; 8], [f64::INFINITY; 8], [0usize; 8]);
-            let mut chunks = r.chunks_exact(8);
-            for c in &mut chunks {
-                for k in 0..8 {
-                    let x = c[k];
-                    let ok = in_range(x);
-                    bad[k] += usize::from(!ok);
-                    hi[k] = if ok && x > hi[k] { x } else { hi[k] };
-                    lo[k] = if ok && x < lo[k] { x } else { lo[k] };
-                }
-            }
-            for (k, &x) in chunks.remainder().iter().enumerate() {
-                let ok = in_range(x);
-                bad[k] += usize::from(!ok);
-                hi[k] = if ok && x > hi[k] { x } else { hi[k] };
-                lo[k] = if ok && x < lo[k] { x } else { lo[k] };
-            }
-            let bad: usize = bad.iter().sum();
-            let first = if bad > 0 { r.iter().position(|&x| !in_range(x)).map(|k| rr.start * cols + k) } else { None };
+            let c = Classified::of(r, meta.max_range);
             progress(rr.len() as u64);
-            Ok((hi.iter().fold(0.0f64, |m, &x| m.max(x)), lo.iter().fold(f64::INFINITY, |m, &x| m.min(x)), bad, first))
+            Ok((c.hi, c.lo, c.bad, c.first.map(|k| rr.start * cols + k)))
         })
         .collect::<Result<_, _>>()?;
     let r_max = parts.iter().fold(0.0f64, |m, p| m.max(p.0));
@@ -160,4 +140,182 @@ pub fn scan_rows_with(source: &dyn RowSource, meta: &crate::ScanMeta, progress: 
         };
     }
     Ok(RowsScan { r_max, voids, first_void: first.map(|k| (k / cols, k % cols)) })
+}
+
+/// What one run of radii holds, as [`crate::Scan::new`] classifies samples: the largest and
+/// smallest usable radius (finite, `> 0`, within the sensor range), the count of the others
+/// and the offset of the first of them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Classified {
+    hi: f64,
+    lo: f64,
+    bad: usize,
+    first: Option<usize>,
+}
+
+impl Classified {
+    fn of(r: &[f64], max_range: f64) -> Self {
+        // `x > 0 & x <= limit` is false for NaN and, the limit being finite (or NaN: nothing
+        // usable, as before), for infinities: the finiteness test comes free. Non-short-circuit `&` and selects keep the loop
+        // branch-free in lanes of eight, so it vectorizes.
+        let limit = if max_range == f64::INFINITY { f64::MAX } else { max_range };
+        let usable = |x: f64| (x > 0.0) & (x <= limit);
+        let (mut hi, mut lo, mut bad) = ([0.0f64; 8], [f64::INFINITY; 8], [0u64; 8]);
+        let mut chunks = r.chunks_exact(8);
+        for c in &mut chunks {
+            for k in 0..8 {
+                let x = c[k];
+                let ok = usable(x);
+                bad[k] += u64::from(!ok);
+                hi[k] = if ok & (x > hi[k]) { x } else { hi[k] };
+                lo[k] = if ok & (x < lo[k]) { x } else { lo[k] };
+            }
+        }
+        for (k, &x) in chunks.remainder().iter().enumerate() {
+            let ok = usable(x);
+            bad[k] += u64::from(!ok);
+            hi[k] = if ok & (x > hi[k]) { x } else { hi[k] };
+            lo[k] = if ok & (x < lo[k]) { x } else { lo[k] };
+        }
+        let bad = bad.iter().sum::<u64>() as usize;
+        // The first void by a second look, only when there is one.
+        let first = if bad > 0 { r.iter().position(|&x| !usable(x)) } else { None };
+        Classified { hi: hi.iter().fold(0.0f64, |m, &x| m.max(x)), lo: lo.iter().fold(f64::INFINITY, |m, &x| m.min(x)), bad, first }
+    }
+}
+
+/// A [`RowSource`] that classifies each row the first time it is read (as [`scan_rows`] does,
+/// less the range floor, which needs the largest radius first): the streamed reconstruction
+/// reads every row anyway, so the pre-pass's own read of the whole source is saved. What it
+/// found is known only once every row was read ([`ScreenedRows::found`]); a writer that uses
+/// it must be one whose output is discarded when a void turns up (a staged file).
+pub struct ScreenedRows<'a> {
+    inner: &'a dyn RowSource,
+    max_range: f64,
+    /// One flag per row: classified already.
+    seen: Vec<std::sync::atomic::AtomicBool>,
+    /// `(r_max, r_min, voids, first void)` over the rows classified.
+    found: std::sync::Mutex<(f64, f64, usize, Option<usize>)>,
+}
+
+impl<'a> ScreenedRows<'a> {
+    /// Screens `inner` against `meta`'s sensor range.
+    pub fn new(inner: &'a dyn RowSource, meta: &crate::ScanMeta) -> Self {
+        let rows = inner.shape().0;
+        ScreenedRows {
+            inner,
+            max_range: meta.max_range,
+            seen: (0..rows).map(|_| std::sync::atomic::AtomicBool::new(false)).collect(),
+            found: std::sync::Mutex::new((0.0, f64::INFINITY, 0, None)),
+        }
+    }
+    /// Rows not read yet (what [`ScreenedRows::found`] does not cover).
+    pub fn unread(&self) -> usize {
+        self.seen.iter().filter(|s| !s.load(std::sync::atomic::Ordering::Relaxed)).count()
+    }
+    /// What the rows held, once every row was read (`None` before).
+    pub fn found(&self) -> Option<Screened> {
+        if self.unread() > 0 {
+            return None;
+        }
+        let cols = self.inner.shape().1.max(1);
+        let f = *self.found.lock().unwrap_or_else(|e| e.into_inner());
+        Some(Screened { r_max: f.0, r_min: f.1, voids: f.2, first_void: f.3.map(|k| (k / cols, k % cols)) })
+    }
+}
+
+/// What [`ScreenedRows`] found: the pre-pass's figures less the range floor, which the
+/// caller applies with `r_min` (radii below a fraction of `r_max` are voids too).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Screened {
+    /// Largest usable radius (0 when none).
+    pub r_max: f64,
+    /// Smallest usable radius (infinite when none).
+    pub r_min: f64,
+    /// Samples not finite, ≤ 0 or beyond the sensor range.
+    pub voids: usize,
+    /// The first of them (row, column).
+    pub first_void: Option<(usize, usize)>,
+}
+
+impl RowSource for ScreenedRows<'_> {
+    fn shape(&self) -> (usize, usize) {
+        self.inner.shape()
+    }
+    fn read_rows(&self, first: usize, out: &mut [f64]) -> Result<(), RowError> {
+        self.inner.read_rows(first, out)?;
+        let cols = self.inner.shape().1.max(1);
+        // Rows not classified before, in runs (a band's halo rows were read by its neighbour).
+        let mut row = 0;
+        let n = out.len() / cols;
+        while row < n {
+            let fresh = |k: usize| self.seen.get(first + k).is_some_and(|s| !s.swap(true, std::sync::atomic::Ordering::Relaxed));
+            if !fresh(row) {
+                row += 1;
+                continue;
+            }
+            let start = row;
+            row += 1;
+            while row < n && fresh(row) {
+                row += 1;
+            }
+            let c = Classified::of(&out[start * cols..row * cols], self.max_range);
+            let mut f = self.found.lock().unwrap_or_else(|e| e.into_inner());
+            f.0 = f.0.max(c.hi);
+            f.1 = f.1.min(c.lo);
+            f.2 += c.bad;
+            if let Some(k) = c.first.map(|k| (first + start) * cols + k) {
+                f.3 = Some(f.3.map_or(k, |x| x.min(k)));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_classifier_is_the_in_memory_rule_on_every_kind_of_value() {
+        let max_range = 10.0;
+        let special = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -0.0, 0.0, -1.0, f64::MIN_POSITIVE, 1.0, 10.0, 10.000001, f64::MAX];
+        // Every value at every lane and in the remainder.
+        let mut r: Vec<f64> = (0..37).map(|k| special[(k * 7) % special.len()]).collect();
+        r.extend_from_slice(&special);
+        let rule = |x: f64| x.is_finite() && x > 0.0 && x <= max_range;
+        for limit in [max_range, f64::INFINITY, f64::NAN] {
+            let rule = |x: f64| x.is_finite() && x > 0.0 && x <= limit;
+            let c = Classified::of(&r, limit);
+            assert_eq!(c.bad, r.iter().filter(|&&x| !rule(x)).count(), "limit {limit}");
+            assert_eq!(c.first, r.iter().position(|&x| !rule(x)));
+            assert_eq!(c.hi, r.iter().filter(|&&x| rule(x)).fold(0.0, |m: f64, &x| m.max(x)));
+            assert_eq!(c.lo, r.iter().filter(|&&x| rule(x)).fold(f64::INFINITY, |m: f64, &x| m.min(x)));
+        }
+        assert_eq!(Classified::of(&r, max_range).hi, r.iter().filter(|&&x| rule(x)).fold(0.0, |m: f64, &x| m.max(x)));
+    }
+
+    #[test]
+    fn rows_screened_as_read_find_what_the_pre_pass_finds() {
+        let (rows, cols) = (9, 5);
+        let mut v: Vec<f64> = (0..rows * cols).map(|k| 1.0 + (k % 7) as f64).collect();
+        v[4 * cols + 2] = f64::NAN;
+        v[7 * cols] = -3.0;
+        let src = SliceRows::new(&v, cols);
+        let meta = crate::ScanMeta::default();
+        let pre = scan_rows(&src, &meta).unwrap();
+        let s = ScreenedRows::new(&src, &meta);
+        // Overlapping bands (halo rows read twice), out of order; unknown until all are read.
+        for (a, n) in [(6, 3), (0, 3), (2, 3)] {
+            assert_eq!(s.found(), None);
+            let mut buf = vec![0.0; n * cols];
+            s.read_rows(a, &mut buf).unwrap();
+            assert!(buf.iter().zip(&v[a * cols..(a + n) * cols]).all(|(x, y)| x.to_bits() == y.to_bits()));
+        }
+        assert_eq!(s.unread(), 1);
+        s.read_rows(5, &mut vec![0.0; cols]).unwrap();
+        let f = s.found().unwrap();
+        assert_eq!((f.r_max, f.voids, f.first_void), (pre.r_max, pre.voids, pre.first_void));
+        assert_eq!(f.r_min, 1.0);
+    }
 }

@@ -252,19 +252,7 @@ impl StreamSolid {
             StreamMode::Object => 0,
             StreamMode::Scene { .. } => self.samples() as u32,
         };
-        let g = *self.grid();
-        out.reserve_cells(cells.len() * g.cell_cols());
-        let mut buf = [0u32; 4];
-        for i in cells {
-            for j in 0..g.cell_cols() {
-                self.topo.cell_faces_of(CellIdx { i: i as u32, j: j as u32 }, |f| {
-                    for (k, &v) in f.iter().enumerate() {
-                        buf[k] = base + v;
-                    }
-                    out.push(&buf[..f.len()], FaceTag::Sheet);
-                });
-            }
-        }
+        self.sheet_faces(cells, base, false, out);
     }
     /// Appends the inner sheet's faces on cell rows `cells` (scene mode only: the measured
     /// surface, facing the axis), each face reversed keeping its first vertex (so a quad's fan
@@ -273,19 +261,70 @@ impl StreamSolid {
         if self.mode == StreamMode::Object {
             return;
         }
+        self.sheet_faces(cells, 0, true, out);
+    }
+    /// The faces of cell rows `cells` as [`Topology::cell_faces_of`] lists them, ids plus
+    /// `base`, each `reversed` keeping its first vertex. A band-local kind's cell faces depend
+    /// only on the row and the column's parity, and inside a row (no wrap) on the cell's first
+    /// corner by fixed offsets: those cells are written from the row's two templates in one
+    /// flat loop, the cell that closes a full turn one by one.
+    fn sheet_faces(&self, cells: std::ops::Range<usize>, base: u32, reversed: bool, out: &mut BandFaces) {
         let g = *self.grid();
-        out.reserve_cells(cells.len() * g.cell_cols());
+        let (cols, cc) = (g.cols(), g.cell_cols());
+        out.reserve_cells(cells.len() * cc);
         let mut buf = [0u32; 4];
+        let mut emit = |f: &[u32], out: &mut BandFaces| {
+            let s = f.len();
+            buf[0] = base + f[0];
+            for k in 1..s {
+                buf[k] = base + if reversed { f[s - k] } else { f[k] };
+            }
+            out.push(&buf[..s], FaceTag::Sheet);
+        };
+        // Cells whose corners do not wrap (`j + 1 < cols`).
+        let inside = cc.min(cols.saturating_sub(1));
         for i in cells {
-            for j in 0..g.cell_cols() {
-                self.topo.cell_faces_of(CellIdx { i: i as u32, j: j as u32 }, |f| {
-                    let s = f.len();
-                    buf[0] = f[0];
-                    for k in 1..s {
-                        buf[k] = f[s - k];
+            // Per parity: the faces' ids less the cell's first corner, and their sides.
+            let mut tmpl = [([0u32; 8], [0u8; 2], 0usize, 0usize); 2];
+            for (p, t) in tmpl.iter_mut().enumerate().take(inside) {
+                let first = g.vertex(i, p).0;
+                let mut probe = BandFaces::default();
+                self.topo.cell_faces_of(CellIdx { i: i as u32, j: p as u32 }, |f| emit(f, &mut probe));
+                for (k, &v) in probe.indices.iter().enumerate() {
+                    t.0[k] = v - base - first;
+                }
+                t.1[..probe.sides.len()].copy_from_slice(&probe.sides);
+                t.2 = probe.sides.len();
+                t.3 = probe.indices.len();
+            }
+            let (ids_per, faces_per) = (tmpl[0].3, tmpl[0].2);
+            let side = tmpl[0].1[0];
+            let uniform = tmpl[0].1[..faces_per].iter().all(|&x| x == side);
+            if inside >= 2 && uniform && tmpl[1].3 == ids_per && tmpl[1].2 == faces_per && tmpl[1].1 == tmpl[0].1 {
+                let row = base + g.vertex(i, 0).0;
+                let n = inside * ids_per;
+                out.indices.reserve(n);
+                let at = out.indices.len();
+                // Written into the spare capacity: no zero fill of ids about to be set.
+                let spare = &mut out.indices.spare_capacity_mut()[..n];
+                for (j, cell) in spare.chunks_exact_mut(ids_per).enumerate() {
+                    let t = &tmpl[j & 1].0;
+                    let v = row + j as u32;
+                    for k in 0..ids_per {
+                        cell[k] = std::mem::MaybeUninit::new(t[k] + v);
                     }
-                    out.push(&buf[..s], FaceTag::Sheet);
-                });
+                }
+                // SAFETY: the `n` spare ids after `at` were all written just above.
+                unsafe { out.indices.set_len(at + n) };
+                out.sides.resize(out.sides.len() + inside * faces_per, side);
+                out.tags.resize(out.tags.len() + inside * faces_per, FaceTag::Sheet);
+            } else {
+                for j in 0..inside {
+                    self.topo.cell_faces_of(CellIdx { i: i as u32, j: j as u32 }, |f| emit(f, out));
+                }
+            }
+            for j in inside..cc {
+                self.topo.cell_faces_of(CellIdx { i: i as u32, j: j as u32 }, |f| emit(f, out));
             }
         }
     }
@@ -1025,17 +1064,23 @@ fn run_length(c: &CellPattern, ids: &[u32], sides: &[u8], at: usize, fk: usize, 
     }
     let cells = (end - j).min((ids.len().saturating_sub(at)) / len).min((sides.len().saturating_sub(fk)) / per);
     const BLOCK: usize = 64;
+    // The ids of a block's cells, relative to its first: one flat compare per block (it
+    // vectorizes; a loop over `len` per cell does not).
+    let mut block = [0u32; 6 * BLOCK];
+    for (q, cell) in block.chunks_exact_mut(len).enumerate() {
+        for t in 0..len {
+            cell[t] = expect[t] + q as u32;
+        }
+    }
     let mut n = 0;
     while n < cells {
         let m = BLOCK.min(cells - n);
         let f = &ids[at + n * len..at + (n + m) * len];
         let sd = &sides[fk + n * per..fk + (n + m) * per];
+        let d = n as u32;
         let mut bad = 0u32;
-        for (q, cell) in f.chunks_exact(len).enumerate() {
-            let d = (n + q) as u32;
-            for t in 0..len {
-                bad |= cell[t] ^ (expect[t] + d);
-            }
+        for (&x, &e) in f.iter().zip(&block[..m * len]) {
+            bad |= x ^ (e + d);
         }
         for &x in sd {
             bad |= u32::from(x != want_sides[0]);
