@@ -835,6 +835,11 @@ fn vertex_pass(
                 None => frame.extend_row(i, xs, &mut pts),
             }
             match (fmt, colors) {
+                // A vertex record is the point's three doubles, little-endian: on a
+                // little-endian target, the points' bytes as they lie in memory.
+                #[cfg(target_endian = "little")]
+                (MeshFormat::Ply, None) => buf.extend_from_slice(bytemuck::cast_slice::<[f64; 3], u8>(&pts)),
+                #[cfg(not(target_endian = "little"))]
                 (MeshFormat::Ply, None) => append_records::<24>(&mut buf, pts.len(), |slots| {
                     for p in &pts {
                         let mut rec = [0u8; 24];

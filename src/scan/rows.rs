@@ -154,7 +154,26 @@ struct Classified {
 }
 
 impl Classified {
+    #[inline(never)]
     fn of(r: &[f64], max_range: f64) -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked above); the function is otherwise safe.
+                return unsafe { Self::of_avx2(r, max_range) };
+            }
+        }
+        Self::of_generic(r, max_range)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn of_avx2(r: &[f64], max_range: f64) -> Self {
+        Self::of_generic(r, max_range)
+    }
+
+    #[inline(always)]
+    fn of_generic(r: &[f64], max_range: f64) -> Self {
         // `x > 0 & x <= limit` is false for NaN and, the limit being finite (or NaN: nothing
         // usable, as before), for infinities: the finiteness test comes free. Non-short-circuit `&` and selects keep the loop
         // branch-free in lanes of eight, so it vectorizes.

@@ -768,24 +768,8 @@ impl FaceMeasures {
     /// The bounding box and non-finite count of `pts` (the first `owned` counted as non-finite,
     /// so that a row two bands share counts once).
     fn bound(&mut self, pts: &[[f64; 3]], owned: usize) {
-        // The common case first: every coordinate finite (an exponent test, OR-reduced), then
-        // a comparison min/max in lanes of four points, which vectorizes.
-        const EXP: u64 = 0x7ff0_0000_0000_0000;
-        let flat = pts.as_flattened();
-        let finite = flat.iter().fold(0u64, |bad, x| bad | u64::from(x.to_bits() & EXP == EXP)) == 0;
-        if finite {
-            let (mut lo, mut hi) = ([f64::INFINITY; 12], [f64::NEG_INFINITY; 12]);
-            let mut chunks = flat.chunks_exact(12);
-            for c in &mut chunks {
-                for k in 0..12 {
-                    lo[k] = if c[k] < lo[k] { c[k] } else { lo[k] };
-                    hi[k] = if c[k] > hi[k] { c[k] } else { hi[k] };
-                }
-            }
-            for (k, &x) in chunks.remainder().iter().enumerate() {
-                lo[k] = lo[k].min(x);
-                hi[k] = hi[k].max(x);
-            }
+        // The common case first: every coordinate finite, the box in lanes ([`finite_box`]).
+        if let Some((lo, hi)) = finite_box(pts.as_flattened()) {
             for k in 0..12 {
                 let d = k % 3;
                 self.lo[d] = self.lo[d].min(lo[k]);
@@ -1949,12 +1933,22 @@ impl GridScratch {
     /// first) as `rows[at]`.
     fn block(&mut self, at: usize, row: &[[f64; 3]], j0: usize, n: usize) {
         let cols = row.len();
-        for d in 0..3 {
-            let v = &mut self.rows[at][d];
-            v.clear();
-            v.extend(row[j0..(j0 + n + 1).min(cols)].iter().map(|p| p[d]));
-            if j0 + n + 1 > cols {
-                v.push(row[0][d]);
+        let src = &row[j0..(j0 + n + 1).min(cols)];
+        let [x, y, z] = &mut self.rows[at];
+        // One pass over the points, three columns out (the resize only grows the scratch).
+        for v in [&mut *x, &mut *y, &mut *z] {
+            v.resize(n + 1, 0.0);
+        }
+        let (x, y, z) = (&mut x[..src.len()], &mut y[..src.len()], &mut z[..src.len()]);
+        for (k, p) in src.iter().enumerate() {
+            x[k] = p[0];
+            y[k] = p[1];
+            z[k] = p[2];
+        }
+        if src.len() == n {
+            // The column past a full turn's last is its first.
+            for (d, v) in self.rows[at].iter_mut().enumerate() {
+                v[n] = row[0][d];
             }
         }
     }
@@ -1992,6 +1986,48 @@ fn quad_run(a: Lane, b: Lane, c: Lane, d: Lane, out: &mut [f64], moment: bool) {
 #[target_feature(enable = "avx2")]
 unsafe fn quad_run_avx2(a: Lane, b: Lane, c: Lane, d: Lane, out: &mut [f64], moment: bool) {
     quad_run_generic(a, b, c, d, out, moment)
+}
+
+/// Lane-wise minimum and maximum of coordinates `flat` (points, flattened: lane `k` holds
+/// axis `k % 3`), or `None` when one is not finite. One pass: an exponent test OR-reduced
+/// beside comparison min/max in lanes of four points, which vectorizes (AVX2 when the CPU
+/// has it).
+#[inline(never)]
+fn finite_box(flat: &[f64]) -> Option<([f64; 12], [f64; 12])> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked above); the function is otherwise safe.
+            return unsafe { finite_box_avx2(flat) };
+        }
+    }
+    finite_box_generic(flat)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn finite_box_avx2(flat: &[f64]) -> Option<([f64; 12], [f64; 12])> {
+    finite_box_generic(flat)
+}
+
+#[inline(always)]
+fn finite_box_generic(flat: &[f64]) -> Option<([f64; 12], [f64; 12])> {
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    let (mut lo, mut hi, mut bad) = ([f64::INFINITY; 12], [f64::NEG_INFINITY; 12], [0u64; 12]);
+    let mut chunks = flat.chunks_exact(12);
+    for c in &mut chunks {
+        for k in 0..12 {
+            bad[k] |= u64::from(c[k].to_bits() & EXP == EXP);
+            lo[k] = if c[k] < lo[k] { c[k] } else { lo[k] };
+            hi[k] = if c[k] > hi[k] { c[k] } else { hi[k] };
+        }
+    }
+    for (k, &x) in chunks.remainder().iter().enumerate() {
+        bad[k] |= u64::from(x.to_bits() & EXP == EXP);
+        lo[k] = lo[k].min(x);
+        hi[k] = hi[k].max(x);
+    }
+    (bad.iter().fold(0, |a, &b| a | b) == 0).then_some((lo, hi))
 }
 
 /// A run's five output columns of `n` each (see [`quad_run`]).
