@@ -206,8 +206,9 @@ impl Classified {
 /// A [`RowSource`] that classifies each row the first time it is read (as [`scan_rows`] does,
 /// less the range floor, which needs the largest radius first): the streamed reconstruction
 /// reads every row anyway, so the pre-pass's own read of the whole source is saved. What it
-/// found is known only once every row was read ([`ScreenedRows::found`]); a writer that uses
-/// it must be one whose output is discarded when a void turns up (a staged file).
+/// found is known only once every row was read ([`ScreenedRows::found`]); the first read that
+/// meets a void fails ([`RowError::Sample`]), so the passes stop there. A writer that uses it
+/// must be one whose output is discarded when a void turns up (a staged file).
 pub struct ScreenedRows<'a> {
     inner: &'a dyn RowSource,
     max_range: f64,
@@ -285,6 +286,10 @@ impl RowSource for ScreenedRows<'_> {
             f.2 += c.bad;
             if let Some(k) = c.first.map(|k| (first + start) * cols + k) {
                 f.3 = Some(f.3.map_or(k, |x| x.min(k)));
+                // The run is refused whatever follows: stop the passes here rather than build
+                // the rest of a solid that is thrown away (a file of zeros, a scan with voids).
+                let value = out[k - first * cols];
+                return Err(RowError::Sample { i: k / cols, j: k % cols, value, why: "no usable radius (a void, or out of range)" });
             }
         }
         Ok(())
@@ -325,10 +330,15 @@ mod tests {
         let pre = scan_rows(&src, &meta).unwrap();
         let s = ScreenedRows::new(&src, &meta);
         // Overlapping bands (halo rows read twice), out of order; unknown until all are read.
-        for (a, n) in [(6, 3), (0, 3), (2, 3)] {
+        // Rows 4 and 7 hold the voids: a read that classifies one of them fails, naming it.
+        for (a, n, void) in [(6, 3, Some((7, 0))), (0, 3, None), (2, 3, Some((4, 2)))] {
             assert_eq!(s.found(), None);
             let mut buf = vec![0.0; n * cols];
-            s.read_rows(a, &mut buf).unwrap();
+            match (s.read_rows(a, &mut buf), void) {
+                (Ok(()), None) => {}
+                (Err(RowError::Sample { i, j, .. }), Some(at)) => assert_eq!((i, j), at),
+                (r, want) => panic!("rows {a}..+{n}: {r:?}, want a void at {want:?}"),
+            }
             assert!(buf.iter().zip(&v[a * cols..(a + n) * cols]).all(|(x, y)| x.to_bits() == y.to_bits()));
         }
         assert_eq!(s.unread(), 1);
@@ -336,5 +346,8 @@ mod tests {
         let f = s.found().unwrap();
         assert_eq!((f.r_max, f.voids, f.first_void), (pre.r_max, pre.voids, pre.first_void));
         assert_eq!(f.r_min, 1.0);
+        // Rows read again (a halo) are not classified again.
+        s.read_rows(6, &mut vec![0.0; 2 * cols]).unwrap();
+        assert_eq!(s.found().unwrap().voids, 2);
     }
 }
