@@ -26,6 +26,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 mod cli {
+    pub mod boolean;
     pub mod compare;
     pub mod console;
     pub mod fragment;
@@ -107,6 +108,11 @@ enum Command {
     /// and each connected part on its own with --split.
     #[command(after_help = "Example:\n  orgmesh fragment --original fran-clean.npy --restored nose.npy --clearance 0.1 -o nose-part.3mf")]
     Fragment(Box<cli::fragment::FragmentArgs>),
+    /// Union, intersection or difference of two closed meshes (solids about different axes,
+    /// fragments, any closed mesh): both checked as solids first, the result checked after;
+    /// a failure is an error, an empty result a file with no faces.
+    #[command(after_help = "Example:\n  orgmesh boolean scan-x.stl scan-z.stl --op intersect -o both.stl --report both.json")]
+    Boolean(Box<cli::boolean::BooleanArgs>),
     /// Render a model or scan to PNG: shaded, perspective or orthographic, with polygon
     /// wireframes, per-vertex colour or status colours; several views make a contact sheet.
     Render(Box<cli::render::RenderArgs>),
@@ -937,6 +943,7 @@ fn main() -> ExitCode {
         Command::Modify(args) => run_modify(&args),
         Command::Fuse(args) => run_fuse(&args),
         Command::Fragment(args) => cli::fragment::run(&args),
+        Command::Boolean(args) => cli::boolean::run(&args),
         Command::Render(args) => cli::render::run(&args),
         Command::Picture(args) => cli::picture::run(&args),
         Command::Compare(args) => cli::compare::run(&args),

@@ -14,6 +14,7 @@
 
 pub mod bem;
 pub mod elements;
+pub mod general;
 pub mod interval;
 pub mod stream;
 pub mod validity;
