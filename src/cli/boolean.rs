@@ -7,8 +7,8 @@ use orgmesh::io::scan_file::REPORT_KEY;
 use orgmesh::io::threemf::{write_3mf_to, ThreeMfOptions};
 use orgmesh::io::{read_mesh_with, write_mesh_to, Encoding, MeshFormat, MeshIoError, Unit, WriteOptions};
 use orgmesh::solid::general::{boolean, BooleanOp, BooleanOptions};
-use orgmesh::{AnalyzeOptions, Condition, MeshReport};
-use std::path::PathBuf;
+use orgmesh::{AnalyzeOptions, Condition, MeshReport, PolyMesh};
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// `--op`.
@@ -23,7 +23,7 @@ pub enum OpArg {
 }
 
 impl OpArg {
-    fn op(self) -> BooleanOp {
+    pub(crate) fn op(self) -> BooleanOp {
         match self {
             OpArg::Union => BooleanOp::Union,
             OpArg::Intersect => BooleanOp::Intersection,
@@ -59,7 +59,7 @@ pub struct BooleanArgs {
     report: Option<PathBuf>,
 }
 
-fn summary(r: &MeshReport) -> serde_json::Value {
+pub(crate) fn summary(r: &MeshReport) -> serde_json::Value {
     serde_json::json!({
         "condition": r.condition,
         "volume": if r.condition == Condition::Empty { 0.0 } else { r.volume },
@@ -72,12 +72,67 @@ fn summary(r: &MeshReport) -> serde_json::Value {
     })
 }
 
+/// The mesh format of a Boolean's output (STEP and FEM formats are refused: a Boolean's
+/// result is a triangle mesh, with no sheets or grid to build them from).
+pub(crate) fn mesh_output(path: &Path) -> CliResult<MeshFormat> {
+    let refuse = || format!("{}: a Boolean result is written as a mesh (.stl, .obj, .ply, .off, .3mf)", path.display());
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if matches!(ext.as_deref(), Some("step" | "stp" | "msh" | "vtu" | "inp")) {
+        return Err(refuse().into());
+    }
+    let format = output_format(path)?;
+    if !matches!(format, MeshFormat::Stl | MeshFormat::Obj | MeshFormat::Ply | MeshFormat::Off | MeshFormat::ThreeMf) {
+        return Err(refuse().into());
+    }
+    Ok(format)
+}
+
+/// Stages a result's triangles in `format`; returns the STL offset when one was applied.
+pub(crate) fn write_result(batch: &mut Batch, mesh: &PolyMesh, format: MeshFormat, output: &Path, ascii: bool, warnings: &mut Vec<String>) -> CliResult<Option<[f64; 3]>> {
+    let mut tri = mesh.clone();
+    let mut offset = None;
+    let wopts = WriteOptions { encoding: if ascii { Encoding::Ascii } else { Encoding::Binary }, unit: Unit::default() };
+    match format {
+        MeshFormat::ThreeMf => {
+            float32_readers(&tri, output, warnings);
+            batch.write(output, |w| write_3mf_to(w, &[&tri], &ThreeMfOptions { unit: Unit::default() })).map_err(|e: MeshIoError| e.in_file(output, "write").to_string())?;
+        }
+        _ => {
+            if format == MeshFormat::Stl && !tri.faces.is_empty() {
+                offset = float32_placement(&mut tri, output, "mm", warnings)?;
+            }
+            batch.write(output, |mut w| write_mesh_to(&mut w, &tri, format, &wopts)).map_err(|e: MeshIoError| e.in_file(output, "write").to_string())?;
+        }
+    }
+    Ok(offset)
+}
+
+/// The result's measures at the top level of a report, as every orgmesh report has them.
+pub(crate) fn measures(r: &MeshReport, volume: f64) -> serde_json::Map<String, serde_json::Value> {
+    let v = serde_json::json!({
+        "volume": volume,
+        "area": r.area,
+        "vertices": r.vertices,
+        "triangles": r.triangles,
+        "faces": r.faces,
+        "condition": r.condition,
+        "closed": r.closed(),
+        "oriented": r.oriented(),
+        "manifold": r.manifold(),
+        "euler": r.euler,
+        "genus": r.genus,
+        "components": r.components,
+        "output_faces": "triangles",
+    });
+    match v {
+        serde_json::Value::Object(m) => m,
+        _ => unreachable!("a JSON object literal"),
+    }
+}
+
 pub fn run(a: &BooleanArgs) -> CliResult<()> {
     let t0 = Instant::now();
-    let format = output_format(&a.output)?;
-    if !matches!(format, MeshFormat::Stl | MeshFormat::Obj | MeshFormat::Ply | MeshFormat::Off | MeshFormat::ThreeMf) {
-        return Err(format!("{}: a Boolean result is written as a mesh (.stl, .obj, .ply, .off, .3mf)", a.output.display()).into());
-    }
+    let format = mesh_output(&a.output)?;
     let mut files = OutputSet::new();
     files.input("the first solid", &a.a);
     files.input("the second solid", &a.b);
@@ -99,38 +154,27 @@ pub fn run(a: &BooleanArgs) -> CliResult<()> {
     if res.is_empty() {
         warnings.push(format!("{}: the {} is empty; the file holds no faces", a.output.display(), op.name()));
     }
-    let mut tri = res.mesh.clone();
-    let mut offset = None;
-    let wopts = WriteOptions { encoding: if a.ascii { Encoding::Ascii } else { Encoding::Binary }, unit: Unit::default() };
     let mut batch = Batch::new();
-    match format {
-        MeshFormat::ThreeMf => {
-            float32_readers(&tri, &a.output, &mut warnings);
-            batch.write(&a.output, |w| write_3mf_to(w, &[&tri], &ThreeMfOptions { unit: Unit::default() })).map_err(|e: MeshIoError| e.in_file(&a.output, "write").to_string())?;
-        }
-        _ => {
-            if format == MeshFormat::Stl && !res.is_empty() {
-                offset = float32_placement(&mut tri, &a.output, "mm", &mut warnings)?;
-            }
-            batch.write(&a.output, |mut w| write_mesh_to(&mut w, &tri, format, &wopts)).map_err(|e: MeshIoError| e.in_file(&a.output, "write").to_string())?;
-        }
-    }
+    let offset = write_result(&mut batch, &res.mesh, format, &a.output, a.ascii, &mut warnings)?;
     for w in &warnings {
         crate::cli::console::warn(w);
     }
-    let report = serde_json::json!({
+    let mut report = serde_json::json!({
         REPORT_KEY: 1,
         "op": op.name(),
         "a": a.a.display().to_string(),
         "b": a.b.display().to_string(),
         "output": a.output.display().to_string(),
         "empty": res.is_empty(),
-        "result": summary(&res.report),
-        "operands": [summary(&res.operands[0]), summary(&res.operands[1])],
-        "stl_offset": offset,
-        "warnings": warnings,
-        "seconds": t0.elapsed().as_secs_f64(),
     });
+    if let Some(o) = report.as_object_mut() {
+        o.extend(measures(&res.report, res.volume()));
+        o.insert("result".into(), summary(&res.report));
+        o.insert("operands".into(), serde_json::json!([summary(&res.operands[0]), summary(&res.operands[1])]));
+        o.insert("stl_offset".into(), serde_json::json!(offset));
+        o.insert("warnings".into(), serde_json::json!(warnings));
+        o.insert("seconds".into(), serde_json::json!(t0.elapsed().as_secs_f64()));
+    }
     if let Some(path) = &a.report {
         let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
         batch.write(path, |w| std::io::Write::write_all(w, text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
