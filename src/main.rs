@@ -30,6 +30,7 @@ mod cli {
     pub mod compare;
     pub mod console;
     pub mod fragment;
+    pub mod merge;
     pub mod picture;
     pub mod render;
     pub mod step;
@@ -113,6 +114,12 @@ enum Command {
     /// a failure is an error, an empty result a file with no faces.
     #[command(after_help = "Example:\n  orgmesh boolean scan-x.stl scan-z.stl --op intersect -o both.stl --report both.json")]
     Boolean(Box<cli::boolean::BooleanArgs>),
+    /// Merge scans taken about several axes (each placed in world coordinates by its pose,
+    /// SCAN.frame.json or --frame) and closed meshes into one solid: by default what all of
+    /// them hold (the intersection), every input and the result checked as solids.
+    #[command(after_help = "Example:
+  orgmesh merge mug-z.npy mug-x.npy mug-y.npy -o mug.stl --report mug.json")]
+    Merge(Box<cli::merge::MergeArgs>),
     /// Render a model or scan to PNG: shaded, perspective or orthographic, with polygon
     /// wireframes, per-vertex colour or status colours; several views make a contact sheet.
     Render(Box<cli::render::RenderArgs>),
@@ -238,6 +245,14 @@ impl MeshArg {
 enum CapArg {
     Polygon,
     Fan,
+}
+/// `--misses`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum MissesArg {
+    /// A miss is a void like any other, filled by --voids.
+    Fill,
+    /// A miss is an empty ray: the solid holds nothing along it.
+    Empty,
 }
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum StreamArg {
@@ -458,6 +473,21 @@ struct ReconstructArgs {
     /// insists (an error says why it cannot), `--stream=never` builds the mesh in memory.
     #[arg(long, value_enum, default_value = "auto", num_args = 0..=1, default_missing_value = "always")]
     stream: StreamArg,
+    /// What a ray that saw nothing means: `fill` (a void like a dropout, filled by --voids) or
+    /// `empty` (the solid holds nothing along it: object mode closes on the axis there, scene
+    /// mode at the cut-off). The misses are read from SCAN.misses.npy beside the scan (which
+    /// `orgmesh scan` writes; its other voids are dropouts, filled); without one, every void
+    /// is a miss.
+    #[arg(long, value_enum, default_value = "fill")]
+    misses: MissesArg,
+    /// Write the model in world coordinates: placed by the scan's pose (SCAN.frame.json beside
+    /// it, as `orgmesh scan` writes, or --frame). Mesh outputs only.
+    #[arg(long)]
+    world: bool,
+    /// The pose for --world: an axis-frame JSON (`origin` and `e3`, the axis direction; `e1`,
+    /// the direction of θ = 0, optional).
+    #[arg(long, value_name = "FRAME.json", requires = "world")]
+    frame: Option<PathBuf>,
     /// Output model: a mesh (.stl, .obj, .ply, .off, .3mf), a STEP solid (.step, .stp) or the
     /// BEM boundary mesh (.msh, .vtu); `-` writes it to standard output in the `--output-format` given.
     #[arg(short, long)]
@@ -944,6 +974,7 @@ fn main() -> ExitCode {
         Command::Fuse(args) => run_fuse(&args),
         Command::Fragment(args) => cli::fragment::run(&args),
         Command::Boolean(args) => cli::boolean::run(&args),
+        Command::Merge(args) => cli::merge::run(&args),
         Command::Render(args) => cli::render::run(&args),
         Command::Picture(args) => cli::picture::run(&args),
         Command::Compare(args) => cli::compare::run(&args),
@@ -1078,6 +1109,8 @@ struct Job<'a> {
     operators: Vec<serde_json::Value>,
     /// Streamed path choice.
     stream: StreamArg,
+    /// `--world`: the pose (and the file it came from) to place the model by.
+    world: Option<(PathBuf, orgmesh::ScanFrame)>,
 }
 
 fn run_demo(output: &Path, format: Option<ModelFormatArg>, report: Option<&Path>) -> CliResult<()> {
@@ -1089,7 +1122,7 @@ fn run_demo(output: &Path, format: Option<ModelFormatArg>, report: Option<&Path>
     }
     files.check().map_err(|e| e.to_string())?;
     let opts = ReconstructOptions::default();
-    run_job(Job { scan: synth::demo_scan(), opts, output, format, encoding: Encoding::Binary, report, elements: None, layers: 1, bem_elements: None, save_regions: None, step: cli::step::StepArgs::faceted(), source: "built-in demo scan".into(), polygons: false, warnings: Vec::new(), operators: Vec::new(), stream: StreamArg::Auto })
+    run_job(Job { scan: synth::demo_scan(), opts, output, format, encoding: Encoding::Binary, report, elements: None, layers: 1, bem_elements: None, save_regions: None, step: cli::step::StepArgs::faceted(), source: "built-in demo scan".into(), polygons: false, warnings: Vec::new(), operators: Vec::new(), stream: StreamArg::Auto, world: None })
 }
 
 fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
@@ -1177,6 +1210,34 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         (None, Some(t)) => return Err(format!("--hex-below: the curvature threshold must be a finite number ≥ 0 (1/length), got {t}").into()),
         (None, None) => None,
     };
+    let misses = match a.misses {
+        MissesArg::Fill => orgmesh::Misses::Fill,
+        MissesArg::Empty => {
+            if a.resample.is_some() {
+                return Err("--misses empty reads the miss mask on the scan's own grid: it does not combine with --resample".into());
+            }
+            let file = orgmesh::io::scan_file::misses_path(&a.scan);
+            if file.is_file() {
+                cli::console::note(&format!("misses from {} (the other voids are dropouts, filled by --voids)", file.display()));
+                orgmesh::Misses::Empty(Some(orgmesh::io::scan_file::read_misses(&file, &limits, scan.rows(), scan.cols()).map_err(scan_unreadable)?))
+            } else {
+                orgmesh::Misses::Empty(None)
+            }
+        }
+    };
+    let world = if a.world {
+        match model {
+            ModelFormat::Mesh(_) if a.elements.is_none() => {}
+            _ => return Err(format!("--world places a mesh output (.stl, .obj, .ply, .off, .3mf); {} and element meshes are written in the scan's axis frame", a.output.display()).into()),
+        }
+        let file = a.frame.clone().or_else(|| orgmesh::io::scan_file::frame_of(&a.scan)).ok_or_else(|| {
+            format!("--world: {} has no pose ({} beside it, as `orgmesh scan` writes, or --frame FILE)", a.scan.display(), orgmesh::io::scan_file::frame_path(&a.scan).display())
+        })?;
+        let f = orgmesh::io::scan_file::read_frame(&file, &limits).map_err(|e| e.to_string())?;
+        Some((file, f))
+    } else {
+        None
+    };
     let opts = ReconstructOptions {
         mode,
         kind: a.mesh.kind(),
@@ -1185,6 +1246,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         cap,
         watermark: a.watermark.as_deref().map(orgmesh::watermark::parse_hex).transpose().map_err(|e| format!("--watermark: {e}"))?,
         regions,
+        misses,
         ..Default::default()
     };
     let encoding = if a.ascii { Encoding::Ascii } else { Encoding::Binary };
@@ -1209,6 +1271,7 @@ fn run_reconstruct(a: &ReconstructArgs) -> CliResult<()> {
         warnings,
         operators,
         stream: a.stream,
+        world,
     })
 }
 
@@ -1609,14 +1672,22 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
         ModelFormat::Mesh(f) => f,
         ModelFormat::Step | ModelFormat::Bem(_) => MeshFormat::Obj,
     };
+    if job.world.is_some() && job.stream == StreamArg::Always {
+        return Err("--stream: a model placed in world coordinates (--world) is written from memory".into());
+    }
     if let ModelFormat::Mesh(f) = model {
-        if run_streamed(&job, f, t0)? {
+        if job.world.is_none() && run_streamed(&job, f, t0)? {
             return Ok(());
         }
     }
     let pb = progress(3);
     pb.set_message("assembling the solid");
-    let rec = reconstruct(&job.scan, &job.opts).map_err(|e| format!("{}: {e}", job.source))?;
+    let mut rec = reconstruct(&job.scan, &job.opts).map_err(|e| format!("{}: {e}", job.source))?;
+    if let Some((_, f)) = &job.world {
+        for p in &mut rec.mesh.positions {
+            *p = f.to_world(*p);
+        }
+    }
     pb.inc(1);
     let mut warnings = job.warnings.clone();
     warnings.extend(rec.warnings.iter().map(|w| format!("{}: {w}", job.source)));
@@ -1685,6 +1756,9 @@ fn run_job(job: Job<'_>) -> CliResult<()> {
     }
     if let Some(off) = stl_offset {
         extra.insert("stl_offset".into(), serde_json::json!(off));
+    }
+    if let Some((file, f)) = &job.world {
+        extra.insert("world".into(), serde_json::json!({ "frame": file.display().to_string(), "origin": f.origin, "e1": f.basis[0], "e2": f.basis[1], "e3": f.basis[2] }));
     }
     let end = RunEnd { source: &job.source, output: job.output, report: job.report, units: &rec.scan.meta.units, operators: &job.operators, polygons, streamed: false };
     end.finish(&rec.summary(), warnings, extra, batch, t0)
@@ -1821,7 +1895,7 @@ impl RunEnd<'_> {
 fn run_rows(a: &ReconstructArgs, overrides: &MetaPatch, steps: &[(String, Step)]) -> CliResult<bool> {
     use orgmesh::io::stream::{not_streamable, reconstruct_rows, RowsError, StreamOptions, StreamWriteError, StreamedError};
     let t0 = Instant::now();
-    if a.stream == StreamArg::Never || orgmesh::io::outputs::is_stdout(&a.scan) {
+    if a.stream == StreamArg::Never || orgmesh::io::outputs::is_stdout(&a.scan) || a.world || a.misses == MissesArg::Empty {
         return Ok(false);
     }
     // Regular files only: a FIFO's first bytes are read once, by the in-memory reader.
@@ -1971,12 +2045,13 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
     }
     let limits = a.limits.limits();
     limits.check_grid("--rows × --cols", a.rows as u64, a.cols as u64).map_err(|e| e.to_string())?;
-    let (sidecar_file, frame_file) = (a.output.with_extension("json"), a.output.with_extension("frame.json"));
+    let (sidecar_file, frame_file) = (a.output.with_extension("json"), orgmesh::io::scan_file::frame_path(&a.output));
+    let misses_file = orgmesh::io::scan_file::misses_path(&a.output);
     let mut files = OutputSet::new();
     files.input("the input mesh", &a.mesh);
-    files.output("-o", &a.output).output("the sidecar", &sidecar_file).output("the frame file", &frame_file);
+    files.output("-o", &a.output).output("the sidecar", &sidecar_file).output("the frame file", &frame_file).output("the miss mask", &misses_file);
     files.check().map_err(|e| e.to_string())?;
-    announce_companions(&a.output, &sidecar_file, &[&frame_file])?;
+    announce_companions(&a.output, &sidecar_file, &[&frame_file, &misses_file])?;
     let mut mesh = read_mesh_with(&a.mesh, &limits).map_err(unreadable)?;
     if !(a.scale.is_finite() && a.scale > 0.0) {
         return Err(format!("--scale must be a positive finite number, got {}", a.scale).into());
@@ -2030,6 +2105,10 @@ fn run_scan(a: &ScanArgs) -> CliResult<()> {
     for (path, text) in [(&sidecar_file, &sidecar), (&frame_file, &frame)] {
         batch.write(path, |w| w.write_all(text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
     }
+    // Which voids are misses (the ray saw nothing: empty) rather than dropouts (unknown), for
+    // `reconstruct --misses empty` and `merge`.
+    let misses: Vec<u8> = v.clean.iter().map(|r| u8::from(!(r.is_finite() && *r > 0.0))).collect();
+    batch.write(&misses_file, |w| write_npy_u8_to(w, v.scan.rows(), v.scan.cols(), &misses)).map_err(|e: MatrixError| e.in_file(&misses_file, "write").to_string())?;
     batch.commit().map_err(|e| e.to_string())?;
     let line = format!(
         "{}: {}×{} {} scan → {} ({} hits, {} misses, {} spikes, {} dropouts) in {:.3} s",

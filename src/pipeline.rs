@@ -17,6 +17,8 @@ use serde::Serialize;
 /// fanned caps (triangles to the axis point).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ReconstructOptions {
+    /// What a ray that saw nothing means. Default [`Misses::Fill`]: a void like any other.
+    pub misses: Misses,
     /// Object or scene mode.
     pub mode: Mode,
     /// Sheet face kind.
@@ -40,6 +42,20 @@ pub struct ReconstructOptions {
     /// mode keeps `[max(r − T, 0), r]` (clamped at the axis), scene mode a relief
     /// `[r, r + T]` (the cut-off is then not used). Default `None`: the full solid.
     pub shell: Option<f64>,
+}
+
+/// What a ray that saw nothing (a miss: the virtual scanner's, or a real scanner's "no
+/// return" where the user says so) means, as against a dropout (unknown).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Misses {
+    /// A miss is a void like a dropout, filled by the void policy.
+    #[default]
+    Fill,
+    /// A miss is an empty ray: the solid holds nothing along it (object mode: radius 0, the
+    /// solid closes on the axis there; scene mode: the cut-off radius). The mask marks the
+    /// misses, one flag per sample of the scan as given (before trimming); `None`: every void
+    /// is a miss. Other voids are filled by the void policy.
+    Empty(Option<Vec<bool>>),
 }
 
 /// Something a user needs to know about a reconstruction that succeeded.
@@ -123,6 +139,21 @@ pub enum ReconstructError {
         /// The cut-off radius used.
         cutoff: f64,
     },
+    /// The miss mask does not have one flag per sample of the scan.
+    #[error("the miss mask has {len} flags for a scan of {samples} samples")]
+    MissMask {
+        /// Flags given.
+        len: usize,
+        /// Samples of the scan.
+        samples: usize,
+    },
+    /// A scene relief (`shell` in scene mode) with misses as empty rays: a relief has no
+    /// cut-off to close them at.
+    #[error("a scene-mode relief (--shell) has no cut-off to close empty rays at: use --misses fill")]
+    MissesInRelief,
+    /// Every ray that remains is a miss: there is no solid.
+    #[error("every ray of the scan is a miss (made empty): there is no solid to build")]
+    NothingHit,
     /// `mixed` meshing without a region choice.
     #[error("mesh kind 'mixed' needs a region choice: a recorded map (--regions FILE.npy) or a rule (--hex-below CURVATURE)")]
     NoRegions,
@@ -178,6 +209,8 @@ pub struct Reconstruction {
     pub regions: Option<Vec<u8>>,
     /// What the user should know (also in [`Summary::warnings`]).
     pub warnings: Vec<Warning>,
+    /// Samples made empty rays ([`Misses::Empty`]; `None` with [`Misses::Fill`]).
+    pub misses_empty: Option<usize>,
     solid: IntervalSolid,
 }
 
@@ -222,7 +255,7 @@ impl Reconstruction {
     /// Summary figures for reports.
     pub fn summary(&self) -> Summary {
         let p = Parts::of(&self.scan, &self.placement, &self.topology, self.mode, self.cutoff, self.beyond_cutoff, &self.voids, &self.warnings);
-        p.summary(&self.report, &self.triangulated)
+        Summary { misses_empty: self.misses_empty, ..p.summary(&self.report, &self.triangulated) }
     }
 }
 
@@ -273,6 +306,7 @@ impl<'a> Parts<'a> {
             z_step: self.placement.z_step,
             cutoff: self.cutoff,
             beyond_cutoff: self.beyond_cutoff,
+            misses_empty: None,
             vertices: r.vertices,
             faces: r.faces,
             triangles: t.triangles,
@@ -334,6 +368,9 @@ pub struct Summary {
     pub cutoff: Option<f64>,
     /// Valid samples at or beyond the cut-off (scene mode), treated as voids.
     pub beyond_cutoff: usize,
+    /// Misses made empty rays ([`Misses::Empty`]; absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub misses_empty: Option<usize>,
     /// Vertices of the boundary mesh.
     pub vertices: usize,
     /// Faces (polygons).
@@ -520,22 +557,67 @@ pub fn prepare(scan: &Scan, opts: &ReconstructOptions) -> Result<Prepared, Recon
 
 /// Reconstructs the solid of a scan.
 pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruction, ReconstructError> {
-    let Prepared { scan, voids, placement, topology, regions, cutoff, beyond_cutoff, warnings } = prepare(scan, opts)?;
+    let given = scan;
+    let Prepared { scan, voids, placement, topology, regions, cutoff, beyond_cutoff, mut warnings } = prepare(scan, opts)?;
     let frame = CylFrame::new(&placement);
     // Scene mode is the cut-off cylinder minus the object solid: one code path for both.
     let grid = placement.grid;
+    // Misses as empty rays: the radius that closes the interval there.
+    let mut carved = None;
+    let mut radii = std::borrow::Cow::Borrowed(scan.radii());
+    if let Misses::Empty(mask) = &opts.misses {
+        if let Some(m) = mask {
+            if m.len() != given.rows() * given.cols() {
+                return Err(ReconstructError::MissMask { len: m.len(), samples: given.rows() * given.cols() });
+            }
+        }
+        let (gc, cols) = (given.cols(), scan.cols());
+        let empty_r = match opts.mode {
+            Mode::Object => 0.0,
+            Mode::Scene => cutoff.unwrap_or(0.0),
+        };
+        let r = radii.to_mut();
+        let mut n = 0;
+        for (k, rk) in r.iter_mut().enumerate() {
+            let g = (k / cols + voids.trimmed_bottom) * gc + k % cols + voids.trimmed_left;
+            let miss = match mask {
+                Some(m) => m[g],
+                None => given.status()[g] == SampleStatus::Void,
+            };
+            if miss {
+                *rk = empty_r;
+                n += 1;
+            }
+        }
+        carved = Some(n);
+        // The fill warning counts what was invented: misses are measured (as empty).
+        let threshold = opts.void_fill_warning.unwrap_or(0.25);
+        warnings.retain(|w| !matches!(w, Warning::VoidsFilled { .. }));
+        let filled = voids.filled.saturating_sub(n);
+        let samples = scan.rows() * scan.cols();
+        if filled as f64 > threshold * samples as f64 {
+            warnings.push(Warning::VoidsFilled { filled, samples, threshold });
+        }
+    }
+    let radii: &[f64] = &radii;
     let solid = match (opts.mode, cutoff, opts.shell) {
-        (Mode::Object, _, None) => IntervalSolid::object(grid, scan.radii())?,
-        (Mode::Object, _, Some(t)) => IntervalSolid::object(grid, scan.radii())?.shell_outer(t)?,
-        (Mode::Scene, Some(r_cut), None) => IntervalSolid::scene(grid, scan.radii(), r_cut)?,
+        (Mode::Object, _, None) => IntervalSolid::object(grid, radii)?,
+        (Mode::Object, _, Some(t)) => IntervalSolid::object(grid, radii)?.shell_outer(t)?,
+        (Mode::Scene, Some(r_cut), None) => IntervalSolid::scene(grid, radii, r_cut)?,
         (Mode::Scene, _, Some(t)) => {
             if !(t.is_finite() && t > 0.0) {
                 return Err(IntervalError::BadThickness { what: "shell thickness", value: t }.into());
             }
-            IntervalSolid::band(grid, scan.radii(), &scan.radii().iter().map(|&r| r + t).collect::<Vec<_>>())?
+            if carved.is_some() {
+                return Err(ReconstructError::MissesInRelief);
+            }
+            IntervalSolid::band(grid, radii, &radii.iter().map(|&r| r + t).collect::<Vec<_>>())?
         }
         (Mode::Scene, None, None) => unreachable!("scene mode always has a cut-off"),
     };
+    if carved.is_some() && solid.is_empty() {
+        return Err(ReconstructError::NothingHit);
+    }
     let mesh = solid.assemble(&topology, &frame, scan.rgb(), &SolidOptions { cap: opts.cap })?;
     let report = analyze_with(&mesh, &gate_analysis(opts.kind));
     gate(&report, opts.kind)?;
@@ -548,5 +630,5 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     } else {
         Triangulated { triangles: report.triangles, volume: report.volume, area: report.area }
     };
-    Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, beyond_cutoff, triangulated, regions, warnings, solid })
+    Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, beyond_cutoff, triangulated, regions, warnings, misses_empty: carved, solid })
 }

@@ -95,3 +95,82 @@ pub fn demo_scan() -> Scan {
         .collect();
     scan.with_rgb(rows, cols, rgb).expect("demo colour shape")
 }
+
+/// A closed solid of revolution about the `z` axis: the profile `(r, z)` runs from a point on
+/// the axis (`r = 0`) to another point on the axis, counter-clockwise seen from `+y` looking
+/// at the `(r, z)` half-plane with `z` up (so from the bottom pole outward first), with `n`
+/// segments around. The ends become fans to a pole vertex; the faces point outward.
+pub fn revolved(profile: &[(f64, f64)], n: usize) -> crate::mesh::PolyMesh {
+    use crate::mesh::{FaceTag, PolyList, PolyMesh};
+    assert!(profile.len() >= 3 && n >= 3, "a profile of 3 or more points, 3 or more segments");
+    let (first, last) = (profile[0], profile[profile.len() - 1]);
+    assert!(first.0 == 0.0 && last.0 == 0.0, "the profile starts and ends on the axis");
+    let mid = &profile[1..profile.len() - 1];
+    let mut positions = vec![[0.0, 0.0, first.1]];
+    for &(r, z) in mid {
+        for k in 0..n {
+            let t = std::f64::consts::TAU * k as f64 / n as f64;
+            positions.push([r * t.cos(), r * t.sin(), z]);
+        }
+    }
+    positions.push([0.0, 0.0, last.1]);
+    let top = (positions.len() - 1) as u32;
+    let ring = |m: usize, k: usize| (1 + m * n + k % n) as u32;
+    let mut faces = PolyList::new();
+    for k in 0..n {
+        faces.push(&[0, ring(0, k + 1), ring(0, k)]);
+    }
+    for m in 0..mid.len() - 1 {
+        for k in 0..n {
+            faces.push(&[ring(m, k), ring(m, k + 1), ring(m + 1, k + 1)]);
+            faces.push(&[ring(m, k), ring(m + 1, k + 1), ring(m + 1, k)]);
+        }
+    }
+    let l = mid.len() - 1;
+    for k in 0..n {
+        faces.push(&[top, ring(l, k), ring(l, k + 1)]);
+    }
+    let tags = vec![FaceTag::Sheet; faces.len()];
+    PolyMesh { positions, colors: None, faces, tags }
+}
+
+/// A torus about the `z` axis through `center`: ring radius `big`, tube radius `small`, `n`
+/// segments around the ring and `m` around the tube; outward triangles.
+pub fn torus(center: [f64; 3], big: f64, small: f64, n: usize, m: usize) -> crate::mesh::PolyMesh {
+    use crate::mesh::{FaceTag, PolyList, PolyMesh};
+    assert!(n >= 3 && m >= 3 && small > 0.0 && big > small);
+    let mut positions = Vec::with_capacity(n * m);
+    for a in 0..n {
+        let u = std::f64::consts::TAU * a as f64 / n as f64;
+        for b in 0..m {
+            let v = std::f64::consts::TAU * b as f64 / m as f64;
+            let r = big + small * v.cos();
+            positions.push([center[0] + r * u.cos(), center[1] + r * u.sin(), center[2] + small * v.sin()]);
+        }
+    }
+    let id = |a: usize, b: usize| ((a % n) * m + b % m) as u32;
+    let mut faces = PolyList::new();
+    for a in 0..n {
+        for b in 0..m {
+            faces.push(&[id(a, b), id(a + 1, b), id(a + 1, b + 1)]);
+            faces.push(&[id(a, b), id(a + 1, b + 1), id(a, b + 1)]);
+        }
+    }
+    let tags = vec![FaceTag::Sheet; faces.len()];
+    PolyMesh { positions, colors: None, faces, tags }
+}
+
+/// The mesh with every position turned by the rotation taking `z` to `x`
+/// (`(x, y, z) → (z, y, −x)`), e.g. a torus whose hole looks along `x`.
+pub fn z_to_x(mut m: crate::mesh::PolyMesh) -> crate::mesh::PolyMesh {
+    for p in &mut m.positions {
+        *p = [p[2], p[1], -p[0]];
+    }
+    m
+}
+
+/// A mushroom: a stem of radius `stem` from `z = 0` to `h`, under a cap of radius `cap` and
+/// thickness `t` (an overhang no scan about the `z` axis can see under), `n` segments around.
+pub fn mushroom(stem: f64, h: f64, cap: f64, t: f64, n: usize) -> crate::mesh::PolyMesh {
+    revolved(&[(0.0, 0.0), (stem, 0.0), (stem, h), (cap, h), (cap, h + t), (0.0, h + t)], n)
+}

@@ -171,6 +171,7 @@ pub fn run(a: &BooleanArgs) -> CliResult<()> {
         o.extend(measures(&res.report, res.volume()));
         o.insert("result".into(), summary(&res.report));
         o.insert("operands".into(), serde_json::json!([summary(&res.operands[0]), summary(&res.operands[1])]));
+        o.insert("nudges".into(), serde_json::json!(res.nudges));
         o.insert("stl_offset".into(), serde_json::json!(offset));
         o.insert("warnings".into(), serde_json::json!(warnings));
         o.insert("seconds".into(), serde_json::json!(t0.elapsed().as_secs_f64()));

@@ -9,6 +9,7 @@ use super::limits::{strip_bom, Input, InputError, ReadLimits};
 use super::npy::{read_npy_input, read_npy_labels_with, read_npy_rgb_with};
 use super::text::read_text_input;
 use super::MatrixError;
+use crate::geometry::{Axis, ScanFrame};
 use crate::grid::{Closure, Sampling};
 use crate::scan::{ClosureSpec, Mode, Placement, SampleStatus, Scan, ScanError, ScanMeta};
 use serde::{Deserialize, Serialize};
@@ -181,6 +182,14 @@ pub enum ScanFileError {
         /// What the head looks like.
         found: String,
     },
+    /// The axis-frame file (a scan's pose) is not a usable frame.
+    #[error("{path}: not an axis frame: {reason}")]
+    Frame {
+        /// Frame file path.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
     /// The matrix and metadata do not form a scan.
     #[error("{path}: {source}")]
     Scan {
@@ -201,6 +210,104 @@ pub fn sidecar_path(scan_path: &Path) -> Option<PathBuf> {
 /// The sidecar that belongs to a scan file: `NAME.json` beside it, if present.
 pub fn sidecar_of(scan_path: &Path) -> Option<PathBuf> {
     sidecar_path(scan_path).filter(|p| p.is_file())
+}
+
+/// Where the axis frame (pose) of a scan file goes: `NAME.frame.json` beside it.
+pub fn frame_path(scan_path: &Path) -> PathBuf {
+    scan_path.with_extension("frame.json")
+}
+
+/// The axis frame that belongs to a scan file: `NAME.frame.json` beside it, if present.
+pub fn frame_of(scan_path: &Path) -> Option<PathBuf> {
+    Some(frame_path(scan_path)).filter(|p| p.is_file())
+}
+
+/// Where the miss mask of a scan file goes: `NAME.misses.npy` beside it (uint8, 1 where the
+/// ray saw nothing — an empty ray — and 0 elsewhere; a void marked 0 is a dropout).
+pub fn misses_path(scan_path: &Path) -> PathBuf {
+    scan_path.with_extension("misses.npy")
+}
+
+/// Reads a miss mask for a scan of `rows × cols` samples (any non-zero value is a miss).
+pub fn read_misses(path: &Path, limits: &ReadLimits, rows: usize, cols: usize) -> Result<Vec<bool>, ScanFileError> {
+    let m = read_npy_labels_with(path, limits)?;
+    if (m.rows, m.cols) != (rows, cols) {
+        return Err(ScanFileError::Status { path: path.into(), reason: format!("the miss mask is {}×{}, the scan {rows}×{cols}", m.rows, m.cols) });
+    }
+    Ok(m.data.iter().map(|&x| x != 0.0).collect())
+}
+
+/// Largest departure from orthonormality accepted in a frame file's basis (its numbers are
+/// printed decimals); the basis is re-orthonormalized after the check.
+pub const FRAME_TOLERANCE: f64 = 1e-6;
+
+/// Reads a scan's pose: the rigid map from its axis frame (where reconstructions are placed)
+/// to world coordinates. The file is `SCAN.frame.json` as `orgmesh scan` writes it
+/// (`origin`, `e1`, `e2`, `e3`), or a hand-written pose: `origin` (or `axis_point`) and
+/// `e3` (or `axis_direction`, any length), with `e1` (the direction of θ = 0, projected onto
+/// the plane normal to the axis) optional — without it `e1` is chosen as [`ScanFrame::new`]
+/// does. A basis must be right-handed and orthonormal to [`FRAME_TOLERANCE`].
+pub fn read_frame(path: &Path, limits: &ReadLimits) -> Result<ScanFrame, ScanFileError> {
+    let bad = |reason: String| ScanFileError::Frame { path: path.into(), reason };
+    let io = |source: std::io::Error| ScanFileError::SidecarIo { path: path.into(), source };
+    let input = Input::open(path, limits).map_err(|e| match e {
+        InputError::Io(source) => io(source),
+        InputError::Limit(l) => io(std::io::Error::other(l)),
+    })?;
+    let bytes = input.read_all().map_err(|e| match e {
+        InputError::Io(source) => io(source),
+        InputError::Limit(l) => io(std::io::Error::other(l)),
+    })?;
+    let text = std::str::from_utf8(strip_bom(&bytes)).map_err(|e| bad(e.to_string()))?;
+    let v: serde_json::Value = serde_json::from_str(text).map_err(|e| bad(format!("line {}, column {}: {e}", e.line(), e.column())))?;
+    let o = v.as_object().ok_or_else(|| bad("expected a JSON object".into()))?;
+    if o.contains_key(REPORT_KEY) {
+        return Err(bad("this is an orgmesh report".into()));
+    }
+    let vec3 = |keys: &[&str]| -> Result<Option<[f64; 3]>, ScanFileError> {
+        let Some((key, x)) = keys.iter().find_map(|k| o.get(*k).map(|x| (*k, x))) else { return Ok(None) };
+        let a = x.as_array().filter(|a| a.len() == 3).ok_or_else(|| bad(format!("{key} must be three numbers")))?;
+        let mut out = [0.0; 3];
+        for (k, y) in a.iter().enumerate() {
+            out[k] = y.as_f64().filter(|f| f.is_finite()).ok_or_else(|| bad(format!("{key} must be three finite numbers")))?;
+        }
+        Ok(Some(out))
+    };
+    let origin = vec3(&["origin", "axis_point"])?.ok_or_else(|| bad("no origin (or axis_point)".into()))?;
+    let e3 = vec3(&["e3", "axis_direction"])?.ok_or_else(|| bad("no e3 (or axis_direction): the axis direction".into()))?;
+    let (e1, e2) = (vec3(&["e1"])?, vec3(&["e2"])?);
+    let axis = ScanFrame::new(&Axis { point: origin, direction: e3 }).ok_or_else(|| bad(format!("axis direction {e3:?} is zero")))?;
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let unit = |a: [f64; 3]| {
+        let n = dot(a, a).sqrt();
+        a.map(|x| x / n)
+    };
+    let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let basis = match (e1, e2) {
+        (None, None) => axis.basis,
+        (None, Some(_)) => return Err(bad("e2 without e1".into())),
+        (Some(e1), given_e2) => {
+            let e3u = axis.basis[2];
+            if let Some(e2) = given_e2 {
+                let pairs = [(e1, e1, 1.0), (e2, e2, 1.0), (e3, e3, 1.0), (e1, e2, 0.0), (e1, e3, 0.0), (e2, e3, 0.0)];
+                let worst = pairs.iter().map(|&(a, b, want)| (dot(a, b) - want).abs()).fold(0.0, f64::max);
+                if worst > FRAME_TOLERANCE {
+                    return Err(bad(format!("e1, e2, e3 are not orthonormal (off by {worst:.2e}; tolerance {FRAME_TOLERANCE:e})")));
+                }
+                if dot(cross(e1, e2), e3) < 0.0 {
+                    return Err(bad("e1, e2, e3 are left-handed (a mirror, not a pose)".into()));
+                }
+            }
+            let p = [0, 1, 2].map(|k| e1[k] - e3u[k] * dot(e1, e3u));
+            let n = dot(p, p).sqrt();
+            if n.is_nan() || n <= 1e3 * f64::EPSILON * dot(e1, e1).sqrt() {
+                return Err(bad("e1 is parallel to the axis".into()));
+            }
+            let e1u = unit(p);
+            [e1u, cross(e3u, e1u), e3u]
+        }
+    };
+    Ok(ScanFrame { origin, basis })
 }
 
 /// Reads a metadata patch from a JSON file with the default limits.

@@ -904,6 +904,9 @@ pub fn not_streamable(opts: &crate::ReconstructOptions, format: MeshFormat, bina
     if opts.shell.is_some() {
         return Some("a shell is built in memory".into());
     }
+    if opts.misses != crate::Misses::Fill {
+        return Some("misses as empty rays are built in memory".into());
+    }
     if opts.cap == crate::CapStyle::Polygon {
         return Some("polygon caps are built in memory".into());
     }

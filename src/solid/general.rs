@@ -52,14 +52,17 @@ pub enum Operand {
     First,
     /// The second (`B`).
     Second,
+    /// Input `k` (0-based) of a merge of several solids.
+    Input(usize),
 }
 
 impl std::fmt::Display for Operand {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Operand::First => "the first operand",
-            Operand::Second => "the second operand",
-        })
+        match self {
+            Operand::First => f.write_str("the first operand"),
+            Operand::Second => f.write_str("the second operand"),
+            Operand::Input(k) => write!(f, "input {}", k + 1),
+        }
     }
 }
 
@@ -71,11 +74,24 @@ pub struct BooleanOptions {
     pub require: Condition,
     /// The checks' options (the self-intersection test included by default).
     pub analyze: AnalyzeOptions,
+    /// Distance by which vertices at one position but of different index (parts of a solid
+    /// that touch at a vertex or along an edge, kept apart by index as the interval assembly
+    /// and Manifold write them) are pulled apart, each into its own faces, before the library
+    /// call — the library welds equal positions, and the touching parts would then share an
+    /// edge of four faces. Relative to the operand's bounding-box diagonal. Default 1e-7:
+    /// far above the library's precision (~1e-15 relative), far below any scan's resolution;
+    /// a volume changes by about this times its touching edges' length squared.
+    pub separate: f64,
+    /// How far the second operand is moved, relative to its bounding-box diagonal, when the
+    /// library's result fails the check and the call is repeated (see [`run_checked`]; 0:
+    /// never). Default 1e-8: below any scan's resolution, and a volume changes by at most
+    /// about this times its area × diagonal.
+    pub nudge: f64,
 }
 
 impl Default for BooleanOptions {
     fn default() -> Self {
-        BooleanOptions { require: Condition::Solid, analyze: AnalyzeOptions::default() }
+        BooleanOptions { require: Condition::Solid, analyze: AnalyzeOptions::default(), separate: 1e-7, nudge: 1e-8 }
     }
 }
 
@@ -118,6 +134,8 @@ pub struct BooleanResult {
     pub report: MeshReport,
     /// The operands' checks.
     pub operands: [MeshReport; 2],
+    /// Library calls repeated with the second operand nudged ([`BooleanOptions::nudge`]).
+    pub nudges: usize,
 }
 
 impl BooleanResult {
@@ -145,21 +163,359 @@ pub fn boolean(a: &PolyMesh, b: &PolyMesh, op: BooleanOp, opts: &BooleanOptions)
         Ok(r)
     };
     let (ra, rb) = (check(a, Operand::First)?, check(b, Operand::Second)?);
-    let mesh = run(a, b, op)?;
-    let report = analyze_with(&mesh, &opts.analyze);
-    // The operands' bar, and never below a closed, manifold, outward mesh.
-    if !mesh.faces.is_empty() && report.condition < opts.require.max(Condition::Outward) {
-        return Err(BooleanError::Invalid { op: op.name(), report: Box::new(report) });
+    let (mesh, report, nudges) = run_checked(a, b, op, opts, &opts.analyze)?;
+    Ok(BooleanResult { mesh, report, operands: [ra, rb], nudges })
+}
+
+/// Offsets of the second operand, as fractions of [`BooleanOptions::nudge`], tried in turn
+/// when the library's result fails the check: the first is none.
+const NUDGES: [[f64; 3]; 3] = [[0.0; 3], [0.267, 0.535, 0.802], [-0.632, 0.311, -0.709]];
+
+/// The library call and the check of its result. The library is not exact where the operands
+/// nearly coincide (a scan's row plane through another's faces): it can leave faces folded
+/// over a few 1e-9 wide. When the result fails the check, the call is repeated with the
+/// second operand moved by [`BooleanOptions::nudge`] × the bounding-box diagonal in a generic
+/// direction (twice at most); the result says how many moves it took.
+fn run_checked(a: &PolyMesh, b: &PolyMesh, op: BooleanOp, opts: &BooleanOptions, check: &AnalyzeOptions) -> Result<(PolyMesh, MeshReport, usize), BooleanError> {
+    let mut last = None;
+    for (k, dir) in NUDGES.iter().enumerate() {
+        if k > 0 && (opts.nudge.is_nan() || opts.nudge <= 0.0) {
+            break;
+        }
+        let mut moved;
+        let b = if k == 0 {
+            b
+        } else {
+            moved = b.clone();
+            let d = diagonal(&moved) * opts.nudge;
+            for p in &mut moved.positions {
+                *p = [p[0] + d * dir[0], p[1] + d * dir[1], p[2] + d * dir[2]];
+            }
+            &moved
+        };
+        let mesh = run(a, b, op, opts.separate)?;
+        if mesh.faces.is_empty() {
+            let report = analyze_with(&mesh, check);
+            return Ok((mesh, report, k));
+        }
+        let report = analyze_with(&mesh, check);
+        // The operands' bar, and never below a closed, manifold, outward mesh.
+        if report.condition >= opts.require.max(Condition::Outward) || (!check.self_intersection && report.condition >= Condition::Outward) {
+            return Ok((mesh, report, k));
+        }
+        last = Some(report);
     }
-    Ok(BooleanResult { mesh, report, operands: [ra, rb] })
+    Err(BooleanError::Invalid { op: op.name(), report: Box::new(last.expect("one try at least")) })
+}
+
+fn diagonal(m: &PolyMesh) -> f64 {
+    let used = vec![true; m.positions.len()];
+    super::validity::used_diagonal(&m.positions, &used)
+}
+
+/// A merge's result: the fold of the inputs by one operation, and the checks.
+#[derive(Clone, Debug)]
+pub struct MergeResult {
+    /// The result (triangles, outward; empty when nothing is left).
+    pub mesh: PolyMesh,
+    /// Its check ([`Condition::Empty`] when nothing is left).
+    pub report: MeshReport,
+    /// Each input's check, in order.
+    pub inputs: Vec<MeshReport>,
+    /// The volume after each step: after input 1, after inputs 1–2, … (it stops early when
+    /// an intersection or difference is empty).
+    pub steps: Vec<f64>,
+    /// Library calls repeated with a nudged operand ([`BooleanOptions::nudge`]).
+    pub nudges: usize,
+}
+
+impl MergeResult {
+    /// Nothing is left (a value, not an error).
+    pub fn is_empty(&self) -> bool {
+        self.mesh.faces.is_empty()
+    }
+    /// The result's volume (0 when empty).
+    pub fn volume(&self) -> f64 {
+        if self.is_empty() {
+            0.0
+        } else {
+            self.report.volume
+        }
+    }
+}
+
+/// Folds `inputs` by `op` from the left: `((1 op 2) op 3) …` — for a difference, the first
+/// less all others; for an intersection, what every input holds (object-mode scans about
+/// different axes each contain the object, so this is the multi-axis merge). Every input is
+/// checked first (errors name it as [`Operand::Input`]); intermediate results are checked as
+/// closed, oriented, manifold meshes (without the self-intersection test), the final one with
+/// `opts` in full. One input is returned as it is, checked.
+pub fn merge(inputs: &[PolyMesh], op: BooleanOp, opts: &BooleanOptions) -> Result<MergeResult, BooleanError> {
+    let mut reports = Vec::with_capacity(inputs.len());
+    for (k, m) in inputs.iter().enumerate() {
+        let r = analyze_with(m, &opts.analyze);
+        if r.condition < opts.require || r.condition == Condition::Empty {
+            return Err(BooleanError::NotSolid { which: Operand::Input(k), report: Box::new(r) });
+        }
+        reports.push(r);
+    }
+    let Some(first) = inputs.first() else {
+        return Ok(MergeResult { mesh: PolyMesh::default(), report: analyze_with(&PolyMesh::default(), &opts.analyze), inputs: reports, steps: Vec::new(), nudges: 0 });
+    };
+    let mut acc = first.triangulated();
+    let mut steps = vec![reports[0].volume];
+    let mut nudges = 0;
+    let mut report = None;
+    for m in inputs.iter().skip(1) {
+        // Every step is checked in full (a fold over a folded face goes wrong from there on).
+        let (mesh, r, n) = run_checked(&acc, m, op, opts, &opts.analyze)?;
+        acc = mesh;
+        nudges += n;
+        steps.push(if acc.faces.is_empty() { 0.0 } else { r.volume });
+        report = Some(r);
+        if acc.faces.is_empty() && op != BooleanOp::Union {
+            break;
+        }
+    }
+    let report = match report {
+        Some(r) => r,
+        None => analyze_with(&acc, &opts.analyze),
+    };
+    Ok(MergeResult { mesh: acc, report, inputs: reports, steps, nudges })
+}
+
+/// Moves every vertex that shares its position with another vertex by `relative` × the
+/// bounding-box diagonal toward the mean of its neighbours, so that parts which touch at a
+/// vertex or an edge (separate by index) stay separate once positions are welded. Returns
+/// how many vertices moved.
+pub fn pull_apart(m: &mut PolyMesh, relative: f64) -> usize {
+    use std::collections::HashMap;
+    let mut at: HashMap<[u64; 3], u32> = HashMap::with_capacity(m.positions.len());
+    let mut shared = vec![false; m.positions.len()];
+    for (k, p) in m.positions.iter().enumerate() {
+        if let Some(&o) = at.get(&p.map(|x| (x + 0.0).to_bits())) {
+            shared[k] = true;
+            shared[o as usize] = true;
+        } else {
+            at.insert(p.map(|x| (x + 0.0).to_bits()), k as u32);
+        }
+    }
+    if !shared.contains(&true) || relative.is_nan() || relative <= 0.0 {
+        return 0;
+    }
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in &m.positions {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let diag = (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f64>().sqrt();
+    let delta = relative * diag;
+    // The mean of each shared vertex's face neighbours (its own side of the contact).
+    let mut sum = vec![[0.0f64; 4]; m.positions.len()];
+    for f in m.faces.iter() {
+        for (c, &v) in f.iter().enumerate() {
+            if shared[v as usize] {
+                for &w in [f[(c + 1) % f.len()], f[(c + f.len() - 1) % f.len()]].iter() {
+                    let q = m.positions[w as usize];
+                    let s = &mut sum[v as usize];
+                    s[0] += q[0];
+                    s[1] += q[1];
+                    s[2] += q[2];
+                    s[3] += 1.0;
+                }
+            }
+        }
+    }
+    let mut moved = 0;
+    for (k, s) in sum.iter().enumerate() {
+        if !shared[k] || s[3] == 0.0 {
+            continue;
+        }
+        let p = m.positions[k];
+        let d = [s[0] / s[3] - p[0], s[1] / s[3] - p[1], s[2] / s[3] - p[2]];
+        let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        if n > 0.0 {
+            m.positions[k] = [0, 1, 2].map(|i| p[i] + delta * d[i] / n);
+            moved += 1;
+        }
+    }
+    moved
+}
+
+/// Edges of the library's results shorter than this, relative to the bounding-box diagonal,
+/// are collapsed: the library computes one intersection point more than once, a few 1e-12
+/// apart, and the triangles between the copies fold over.
+const SHORT_EDGE: f64 = 1e-9;
+
+/// Welds what the library left split at one position: the ends of a zero-length edge, and
+/// the apexes of a flat fin (two zero-area triangles across one edge whose opposite corners
+/// coincide), dropping the triangles that collapse. The surface is unchanged and the pairing
+/// of the remaining edges stays closed. Returns how many triangles were dropped.
+fn collapse_degenerate(m: &mut PolyMesh, opts: &AnalyzeOptions) -> usize {
+    use super::validity::{used_diagonal, zero_area};
+    use std::collections::HashMap;
+    let mut dsu = super::validity::Dsu::new(m.positions.len());
+    let mut drop = vec![false; m.faces.len()];
+    let mut any = false;
+    let used = vec![true; m.positions.len()];
+    let diag = used_diagonal(&m.positions, &used);
+    let tol = opts.zero_area_tolerance * diag;
+    let short = SHORT_EDGE * diag;
+    for f in m.faces.iter() {
+        for c in 0..f.len() {
+            let (a, b) = (f[c], f[(c + 1) % f.len()]);
+            let (p, q) = (m.positions[a as usize], m.positions[b as usize]);
+            let d2 = (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<f64>();
+            if a != b && d2 <= short * short {
+                dsu.union(a, b);
+                any = true;
+            }
+        }
+    }
+    let flat: Vec<usize> = (0..m.faces.len()).filter(|&k| zero_area(&m.positions, m.faces.get(k), tol)).collect();
+    if !flat.is_empty() {
+        let mut edge: HashMap<(u32, u32), usize> = HashMap::with_capacity(flat.len() * 3);
+        for &k in &flat {
+            let f = m.faces.get(k);
+            for c in 0..3 {
+                edge.insert((f[c], f[(c + 1) % 3]), k);
+            }
+        }
+        for &k in &flat {
+            if drop[k] {
+                continue;
+            }
+            let f = m.faces.get(k);
+            for c in 0..3 {
+                let (a, b, apex) = (f[c], f[(c + 1) % 3], f[(c + 2) % 3]);
+                let Some(&n) = edge.get(&(b, a)) else { continue };
+                if n == k || drop[n] {
+                    continue;
+                }
+                let g = m.faces.get(n);
+                let Some(other) = g.iter().copied().find(|&v| v != a && v != b) else { continue };
+                let (p, q) = (m.positions[other as usize], m.positions[apex as usize]);
+            if other != apex && (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<f64>() <= short * short {
+                    dsu.union(apex, other);
+                    drop[k] = true;
+                    drop[n] = true;
+                    any = true;
+                    break;
+                }
+            }
+        }
+    }
+    if !any {
+        return 0;
+    }
+    let mut kept: Vec<[u32; 3]> = Vec::with_capacity(m.faces.len());
+    let mut dropped = 0;
+    for (k, f) in m.faces.iter().enumerate() {
+        let t = [f[0], f[1], f[2]].map(|v| dsu.find(v));
+        if drop[k] || t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+            dropped += 1;
+        } else {
+            kept.push(t);
+        }
+    }
+    // A weld can leave a triangle and its reverse (a fin of no volume): both go.
+    let key = |t: &[u32; 3]| {
+        let mut s = *t;
+        s.sort_unstable();
+        s
+    };
+    let mut seen: std::collections::HashMap<[u32; 3], Vec<usize>> = std::collections::HashMap::new();
+    for (k, t) in kept.iter().enumerate() {
+        seen.entry(key(t)).or_default().push(k);
+    }
+    let mut gone = vec![false; kept.len()];
+    for ks in seen.values().filter(|ks| ks.len() == 2) {
+        gone[ks[0]] = true;
+        gone[ks[1]] = true;
+    }
+    let mut faces = PolyList::new();
+    for (k, t) in kept.iter().enumerate() {
+        if gone[k] {
+            dropped += 1;
+        } else {
+            faces.push(t);
+        }
+    }
+    m.tags.truncate(faces.len());
+    m.faces = faces;
+    dropped
+}
+
+/// Flips away the library's collinear triangles (a corner on the opposite edge, thinner than
+/// the zero-area tolerance of `opts`): each is merged with its neighbour across its longest
+/// edge and the pair re-split along the other diagonal, which leaves the surface (and the
+/// volume) as it was and the pairing of edges closed. Returns how many were flipped.
+fn flip_slivers(m: &mut PolyMesh, opts: &AnalyzeOptions) -> usize {
+    use super::validity::{used_diagonal, zero_area};
+    use std::collections::HashMap;
+    let mut flipped = 0;
+    for _pass in 0..4 {
+        let used = vec![true; m.positions.len()];
+        let tol = opts.zero_area_tolerance * used_diagonal(&m.positions, &used);
+        let mut tris: Vec<[u32; 3]> = m.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
+        let slivers: Vec<usize> = (0..tris.len()).filter(|&k| zero_area(&m.positions, &tris[k], tol)).collect();
+        if slivers.is_empty() {
+            break;
+        }
+        let mut edge: HashMap<(u32, u32), usize> = HashMap::with_capacity(tris.len() * 3);
+        for (k, t) in tris.iter().enumerate() {
+            for c in 0..3 {
+                edge.insert((t[c], t[(c + 1) % 3]), k);
+            }
+        }
+        let mut touched = vec![false; tris.len()];
+        let len2 = |a: u32, b: u32| {
+            let (p, q) = (m.positions[a as usize], m.positions[b as usize]);
+            (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<f64>()
+        };
+        let mut any = false;
+        for k in slivers {
+            let t = tris[k];
+            // The longest edge (a, b) and the corner c on it.
+            let c0 = (0..3).max_by(|&x, &y| len2(t[x], t[(x + 1) % 3]).total_cmp(&len2(t[y], t[(y + 1) % 3]))).unwrap_or(0);
+            let (a, b, c) = (t[c0], t[(c0 + 1) % 3], t[(c0 + 2) % 3]);
+            let Some(&n) = edge.get(&(b, a)) else { continue };
+            if touched[k] || touched[n] || n == k {
+                continue;
+            }
+            let u = tris[n];
+            let Some(d) = u.iter().copied().find(|&v| v != a && v != b) else { continue };
+            if d == c || edge.contains_key(&(c, d)) || edge.contains_key(&(d, c)) {
+                continue;
+            }
+            tris[k] = [c, a, d];
+            tris[n] = [d, b, c];
+            touched[k] = true;
+            touched[n] = true;
+            flipped += 1;
+            any = true;
+        }
+        if !any {
+            break;
+        }
+        let mut faces = PolyList::new();
+        for t in &tris {
+            faces.push(t);
+        }
+        m.faces = faces;
+    }
+    flipped
 }
 
 /// The library call on the triangulated operands (no checks).
-fn run(a: &PolyMesh, b: &PolyMesh, op: BooleanOp) -> Result<PolyMesh, BooleanError> {
+fn run(a: &PolyMesh, b: &PolyMesh, op: BooleanOp, separate: f64) -> Result<PolyMesh, BooleanError> {
     use boolmesh::prelude::{compute_boolean, Manifold, OpType};
     let fail = |message: String| BooleanError::Library { op: op.name(), message };
     let load = |m: &PolyMesh, which: Operand| -> Result<Manifold, BooleanError> {
-        let t = m.triangulated();
+        let mut t = m.triangulated();
+        pull_apart(&mut t, separate);
         let pos: Vec<f64> = t.positions.iter().flatten().copied().collect();
         let idx: Vec<usize> = t.faces.iter().flatten().map(|&v| v as usize).collect();
         Manifold::new(&pos, &idx).map_err(|e| fail(format!("{which}: {e}")))
@@ -188,5 +544,8 @@ fn run(a: &PolyMesh, b: &PolyMesh, op: BooleanOp) -> Result<PolyMesh, BooleanErr
         faces.push(&[h[0].tail as u32, h[1].tail as u32, h[2].tail as u32]);
     }
     let n = faces.len();
-    Ok(PolyMesh { positions, colors: None, faces, tags: vec![crate::mesh::FaceTag::Sheet; n] })
+    let mut mesh = PolyMesh { positions, colors: None, faces, tags: vec![crate::mesh::FaceTag::Sheet; n] };
+    collapse_degenerate(&mut mesh, &AnalyzeOptions::default());
+    flip_slivers(&mut mesh, &AnalyzeOptions::default());
+    Ok(mesh.compacted())
 }

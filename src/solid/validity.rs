@@ -263,7 +263,7 @@ pub fn analyze(mesh: &PolyMesh) -> MeshReport {
 }
 
 /// Bounding-box diagonal of the used vertices with finite coordinates.
-fn used_diagonal(positions: &[[f64; 3]], used: &[bool]) -> f64 {
+pub(crate) fn used_diagonal(positions: &[[f64; 3]], used: &[bool]) -> f64 {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for (p, _) in positions.iter().zip(used).filter(|(p, &u)| u && p.iter().all(|c| c.is_finite())) {
@@ -281,7 +281,7 @@ fn used_diagonal(positions: &[[f64; 3]], used: &[bool]) -> f64 {
 /// Whether face `f` (valid, distinct, finite corners) has zero area: thinner than `tol`
 /// (twice its vector area at most `tol` times its longest edge), or all corners exactly
 /// collinear.
-fn zero_area(positions: &[[f64; 3]], f: &[u32], tol: f64) -> bool {
+pub(crate) fn zero_area(positions: &[[f64; 3]], f: &[u32], tol: f64) -> bool {
     let p = |v: u32| positions[v as usize];
     let a = p(f[0]);
     let mut n = [0.0; 3];

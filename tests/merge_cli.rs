@@ -1,0 +1,113 @@
+//! `orgmesh merge`, `reconstruct --world` and `--misses` end to end: scans of a torus about
+//! two axes placed by their frames and intersected; the pose and miss-mask refusals.
+
+mod common;
+
+use common::{tmpdir, Case};
+use orgmesh::io::{read_mesh_with, write_mesh, MeshFormat, ReadLimits, WriteOptions};
+use orgmesh::{analyze, Condition};
+use std::path::Path;
+
+fn report(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+/// A torus (ring 10, tube 3) as OFF, and its scans about two horizontal axes crossing the hole
+/// at different heights.
+fn setup(d: &Path) -> f64 {
+    let torus = orgmesh::synth::torus([0.0; 3], 10.0, 3.0, 64, 24);
+    write_mesh(&d.join("torus.off"), &torus, MeshFormat::Off, &WriteOptions::default()).unwrap();
+    for (name, axis) in [("sx.npy", "0.1,-0.1,1,1,0,0"), ("sy.npy", "-0.1,0.1,-1,0,1,0")] {
+        Case::new(&format!("merge-setup-{name}"), d, &["scan", "torus.off", "--axis", axis, "--rows", "40", "--cols", "80", "-o", name], 0)
+            .leaves(&[name, &name.replace(".npy", ".frame.json"), &name.replace(".npy", ".misses.npy")])
+            .check();
+    }
+    analyze(&torus).volume
+}
+
+#[test]
+fn two_scans_of_a_torus_merge_into_a_ring() {
+    let d = tmpdir("merge-cli");
+    let truth = setup(&d);
+    Case::new("merge-two-axes", &d, &["merge", "sx.npy", "sy.npy", "-o", "m.ply", "--report", "m.json"], 0).leaves(&["m.ply", "m.json"]).check();
+    let j = report(&d.join("m.json"));
+    assert_eq!((j["condition"].as_str(), j["closed"].as_bool(), j["components"].as_u64()), (Some("solid"), Some(true), Some(1)));
+    let v = j["volume"].as_f64().unwrap();
+    let inputs = j["inputs"].as_array().unwrap();
+    assert_eq!(inputs.len(), 2);
+    for i in inputs {
+        assert_eq!(i["kind"], "scan");
+        assert!(i["misses_empty"].as_u64().unwrap() > 0, "{i}");
+        assert!(i["frame"]["file"].as_str().unwrap().ends_with(".frame.json"));
+        // Each scan's solid holds the object (up to its sampling); the merge holds less.
+        assert!(i["volume"].as_f64().unwrap() > v);
+    }
+    let m = read_mesh_with(&d.join("m.ply"), &ReadLimits::default()).unwrap();
+    let r = analyze(&m);
+    assert_eq!(r.condition, Condition::Solid);
+    assert!((r.volume - v).abs() < 1e-9 * v);
+    let best = inputs.iter().map(|i| (i["volume"].as_f64().unwrap() - truth).abs()).fold(f64::INFINITY, f64::min);
+    assert!((v - truth).abs() < best, "merged {v} vs truth {truth}, best single off by {best}");
+    // Misses filled instead: every input and so the merge hold more.
+    Case::new("merge-misses-filled", &d, &["merge", "sx.npy", "sy.npy", "--misses", "fill", "-o", "f.ply", "--report", "f.json"], 0).leaves(&["f.ply"]).check();
+    assert!(report(&d.join("f.json"))["volume"].as_f64().unwrap() > v);
+    // A merged mesh is an input like any other: the merge with itself is itself.
+    Case::new("merge-mesh-input", &d, &["merge", "m.ply", "m.ply", "-o", "mm.ply", "--report", "mm.json"], 0).leaves(&["mm.ply"]).check();
+    assert!((report(&d.join("mm.json"))["volume"].as_f64().unwrap() - v).abs() < 1e-6 * v);
+}
+
+#[test]
+fn reconstructions_in_world_coordinates_and_misses_as_empty_rays() {
+    let d = tmpdir("merge-cli-world");
+    setup(&d);
+    Case::new("reconstruct-world", &d, &["reconstruct", "sx.npy", "--world", "-o", "w.ply", "--report", "w.json"], 0).leaves(&["w.ply"]).check();
+    Case::new("reconstruct-local", &d, &["reconstruct", "sx.npy", "-o", "l.ply", "--report", "l.json"], 0).leaves(&["l.ply"]).check();
+    let (w, l) = (report(&d.join("w.json")), report(&d.join("l.json")));
+    assert!((w["volume"].as_f64().unwrap() - l["volume"].as_f64().unwrap()).abs() < 1e-9 * l["volume"].as_f64().unwrap());
+    assert_eq!(w["world"]["e3"], serde_json::json!([1.0, 0.0, 0.0]));
+    // The world model is the local one mapped by the frame, vertex by vertex.
+    let wm = read_mesh_with(&d.join("w.ply"), &ReadLimits::default()).unwrap();
+    let lm = read_mesh_with(&d.join("l.ply"), &ReadLimits::default()).unwrap();
+    let f = orgmesh::io::scan_file::read_frame(&d.join("sx.frame.json"), &ReadLimits::default()).unwrap();
+    assert_eq!(wm.positions.len(), lm.positions.len());
+    for (p, q) in lm.positions.iter().zip(&wm.positions) {
+        let g = f.to_world(*p);
+        assert!((0..3).all(|k| (g[k] - q[k]).abs() < 1e-12), "{p:?} → {g:?} vs {q:?}");
+    }
+    // The axis of this scan is world x: the local model's z span is the world model's x span.
+    let span = |m: &orgmesh::PolyMesh, k: usize| m.positions.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max) - m.positions.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min);
+    assert!((span(&lm, 2) - span(&wm, 0)).abs() < 1e-9);
+    // Misses as empty rays: the torus's hole is carved about a diameter.
+    Case::new("reconstruct-misses-empty", &d, &["reconstruct", "sx.npy", "--misses", "empty", "-o", "e.ply", "--report", "e.json"], 0)
+        .says(&["misses from sx.misses.npy"])
+        .leaves(&["e.ply"])
+        .check();
+    let e = report(&d.join("e.json"));
+    assert!(e["misses_empty"].as_u64().unwrap() > 0);
+    assert!(e["volume"].as_f64().unwrap() < 0.9 * l["volume"].as_f64().unwrap());
+    assert_eq!(e["condition"], "solid");
+}
+
+#[test]
+fn poses_and_masks_are_checked() {
+    let d = tmpdir("merge-cli-refusals");
+    setup(&d);
+    std::fs::copy(d.join("sy.npy"), d.join("bare.npy")).unwrap();
+    std::fs::copy(d.join("sy.json"), d.join("bare.json")).unwrap();
+    Case::new("merge-scan-without-pose", &d, &["merge", "sx.npy", "bare.npy", "-o", "m.ply"], 1).says(&["bare.npy: no pose", "bare.frame.json"]).leaves_none(&["m.ply"]).check();
+    Case::new("merge-frame-count", &d, &["merge", "sx.npy", "sy.npy", "--frame", "sx.frame.json", "-o", "m.ply"], 1).says(&["--frame given 1 times for 2 scan inputs"]).leaves_none(&["m.ply"]).check();
+    std::fs::write(d.join("bad.frame.json"), r#"{"origin": [0, 0, 0], "e1": [1, 0, 0], "e2": [0, 0, 1], "e3": [0, 1, 0]}"#).unwrap();
+    Case::new("merge-left-handed-frame", &d, &["merge", "sx.npy", "sy.npy", "--frame", "sx.frame.json", "--frame", "bad.frame.json", "-o", "m.ply"], 1)
+        .says(&["bad.frame.json: not an axis frame", "left-handed"])
+        .leaves_none(&["m.ply"])
+        .check();
+    Case::new("merge-step-output", &d, &["merge", "sx.npy", "sy.npy", "-o", "m.step"], 1).says(&["written as a mesh"]).leaves_none(&["m.step"]).check();
+    Case::new("reconstruct-world-without-pose", &d, &["reconstruct", "bare.npy", "--world", "-o", "w.ply"], 1).says(&["has no pose"]).leaves_none(&["w.ply"]).check();
+    Case::new("reconstruct-world-step", &d, &["reconstruct", "sx.npy", "--world", "-o", "w.step"], 1).says(&["--world places a mesh output"]).leaves_none(&["w.step"]).check();
+    Case::new("reconstruct-world-stream", &d, &["reconstruct", "sx.npy", "--world", "--stream", "-o", "w.ply"], 1).says(&["written from memory"]).leaves_none(&["w.ply"]).check();
+    std::fs::copy(d.join("sx.misses.npy"), d.join("bare.misses.npy")).unwrap();
+    Case::new("reconstruct-misses-mask-of-another-shape", &d, &["reconstruct", "bare.npy", "--misses", "empty", "--resample", "2,1", "-o", "e.ply"], 1).says(&["does not combine with --resample"]).leaves_none(&["e.ply"]).check();
+    // One scan alone needs no pose.
+    Case::new("merge-single-scan", &d, &["merge", "bare.npy", "-o", "one.ply", "--report", "one.json"], 0).leaves(&["one.ply"]).check();
+    assert_eq!(report(&d.join("one.json"))["components"], 1);
+}
