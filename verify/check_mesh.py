@@ -41,7 +41,10 @@ ZERO_AREA_REL = 1e-12
 
 
 def expected_topology(expect):
-    """(euler, genus) a single closed shell of this mode and closure must have."""
+    """(euler, genus) a single closed shell of this mode and closure must have; a manifest's own
+    "genus" (a merge of scans about several axes: a torus is a ring) wins."""
+    if isinstance(expect.get("genus"), int):
+        return 2 - 2 * expect["genus"], expect["genus"]
     if expect.get("mode") == "scene" and expect.get("closure") == "full":
         return 0, 1
     return 2, 0

@@ -251,7 +251,10 @@ def main():
     L.append("Manifold is the reference for robustness and speed; binding it would add a C++ toolchain to every "
              "build and, through `manifold-rs`, float32 coordinates (a scan solid's coordinates need f64: "
              "docs/DESIGN.md on float32). boolmesh keeps the build pure Rust and f64, and this page measures "
-             "what that costs against Manifold on the same inputs.\n")
+             "what that costs against Manifold on the same inputs. It is not as robust as Manifold where "
+             "operands nearly coincide: on multi-axis scan merges it welds touching parts and leaves faces "
+             "folded a few 1e-9 wide, which the adapter repairs or retries with a nudged operand "
+             "(docs/MULTI-AXIS.md, \"The general Boolean under a merge\").\n")
     L.append("## Two scan solids about perpendicular axes\n")
     L.append("A: `orgmesh reconstruct` of r(θ, z) = 15 + 3 sin(πz/40) + 1.5 cos 3θ + 0.2 sin(17θ + z/3) on a %d × %d grid "
              "(z ∈ [−20, 20)), %s triangles, volume %.6f. B: A with its axes turned (x, y, z) → (z, x, y) and moved by (2, 1, −0.5), "

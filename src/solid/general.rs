@@ -349,6 +349,11 @@ pub fn pull_apart(m: &mut PolyMesh, relative: f64) -> usize {
 /// apart, and the triangles between the copies fold over.
 const SHORT_EDGE: f64 = 1e-9;
 
+/// Triangles of the library's results thinner than this (height over the longest edge),
+/// relative to the bounding-box diagonal, are flipped away with their neighbour: the surface
+/// moves by at most that much, and external checkers count such faces as zero-area.
+const SLIVER: f64 = 1e-8;
+
 /// Welds what the library left split at one position: the ends of a zero-length edge, and
 /// the apexes of a flat fin (two zero-area triangles across one edge whose opposite corners
 /// coincide), dropping the triangles that collapse. The surface is unchanged and the pairing
@@ -448,8 +453,8 @@ fn collapse_degenerate(m: &mut PolyMesh, opts: &AnalyzeOptions) -> usize {
     dropped
 }
 
-/// Flips away the library's collinear triangles (a corner on the opposite edge, thinner than
-/// the zero-area tolerance of `opts`): each is merged with its neighbour across its longest
+/// Flips away the library's slivers (a corner on or next to the opposite edge: thinner than
+/// [`SLIVER`] or the zero-area tolerance of `opts`): each is merged with its neighbour across its longest
 /// edge and the pair re-split along the other diagonal, which leaves the surface (and the
 /// volume) as it was and the pairing of edges closed. Returns how many were flipped.
 fn flip_slivers(m: &mut PolyMesh, opts: &AnalyzeOptions) -> usize {
@@ -458,7 +463,7 @@ fn flip_slivers(m: &mut PolyMesh, opts: &AnalyzeOptions) -> usize {
     let mut flipped = 0;
     for _pass in 0..4 {
         let used = vec![true; m.positions.len()];
-        let tol = opts.zero_area_tolerance * used_diagonal(&m.positions, &used);
+        let tol = opts.zero_area_tolerance.max(SLIVER) * used_diagonal(&m.positions, &used);
         let mut tris: Vec<[u32; 3]> = m.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
         let slivers: Vec<usize> = (0..tris.len()).filter(|&k| zero_area(&m.positions, &tris[k], tol)).collect();
         if slivers.is_empty() {
