@@ -138,6 +138,15 @@ pub struct BooleanResult {
     pub nudges: usize,
 }
 
+/// A result's volume: 0 when nothing is left (its report then grades it empty).
+fn volume_of(mesh: &PolyMesh, report: &MeshReport) -> f64 {
+    if mesh.faces.is_empty() {
+        0.0
+    } else {
+        report.volume
+    }
+}
+
 impl BooleanResult {
     /// Nothing is left (a value, not an error).
     pub fn is_empty(&self) -> bool {
@@ -145,11 +154,7 @@ impl BooleanResult {
     }
     /// The result's volume (0 when empty).
     pub fn volume(&self) -> f64 {
-        if self.is_empty() {
-            0.0
-        } else {
-            self.report.volume
-        }
+        volume_of(&self.mesh, &self.report)
     }
 }
 
@@ -236,11 +241,7 @@ impl MergeResult {
     }
     /// The result's volume (0 when empty).
     pub fn volume(&self) -> f64 {
-        if self.is_empty() {
-            0.0
-        } else {
-            self.report.volume
-        }
+        volume_of(&self.mesh, &self.report)
     }
 }
 
