@@ -2,6 +2,7 @@
 //! pose) and closed meshes, folded into one solid by a general Boolean.
 
 use crate::cli::boolean::{measures, mesh_output, summary, write_result, OpArg};
+use crate::cli::render::is_mesh_file;
 use crate::{choose_mode, scan_unreadable, unreadable, CliResult, LimitArgs, MeshArg, MissesArg, ModeArg};
 use orgmesh::io::atomic::Batch;
 use orgmesh::io::import::ImportOptions;
@@ -62,23 +63,17 @@ pub struct MergeArgs {
     report: Option<PathBuf>,
 }
 
-/// Whether a path is read as a mesh (a model) rather than a scan. PLY is both: a PLY with
-/// faces is a mesh, one without is a point cloud (a scan).
-fn is_model(path: &Path, limits: &orgmesh::io::ReadLimits) -> CliResult<Option<PolyMesh>> {
-    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    match ext.as_deref() {
-        Some("stl" | "obj" | "off" | "3mf") => Ok(Some(read_mesh_with(path, limits).map_err(unreadable)?)),
-        Some("ply") => match read_mesh_with(path, limits) {
-            Ok(m) if !m.faces.is_empty() => Ok(Some(m)),
-            _ => Ok(None),
-        },
-        _ => Ok(None),
+/// The input read as a mesh when it is one (by content, as `render` and `compare` tell them
+/// apart: a PLY is a mesh when its header declares faces, else a point cloud, i.e. a scan).
+fn as_model(path: &Path, limits: &orgmesh::io::ReadLimits) -> CliResult<Option<PolyMesh>> {
+    if !is_mesh_file(path) {
+        return Ok(None);
     }
+    Ok(Some(read_mesh_with(path, limits).map_err(unreadable)?))
 }
 
-/// One input, placed in world coordinates.
+/// What the report says of one input, placed in world coordinates (its mesh is kept apart).
 struct Placed {
-    mesh: PolyMesh,
     kind: &'static str,
     frame: Option<(PathBuf, ScanFrame)>,
     mode: Option<&'static str>,
@@ -106,17 +101,19 @@ pub fn run(a: &MergeArgs) -> CliResult<()> {
     let mut warnings = Vec::new();
     let pb = crate::progress(a.inputs.len() as u64 + 1);
     // Models are read first, so that the scans' count is known before --frame is matched.
-    let models: Vec<Option<PolyMesh>> = a.inputs.iter().map(|p| is_model(p, &limits)).collect::<CliResult<_>>()?;
+    let models: Vec<Option<PolyMesh>> = a.inputs.iter().map(|p| as_model(p, &limits)).collect::<CliResult<_>>()?;
     let scans = models.iter().filter(|m| m.is_none()).count();
     if !a.frame.is_empty() && a.frame.len() != scans {
         return Err(format!("--frame given {} times for {} scan inputs: give one pose per scan, in order", a.frame.len(), scans).into());
     }
     let mut given = a.frame.iter();
     let mut placed = Vec::with_capacity(a.inputs.len());
+    let mut meshes = Vec::with_capacity(a.inputs.len());
     for (path, model) in a.inputs.iter().zip(models) {
         pb.set_message(format!("reading {}", path.display()));
         if let Some(mesh) = model {
-            placed.push(Placed { mesh, kind: "mesh", frame: None, mode: None, misses_empty: None });
+            meshes.push(mesh);
+            placed.push(Placed { kind: "mesh", frame: None, mode: None, misses_empty: None });
             pb.inc(1);
             continue;
         }
@@ -151,13 +148,13 @@ pub fn run(a: &MergeArgs) -> CliResult<()> {
                 *p = f.to_world(*p);
             }
         }
-        placed.push(Placed { mesh, kind: "scan", frame, mode: Some(mode.name()), misses_empty: rec.misses_empty });
+        meshes.push(mesh);
+        placed.push(Placed { kind: "scan", frame, mode: Some(mode.name()), misses_empty: rec.misses_empty });
         pb.inc(1);
     }
     pb.set_message("the Booleans and the checks");
     let opts = BooleanOptions { analyze: AnalyzeOptions { self_intersection: !a.no_self_intersection_test, ..Default::default() }, ..Default::default() };
     let op = a.op.op();
-    let meshes: Vec<PolyMesh> = placed.iter().map(|p| p.mesh.clone()).collect();
     let res = merge(&meshes, op, &opts);
     pb.finish_and_clear();
     let names = a.inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");
