@@ -18,6 +18,7 @@ pub mod io;
 pub mod mesh;
 pub mod ops;
 pub mod pipeline;
+pub mod register;
 pub mod render;
 pub mod restore;
 pub mod scan;

@@ -174,3 +174,73 @@ pub fn z_to_x(mut m: crate::mesh::PolyMesh) -> crate::mesh::PolyMesh {
 pub fn mushroom(stem: f64, h: f64, cap: f64, t: f64, n: usize) -> crate::mesh::PolyMesh {
     revolved(&[(0.0, 0.0), (stem, 0.0), (stem, h), (cap, h), (cap, h + t), (0.0, h + t)], n)
 }
+
+/// A `(p, q)` torus knot tube: the curve winds `p` times about the `z` axis and `q` times
+/// through the hole of a torus of ring radius `big` and tube radius `small`, centred at the
+/// origin; the tube around it has radius `tube`, `n` segments along and `m` around; outward
+/// triangles. `(2, 3)` is the trefoil: overhangs everywhere, a through-hole no single axis sees.
+/// The tube follows the curve's Frenet frame, which closes on itself since a torus knot's
+/// curvature never vanishes. The caller keeps `tube` below half the strands' closest approach
+/// (check with [`crate::analyze_with`]'s self-intersection test).
+pub fn torus_knot(p: u32, q: u32, big: f64, small: f64, tube: f64, n: usize, m: usize) -> crate::mesh::PolyMesh {
+    use crate::mesh::{FaceTag, PolyList, PolyMesh};
+    use crate::vec3::{cross, norm, sub};
+    assert!(n >= 3 && m >= 3 && tube > 0.0 && big > small && small > 0.0);
+    let (p, q) = (p as f64, q as f64);
+    let c = |t: f64| {
+        let r = big + small * (q * t).cos();
+        [r * (p * t).cos(), r * (p * t).sin(), small * (q * t).sin()]
+    };
+    let h = 1e-4;
+    let mut positions = Vec::with_capacity(n * m);
+    for a in 0..n {
+        let t = std::f64::consts::TAU * a as f64 / n as f64;
+        let (c0, cm, cp) = (c(t), c(t - h), c(t + h));
+        let d1 = sub(cp, cm).map(|x| x / (2.0 * h));
+        let d2 = [0, 1, 2].map(|k| (cp[k] - 2.0 * c0[k] + cm[k]) / (h * h));
+        let tt = d1.map(|x| x / norm(d1));
+        let b = cross(d1, d2);
+        let b = b.map(|x| x / norm(b));
+        let nn = cross(b, tt);
+        for k in 0..m {
+            let v = std::f64::consts::TAU * k as f64 / m as f64;
+            let (cv, sv) = (v.cos(), v.sin());
+            positions.push([0, 1, 2].map(|i| c0[i] + tube * (cv * nn[i] + sv * b[i])));
+        }
+    }
+    let id = |a: usize, k: usize| ((a % n) * m + k % m) as u32;
+    let mut faces = PolyList::new();
+    for a in 0..n {
+        for k in 0..m {
+            // (T, N, B) is right-handed and the tube point turns from N to B: this order is
+            // outward.
+            faces.push(&[id(a, k), id(a, k + 1), id(a + 1, k + 1)]);
+            faces.push(&[id(a, k), id(a + 1, k + 1), id(a + 1, k)]);
+        }
+    }
+    let tags = vec![FaceTag::Sheet; faces.len()];
+    PolyMesh { positions, colors: None, faces, tags }
+}
+
+/// A mug standing on `z = 0`: a cup of outer radius `radius`, height `height`, wall and floor
+/// thickness `wall`, open at the top (a cavity only rays from above reach), and a D handle: a
+/// ring of radius `handle` and tube radius `grip` in the `x`–`z` plane, centred `0.4·handle`
+/// outside the wall at mid-height, so it meets the wall at two places and leaves a through-hole
+/// along `y`. `n` segments around. Built by the general Booleans, (cup body ∪ ring) − cavity,
+/// so the result is one closed genus-1 solid and the ring's inner half is cut away.
+pub fn mug(radius: f64, height: f64, wall: f64, handle: f64, grip: f64, n: usize) -> Result<crate::mesh::PolyMesh, crate::solid::general::BooleanError> {
+    use crate::solid::general::{boolean, BooleanOp, BooleanOptions};
+    let inner = radius - wall;
+    let body = revolved(&[(0.0, 0.0), (radius, 0.0), (radius, height), (0.0, height)], n);
+    // The cavity pokes out of the top, so no face of it lies on the body's rim.
+    let cavity = revolved(&[(0.0, wall), (inner, wall), (inner, height + wall), (0.0, height + wall)], n);
+    // The ring about the y axis: (x, y, z) → (x, −z, y) turns the z-axis torus upright.
+    let mut ring = torus([0.0; 3], handle, grip, n, (n / 4).max(8));
+    let cx = radius + 0.4 * handle;
+    for q in &mut ring.positions {
+        *q = [q[0] + cx, -q[2], q[1] + height / 2.0];
+    }
+    let opts = BooleanOptions::default();
+    let outside = boolean(&body, &ring, BooleanOp::Union, &opts)?.mesh;
+    Ok(boolean(&outside, &cavity, BooleanOp::Difference, &opts)?.mesh)
+}
