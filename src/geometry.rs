@@ -111,6 +111,8 @@ pub struct ScanFrame {
 }
 
 impl ScanFrame {
+    /// The world frame itself (a model already in world coordinates).
+    pub const IDENTITY: ScanFrame = ScanFrame { origin: [0.0; 3], basis: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] };
     /// The frame of an axis, or `None` when its direction is zero or not finite.
     pub fn new(axis: &Axis) -> Option<ScanFrame> {
         let d = axis.direction;

@@ -31,7 +31,7 @@ mod vec3;
 
 pub use grid::{CellIdx, Closure, GridSpec, Sampling, VertexId};
 pub use mesh::{FaceTag, PolyList, PolyMesh};
-pub use pipeline::{reconstruct, Misses, ReconstructError, ReconstructOptions, Reconstruction, Regions, Warning};
+pub use pipeline::{reconstruct, Dropouts, Misses, ReconstructError, ReconstructOptions, Reconstruction, Regions, Warning};
 pub use geometry::{Axis, ScanFrame};
 pub use scanner::{scan_mesh, NoiseOptions, ScanOptions, Scanner, ScannerError, VirtualScan};
 pub use scan::{voids::VoidPolicy, SampleStatus, Scan, ScanMeta};

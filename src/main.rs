@@ -31,6 +31,7 @@ mod cli {
     pub mod console;
     pub mod fragment;
     pub mod merge;
+    pub mod object;
     pub mod picture;
     pub mod render;
     pub mod step;
@@ -120,6 +121,11 @@ enum Command {
     #[command(after_help = "Example:
   orgmesh merge mug-z.npy mug-x.npy mug-y.npy -o mug.stl --report mug.json")]
     Merge(Box<cli::merge::MergeArgs>),
+    /// Write a built-in ground-truth solid (torus, knot, mug, mushroom; millimetres) as a
+    /// mesh: to scan with `orgmesh scan` about several axes and merge, to print as a target,
+    /// or to compare a scanner's output against.
+    #[command(after_help = "Example:\n  orgmesh object mug -o mug.ply\n  orgmesh scan mug.ply --axis 0,0.3,47,1,0,0 -o mug-x.npy")]
+    Object(Box<cli::object::ObjectArgs>),
     /// Render a model or scan to PNG: shaded, perspective or orthographic, with polygon
     /// wireframes, per-vertex colour or status colours; several views make a contact sheet.
     Render(Box<cli::render::RenderArgs>),
@@ -975,6 +981,7 @@ fn main() -> ExitCode {
         Command::Fragment(args) => cli::fragment::run(&args),
         Command::Boolean(args) => cli::boolean::run(&args),
         Command::Merge(args) => cli::merge::run(&args),
+        Command::Object(args) => cli::object::run(&args),
         Command::Render(args) => cli::render::run(&args),
         Command::Picture(args) => cli::picture::run(&args),
         Command::Compare(args) => cli::compare::run(&args),

@@ -19,6 +19,8 @@ use serde::Serialize;
 pub struct ReconstructOptions {
     /// What a ray that saw nothing means. Default [`Misses::Fill`]: a void like any other.
     pub misses: Misses,
+    /// What a dropout (a void that is not a miss) becomes. Default [`Dropouts::Fill`].
+    pub dropouts: Dropouts,
     /// Object or scene mode.
     pub mode: Mode,
     /// Sheet face kind.
@@ -56,6 +58,52 @@ pub enum Misses {
     /// misses, one flag per sample of the scan as given (before trimming); `None`: every void
     /// is a miss. Other voids are filled by the void policy.
     Empty(Option<Vec<bool>>),
+}
+
+/// What a dropout becomes: a void that is not a miss (with [`Misses::Fill`], every void). A
+/// dropout is unknown, so the value to give it depends on what the solid is for: the void
+/// policy's guess for one model, or whatever leaves an operation unconstrained in a merge.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Dropouts {
+    /// Filled by the void policy, like any void.
+    #[default]
+    Fill,
+    /// A full ray: object mode only, the radius `reach`, which should lie beyond everything the
+    /// other operands of an intersection hold along that ray, so that the dropout does not
+    /// carve.
+    Full {
+        /// The radius given to every dropout (model units, finite and > 0).
+        reach: f64,
+    },
+    /// An empty ray, as a miss made empty: the dropout adds nothing to a union, and removes
+    /// nothing as a subtrahend.
+    Empty,
+}
+
+impl Dropouts {
+    /// The value that leaves operand `k` of a left fold by `op` unconstrained where its scan
+    /// does not know: full rays (to `reach`) in an intersection of object-mode solids, empty
+    /// rays in a union and in every subtrahend, and the fill for the minuend (whose unknown
+    /// rays the result depends on directly) and for scene-mode solids in an intersection
+    /// (their element already runs to the cut-off).
+    pub fn neutral(op: crate::solid::general::BooleanOp, k: usize, mode: Mode, reach: f64) -> Dropouts {
+        use crate::solid::general::BooleanOp;
+        match (op, mode) {
+            (BooleanOp::Intersection, Mode::Object) => Dropouts::Full { reach },
+            (BooleanOp::Intersection, Mode::Scene) => Dropouts::Fill,
+            (BooleanOp::Union, _) => Dropouts::Empty,
+            (BooleanOp::Difference, _) if k == 0 => Dropouts::Fill,
+            (BooleanOp::Difference, _) => Dropouts::Empty,
+        }
+    }
+    /// The name used in reports: fill, full or empty.
+    pub fn name(self) -> &'static str {
+        match self {
+            Dropouts::Fill => "fill",
+            Dropouts::Full { .. } => "full",
+            Dropouts::Empty => "empty",
+        }
+    }
 }
 
 /// Something a user needs to know about a reconstruction that succeeded.
@@ -151,8 +199,17 @@ pub enum ReconstructError {
     /// cut-off to close them at.
     #[error("a scene-mode relief (--shell) has no cut-off to close empty rays at: use --misses fill")]
     MissesInRelief,
-    /// Every ray that remains is a miss: there is no solid.
-    #[error("every ray of the scan is a miss (made empty): there is no solid to build")]
+    /// [`Dropouts::Full`] in scene mode (whose element already reaches the cut-off), or with a
+    /// reach that is not finite and positive.
+    #[error("full dropouts need object mode and a finite positive reach (mode {mode}, reach {reach})")]
+    FullDropouts {
+        /// The mode asked for.
+        mode: &'static str,
+        /// The reach given.
+        reach: f64,
+    },
+    /// Every ray that remains is empty (a miss, or a dropout made empty): there is no solid.
+    #[error("every ray of the scan is empty (misses, or dropouts made empty): there is no solid to build")]
     NothingHit,
     /// `mixed` meshing without a region choice.
     #[error("mesh kind 'mixed' needs a region choice: a recorded map (--regions FILE.npy) or a rule (--hex-below CURVATURE)")]
@@ -211,6 +268,8 @@ pub struct Reconstruction {
     pub warnings: Vec<Warning>,
     /// Samples made empty rays ([`Misses::Empty`]; `None` with [`Misses::Fill`]).
     pub misses_empty: Option<usize>,
+    /// Dropouts given the [`Dropouts`] value (`None` with [`Dropouts::Fill`]).
+    pub dropouts_set: Option<usize>,
     solid: IntervalSolid,
 }
 
@@ -255,7 +314,7 @@ impl Reconstruction {
     /// Summary figures for reports.
     pub fn summary(&self) -> Summary {
         let p = Parts::of(&self.scan, &self.placement, &self.topology, self.mode, self.cutoff, self.beyond_cutoff, &self.voids, &self.warnings);
-        Summary { misses_empty: self.misses_empty, ..p.summary(&self.report, &self.triangulated) }
+        Summary { misses_empty: self.misses_empty, dropouts_set: self.dropouts_set, ..p.summary(&self.report, &self.triangulated) }
     }
 }
 
@@ -307,6 +366,7 @@ impl<'a> Parts<'a> {
             cutoff: self.cutoff,
             beyond_cutoff: self.beyond_cutoff,
             misses_empty: None,
+            dropouts_set: None,
             vertices: r.vertices,
             faces: r.faces,
             triangles: t.triangles,
@@ -371,6 +431,9 @@ pub struct Summary {
     /// Misses made empty rays ([`Misses::Empty`]; absent otherwise).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub misses_empty: Option<usize>,
+    /// Dropouts given a value instead of a fill ([`Dropouts`]; absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dropouts_set: Option<usize>,
     /// Vertices of the boundary mesh.
     pub vertices: usize,
     /// Faces (polygons).
@@ -562,38 +625,57 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     let frame = CylFrame::new(&placement);
     // Scene mode is the cut-off cylinder minus the object solid: one code path for both.
     let grid = placement.grid;
-    // Misses as empty rays: the radius that closes the interval there.
+    // Misses as empty rays, and dropouts as the caller asks: the radius that closes or opens
+    // the interval there.
     let mut carved = None;
+    let mut dropouts_set = None;
     let mut radii = std::borrow::Cow::Borrowed(scan.radii());
-    if let Misses::Empty(mask) = &opts.misses {
-        if let Some(m) = mask {
-            if m.len() != given.rows() * given.cols() {
-                return Err(ReconstructError::MissMask { len: m.len(), samples: given.rows() * given.cols() });
-            }
+    if let Misses::Empty(Some(m)) = &opts.misses {
+        if m.len() != given.rows() * given.cols() {
+            return Err(ReconstructError::MissMask { len: m.len(), samples: given.rows() * given.cols() });
         }
+    }
+    let empty_r = match opts.mode {
+        Mode::Object => 0.0,
+        Mode::Scene => cutoff.unwrap_or(0.0),
+    };
+    let dropout_r = match opts.dropouts {
+        Dropouts::Fill => None,
+        Dropouts::Empty => Some(empty_r),
+        Dropouts::Full { reach } if opts.mode == Mode::Object && reach.is_finite() && reach > 0.0 => Some(reach),
+        Dropouts::Full { reach } => return Err(ReconstructError::FullDropouts { mode: opts.mode.name(), reach }),
+    };
+    if matches!(opts.misses, Misses::Empty(_)) || dropout_r.is_some() {
         let (gc, cols) = (given.cols(), scan.cols());
-        let empty_r = match opts.mode {
-            Mode::Object => 0.0,
-            Mode::Scene => cutoff.unwrap_or(0.0),
-        };
         let r = radii.to_mut();
-        let mut n = 0;
+        let (mut n, mut d) = (0, 0);
         for (k, rk) in r.iter_mut().enumerate() {
             let g = (k / cols + voids.trimmed_bottom) * gc + k % cols + voids.trimmed_left;
-            let miss = match mask {
-                Some(m) => m[g],
-                None => given.status()[g] == SampleStatus::Void,
+            let void = given.status()[g] == SampleStatus::Void;
+            let miss = match &opts.misses {
+                Misses::Fill => false,
+                Misses::Empty(Some(m)) => m[g],
+                Misses::Empty(None) => void,
             };
             if miss {
                 *rk = empty_r;
                 n += 1;
+            } else if let (true, Some(dr)) = (void, dropout_r) {
+                *rk = dr;
+                d += 1;
             }
         }
-        carved = Some(n);
-        // The fill warning counts what was invented: misses are measured (as empty).
+        if matches!(opts.misses, Misses::Empty(_)) {
+            carved = Some(n);
+        }
+        if dropout_r.is_some() {
+            dropouts_set = Some(d);
+        }
+        // The fill warning counts what was invented: misses are measured (as empty), and
+        // dropouts given a value are not guessed.
         let threshold = opts.void_fill_warning.unwrap_or(0.25);
         warnings.retain(|w| !matches!(w, Warning::VoidsFilled { .. }));
-        let filled = voids.filled.saturating_sub(n);
+        let filled = voids.filled.saturating_sub(n + d);
         let samples = scan.rows() * scan.cols();
         if filled as f64 > threshold * samples as f64 {
             warnings.push(Warning::VoidsFilled { filled, samples, threshold });
@@ -615,7 +697,7 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
         }
         (Mode::Scene, None, None) => unreachable!("scene mode always has a cut-off"),
     };
-    if carved.is_some() && solid.is_empty() {
+    if (carved.is_some() || dropouts_set.is_some()) && solid.is_empty() {
         return Err(ReconstructError::NothingHit);
     }
     let mesh = solid.assemble(&topology, &frame, scan.rgb(), &SolidOptions { cap: opts.cap })?;
@@ -630,5 +712,5 @@ pub fn reconstruct(scan: &Scan, opts: &ReconstructOptions) -> Result<Reconstruct
     } else {
         Triangulated { triangles: report.triangles, volume: report.volume, area: report.area }
     };
-    Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, beyond_cutoff, triangulated, regions, warnings, misses_empty: carved, solid })
+    Ok(Reconstruction { scan, placement, topology, mesh, report, voids, mode: opts.mode, cutoff, beyond_cutoff, triangulated, regions, warnings, misses_empty: carved, dropouts_set, solid })
 }

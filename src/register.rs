@@ -149,7 +149,7 @@ impl Surface {
     /// A mesh's surface as it stands, in world coordinates (identity frame): every triangle
     /// (polygons fan from their first vertex).
     pub fn of_mesh(mesh: &PolyMesh) -> Surface {
-        let frame = ScanFrame { origin: [0.0; 3], basis: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] };
+        let frame = ScanFrame::IDENTITY;
         let mut triangles = Vec::new();
         for f in mesh.faces.iter() {
             for k in 1..f.len().saturating_sub(1) {

@@ -89,19 +89,21 @@ pub(crate) fn mesh_output(path: &Path) -> CliResult<MeshFormat> {
 
 /// Stages a result's triangles in `format`; returns the STL offset when one was applied.
 pub(crate) fn write_result(batch: &mut Batch, mesh: &PolyMesh, format: MeshFormat, output: &Path, ascii: bool, warnings: &mut Vec<String>) -> CliResult<Option<[f64; 3]>> {
-    let mut tri = mesh.clone();
     let mut offset = None;
     let wopts = WriteOptions { encoding: if ascii { Encoding::Ascii } else { Encoding::Binary }, unit: Unit::default() };
     match format {
         MeshFormat::ThreeMf => {
-            float32_readers(&tri, output, warnings);
-            batch.write(output, |w| write_3mf_to(w, &[&tri], &ThreeMfOptions { unit: Unit::default() })).map_err(|e: MeshIoError| e.in_file(output, "write").to_string())?;
+            float32_readers(mesh, output, warnings);
+            batch.write(output, |w| write_3mf_to(w, &[mesh], &ThreeMfOptions { unit: Unit::default() })).map_err(|e: MeshIoError| e.in_file(output, "write").to_string())?;
+        }
+        // STL's float32 may need the model moved near the origin: only STL pays for a copy.
+        MeshFormat::Stl if !mesh.faces.is_empty() => {
+            let mut tri = mesh.clone();
+            offset = float32_placement(&mut tri, output, "mm", warnings)?;
+            batch.write(output, |mut w| write_mesh_to(&mut w, &tri, format, &wopts)).map_err(|e: MeshIoError| e.in_file(output, "write").to_string())?;
         }
         _ => {
-            if format == MeshFormat::Stl && !tri.faces.is_empty() {
-                offset = float32_placement(&mut tri, output, "mm", warnings)?;
-            }
-            batch.write(output, |mut w| write_mesh_to(&mut w, &tri, format, &wopts)).map_err(|e: MeshIoError| e.in_file(output, "write").to_string())?;
+            batch.write(output, |mut w| write_mesh_to(&mut w, mesh, format, &wopts)).map_err(|e: MeshIoError| e.in_file(output, "write").to_string())?;
         }
     }
     Ok(offset)

@@ -7,10 +7,11 @@ use crate::{choose_mode, scan_unreadable, unreadable, CliResult, LimitArgs, Mesh
 use orgmesh::io::atomic::Batch;
 use orgmesh::io::import::ImportOptions;
 use orgmesh::io::outputs::OutputSet;
-use orgmesh::io::scan_file::{frame_of, misses_path, read_frame, read_misses, read_scan_with, sidecar_of, MetaPatch, REPORT_KEY};
+use orgmesh::io::scan_file::{frame_of, misses_path, read_frame, read_misses, read_scan_with, sidecar_of, MetaPatch, FRAME_KEY, REPORT_KEY};
 use orgmesh::io::{read_mesh_with, MeshFormat};
+use orgmesh::register::{refine, RegisterOptions, Surface, ViewFit};
 use orgmesh::solid::general::{merge, BooleanOptions};
-use orgmesh::{reconstruct, AnalyzeOptions, Misses, PolyMesh, ReconstructOptions, ScanFrame, VoidPolicy};
+use orgmesh::{reconstruct, AnalyzeOptions, Dropouts, Misses, Mode, PolyMesh, ReconstructOptions, Scan, ScanFrame, VoidPolicy};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -46,9 +47,33 @@ pub struct MergeArgs {
     /// mask takes every void of that scan as a miss.
     #[arg(long, value_enum)]
     misses: Option<MissesArg>,
-    /// Void policy for the scans' remaining voids (dropouts; as `reconstruct --voids`).
+    /// What the scans' dropouts (voids that are not misses: unknown) become. `neutral`
+    /// (default): whatever leaves the operation unconstrained there (in an intersection of
+    /// object-mode scans a full ray, beyond every input; in a union or a subtrahend an empty
+    /// ray; the first operand of a subtraction, and scene-mode scans in an intersection, are
+    /// filled). `fill`: filled by --voids, a guess.
+    #[arg(long, value_enum, default_value = "neutral")]
+    dropouts: DropoutsArg,
+    /// Void policy for the voids that are filled (as `reconstruct --voids`).
     #[arg(long, default_value = "inpaint")]
     voids: String,
+    /// Refine the scans' poses before the merge by robust point-to-plane ICP on the surfaces
+    /// they share (for poses known only roughly, e.g. a turntable re-mounted by hand). The
+    /// reference scan and every mesh input stay where they are; the others move. The report
+    /// gives each correction and residual. The scans' own topology never changes.
+    #[arg(long)]
+    refine: bool,
+    /// With --refine: the input (1-based, a scan) whose pose is trusted. Default: the first scan.
+    #[arg(long, value_name = "K", requires = "refine")]
+    reference: Option<usize>,
+    /// With --refine: the farthest apart two surfaces may start and still pair, in model
+    /// units. Default: 10 % of the inputs' diagonal.
+    #[arg(long, value_name = "D", requires = "refine")]
+    max_distance: Option<f64>,
+    /// With --refine: write each scan's refined pose to DIR/NAME.frame.json (NAME the scan
+    /// file's stem), a frame file --frame and `reconstruct --world` read.
+    #[arg(long, value_name = "DIR", requires = "refine")]
+    frames_out: Option<PathBuf>,
     /// Write ASCII instead of binary (STL, PLY).
     #[arg(long)]
     ascii: bool,
@@ -61,6 +86,15 @@ pub struct MergeArgs {
     /// step; the result's measures).
     #[arg(long)]
     report: Option<PathBuf>,
+}
+
+/// `merge --dropouts`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum DropoutsArg {
+    /// Unconstrained for the operation: they neither carve nor add.
+    Neutral,
+    /// Filled by --voids.
+    Fill,
 }
 
 /// The input read as a mesh when it is one (by content, as `render` and `compare` tell them
@@ -78,6 +112,36 @@ struct Placed {
     frame: Option<(PathBuf, ScanFrame)>,
     mode: Option<&'static str>,
     misses_empty: Option<usize>,
+    dropouts: Option<serde_json::Value>,
+    fit: Option<ViewFit>,
+}
+
+/// A scan input as read: its pose (given), what its misses are, its mode.
+struct ScanInput {
+    scan: Scan,
+    frame: Option<(PathBuf, ScanFrame)>,
+    misses: Misses,
+    mode: Mode,
+}
+
+/// Where `--frames-out DIR` puts a scan's refined pose: `DIR/NAME.frame.json`.
+fn frames_out_path(dir: &Path, scan: &Path) -> PathBuf {
+    let stem = scan.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scan".into());
+    dir.join(format!("{stem}.frame.json"))
+}
+
+/// The frame a scan is placed by (the identity for a lone scan with no pose).
+fn frame_or_identity(f: &Option<(PathBuf, ScanFrame)>) -> ScanFrame {
+    f.as_ref().map_or(ScanFrame::IDENTITY, |x| x.1)
+}
+
+/// The miss flags of a scan (none with misses filled; every void with no mask).
+fn miss_flags(s: &ScanInput) -> Option<Vec<bool>> {
+    match &s.misses {
+        Misses::Fill => None,
+        Misses::Empty(Some(m)) => Some(m.clone()),
+        Misses::Empty(None) => Some(s.scan.status().iter().map(|&x| x == orgmesh::SampleStatus::Void).collect()),
+    }
 }
 
 pub fn run(a: &MergeArgs) -> CliResult<()> {
@@ -91,6 +155,15 @@ pub fn run(a: &MergeArgs) -> CliResult<()> {
         files.input("--frame", p);
     }
     files.output("-o", &a.output);
+    if let Some(dir) = &a.frames_out {
+        std::fs::create_dir_all(dir).map_err(|e| format!("--frames-out {}: {e}", dir.display()))?;
+        for p in &a.inputs {
+            files.output("--frames-out", &frames_out_path(dir, p));
+            if let Some(f) = frame_of(p) {
+                files.input("the pose", &f);
+            }
+        }
+    }
     if let Some(r) = &a.report {
         files.output("--report", r);
     }
@@ -107,14 +180,12 @@ pub fn run(a: &MergeArgs) -> CliResult<()> {
         return Err(format!("--frame given {} times for {} scan inputs: give one pose per scan, in order", a.frame.len(), scans).into());
     }
     let mut given = a.frame.iter();
-    let mut placed = Vec::with_capacity(a.inputs.len());
-    let mut meshes = Vec::with_capacity(a.inputs.len());
+    // First pass: read every scan with its pose and miss mask.
+    let mut inputs: Vec<Result<ScanInput, PolyMesh>> = Vec::with_capacity(a.inputs.len());
     for (path, model) in a.inputs.iter().zip(models) {
         pb.set_message(format!("reading {}", path.display()));
         if let Some(mesh) = model {
-            meshes.push(mesh);
-            placed.push(Placed { kind: "mesh", frame: None, mode: None, misses_empty: None });
-            pb.inc(1);
+            inputs.push(Err(mesh));
             continue;
         }
         let frame_file = given.next().cloned().or_else(|| frame_of(path));
@@ -138,23 +209,124 @@ pub fn run(a: &MergeArgs) -> CliResult<()> {
             (_, true) => Misses::Empty(Some(read_misses(&mask_file, &limits, scan.rows(), scan.cols()).map_err(scan_unreadable)?)),
             (Some(MissesArg::Empty), false) => Misses::Empty(None),
         };
-        let opts = ReconstructOptions { mode, kind: a.mesh.kind(), voids, misses, ..ReconstructOptions::default() };
+        inputs.push(Ok(ScanInput { scan, frame, misses, mode }));
+    }
+    // The observed surfaces (hit samples) of the scans, for the refinement and the reach.
+    let need_surfaces = a.refine || a.dropouts == DropoutsArg::Neutral;
+    let mut surfaces: Vec<Option<Surface>> = Vec::with_capacity(inputs.len());
+    for (path, input) in a.inputs.iter().zip(&inputs) {
+        surfaces.push(match input {
+            Ok(s) if need_surfaces => Some(Surface::of_scan(&s.scan, frame_or_identity(&s.frame), miss_flags(s).as_deref()).map_err(|e| format!("{}: {e}", path.display()))?),
+            Ok(_) => None,
+            Err(mesh) if a.refine => Some(Surface::of_mesh(mesh)),
+            Err(_) => None,
+        });
+    }
+    let mut fits: Vec<Option<ViewFit>> = vec![None; inputs.len()];
+    let mut refinement = serde_json::Value::Null;
+    if a.refine {
+        let scans: Vec<usize> = (0..inputs.len()).filter(|&k| inputs[k].is_ok()).collect();
+        let reference = match a.reference {
+            None => *scans.first().ok_or("--refine: no scan among the inputs")?,
+            Some(k) if k >= 1 && k <= inputs.len() && inputs[k - 1].is_ok() => k - 1,
+            Some(k) => return Err(format!("--reference {k}: not a scan input (inputs 1 to {}; scans are {:?})", inputs.len(), scans.iter().map(|k| k + 1).collect::<Vec<_>>()).into()),
+        };
+        let views: Vec<Surface> = surfaces.iter().map(|s| s.clone().expect("a surface per input with --refine")).collect();
+        let fixed: Vec<bool> = (0..inputs.len()).map(|k| k == reference || inputs[k].is_err()).collect();
+        pb.set_message("refining the poses");
+        let r = refine(&views, &fixed, &RegisterOptions { max_distance: a.max_distance, ..RegisterOptions::default() }).map_err(|e| format!("--refine: {e} (view k is input k + 1)"))?;
+        if !r.converged {
+            warnings.push(format!("--refine: the poses were still moving after {} iterations (the report gives each residual)", r.iterations));
+        }
+        for (k, fit) in r.fits.iter().enumerate() {
+            if fit.unconstrained > 0 {
+                warnings.push(format!("--refine: {}: {} motion direction(s) not fixed by the overlap (a surface of revolution turned about its axis?); left as given", a.inputs[k].display(), fit.unconstrained));
+            }
+        }
+        for (k, input) in inputs.iter_mut().enumerate() {
+            if let Ok(s) = input {
+                let given = s.frame.take().map(|f| f.0).unwrap_or_default();
+                s.frame = Some((given, r.frames[k]));
+                if let Some(v) = surfaces[k].as_mut() {
+                    v.frame = r.frames[k];
+                }
+            }
+            fits[k] = Some(r.fits[k].clone());
+        }
+        refinement = serde_json::json!({ "reference": a.inputs[reference].display().to_string(), "iterations": r.iterations, "converged": r.converged });
+    }
+    // The inputs' world box: scans' hits and axis ends, meshes' vertices. A full ray reaches
+    // beyond it.
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    let mut extend = |w: [f64; 3]| {
+        for k in 0..3 {
+            lo[k] = lo[k].min(w[k]);
+            hi[k] = hi[k].max(w[k]);
+        }
+    };
+    for (input, surface) in inputs.iter().zip(&surfaces) {
+        match input {
+            Err(mesh) => mesh.positions.iter().for_each(|&p| extend(p)),
+            Ok(s) => {
+                if let Some(v) = surface {
+                    v.points.iter().for_each(|&p| extend(v.frame.to_world(p)));
+                    if let Ok(pl) = s.scan.placement() {
+                        let top = pl.z0 + pl.z_step * (s.scan.rows().saturating_sub(1)) as f64;
+                        extend(v.frame.to_world([0.0, 0.0, pl.z0]));
+                        extend(v.frame.to_world([0.0, 0.0, top]));
+                    }
+                }
+            }
+        }
+    }
+    let op = a.op.op();
+    let mut placed = Vec::with_capacity(a.inputs.len());
+    let mut meshes = Vec::with_capacity(a.inputs.len());
+    for (k, (path, input)) in a.inputs.iter().zip(inputs).enumerate() {
+        let s = match input {
+            Err(mesh) => {
+                meshes.push(mesh);
+                placed.push(Placed { kind: "mesh", frame: None, mode: None, misses_empty: None, dropouts: None, fit: fits[k].take() });
+                pb.inc(1);
+                continue;
+            }
+            Ok(s) => s,
+        };
+        let frame = frame_or_identity(&s.frame);
+        let dropouts = match a.dropouts {
+            DropoutsArg::Fill => Dropouts::Fill,
+            DropoutsArg::Neutral => {
+                // Beyond the farthest corner of the box, seen from this scan's axis.
+                let mut reach = 0.0f64;
+                for c in 0..8 {
+                    let corner = [0, 1, 2].map(|i| if c >> i & 1 == 0 { lo[i] } else { hi[i] });
+                    let q = frame.to_local(corner);
+                    reach = reach.max(q[0].hypot(q[1]));
+                }
+                Dropouts::neutral(op, k, s.mode, 1.05 * reach)
+            }
+        };
+        let opts = ReconstructOptions { mode: s.mode, kind: a.mesh.kind(), voids, misses: s.misses, dropouts, ..ReconstructOptions::default() };
         pb.set_message(format!("reconstructing {}", path.display()));
-        let rec = reconstruct(&scan, &opts).map_err(|e| format!("{}: {e}", path.display()))?;
+        let rec = reconstruct(&s.scan, &opts).map_err(|e| format!("{}: {e}", path.display()))?;
         warnings.extend(rec.warnings.iter().map(|w| format!("{}: {w}", path.display())));
         let mut mesh = rec.mesh.triangulated();
-        if let Some((_, f)) = &frame {
+        if s.frame.is_some() {
             for p in &mut mesh.positions {
-                *p = f.to_world(*p);
+                *p = frame.to_world(*p);
             }
         }
         meshes.push(mesh);
-        placed.push(Placed { kind: "scan", frame, mode: Some(mode.name()), misses_empty: rec.misses_empty });
+        let dropouts = serde_json::json!({
+            "as": dropouts.name(),
+            "count": rec.dropouts_set,
+            "reach": match dropouts { Dropouts::Full { reach } => Some(reach), _ => None },
+        });
+        placed.push(Placed { kind: "scan", frame: s.frame, mode: Some(s.mode.name()), misses_empty: rec.misses_empty, dropouts: Some(dropouts), fit: fits[k].take() });
         pb.inc(1);
     }
     pb.set_message("the Booleans and the checks");
     let opts = BooleanOptions { analyze: AnalyzeOptions { self_intersection: !a.no_self_intersection_test, ..Default::default() }, ..Default::default() };
-    let op = a.op.op();
     let res = merge(&meshes, op, &opts);
     pb.finish_and_clear();
     let names = a.inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");
@@ -179,6 +351,10 @@ pub fn run(a: &MergeArgs) -> CliResult<()> {
                 o.insert("kind".into(), serde_json::json!(p.kind));
                 o.insert("mode".into(), serde_json::json!(p.mode));
                 o.insert("misses_empty".into(), serde_json::json!(p.misses_empty));
+                o.insert("dropouts".into(), serde_json::json!(p.dropouts));
+                if let Some(f) = &p.fit {
+                    o.insert("refinement".into(), serde_json::json!(f));
+                }
                 o.insert(
                     "frame".into(),
                     match &p.frame {
@@ -200,7 +376,9 @@ pub fn run(a: &MergeArgs) -> CliResult<()> {
     if let Some(o) = report.as_object_mut() {
         o.extend(measures(&res.report, res.volume()));
         o.insert("steps".into(), serde_json::json!(res.steps));
+        o.insert("order".into(), serde_json::json!(res.order.iter().map(|k| k + 1).collect::<Vec<_>>()));
         o.insert("nudges".into(), serde_json::json!(res.nudges));
+        o.insert("refinement".into(), refinement);
         o.insert("result".into(), summary(&res.report));
         o.insert("stl_offset".into(), serde_json::json!(offset));
         o.insert("warnings".into(), serde_json::json!(warnings));
@@ -209,6 +387,19 @@ pub fn run(a: &MergeArgs) -> CliResult<()> {
     if let Some(path) = &a.report {
         let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())? + "\n";
         batch.write(path, |w| std::io::Write::write_all(w, text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", path.display()))?;
+    }
+    if let Some(dir) = &a.frames_out {
+        for (path, p) in a.inputs.iter().zip(&placed) {
+            let (Some((given, f)), Some(fit)) = (&p.frame, &p.fit) else { continue };
+            let out = frames_out_path(dir, path);
+            let text = serde_json::to_string_pretty(&serde_json::json!({
+                FRAME_KEY: 1, "origin": f.origin, "e1": f.basis[0], "e2": f.basis[1], "e3": f.basis[2],
+                "refined_from": given.display().to_string(), "refinement": fit,
+            }))
+            .map_err(|e| e.to_string())?
+                + "\n";
+            batch.write(&out, |w| std::io::Write::write_all(w, text.as_bytes())).map_err(|e: std::io::Error| format!("{}: {e}", out.display()))?;
+        }
     }
     batch.commit().map_err(|e| e.to_string())?;
     let line = format!(

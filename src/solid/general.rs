@@ -82,10 +82,12 @@ pub struct BooleanOptions {
     /// far above the library's precision (~1e-15 relative), far below any scan's resolution;
     /// a volume changes by about this times its touching edges' length squared.
     pub separate: f64,
-    /// How far the second operand is moved, relative to its bounding-box diagonal, when the
-    /// library's result fails the check and the call is repeated (see [`run_checked`]; 0:
-    /// never). Default 1e-8: below any scan's resolution, and a volume changes by at most
-    /// about this times its area × diagonal.
+    /// How far the second operand is first moved, relative to its bounding-box diagonal, when
+    /// the library's result fails the check and the call is repeated (see [`run_checked`]; 0:
+    /// never); each further try moves it 100× further. Default 1e-8, then 1e-6: below any
+    /// scan's resolution (0.2 µm on a 200 mm part), and a volume changes by at most about this
+    /// times its area × diagonal. Measured: folds a few 1e-9 wide go at 1e-8; two scans about
+    /// parallel axes, whose rows lie in the same planes, need 1e-6.
     pub nudge: f64,
 }
 
@@ -172,15 +174,16 @@ pub fn boolean(a: &PolyMesh, b: &PolyMesh, op: BooleanOp, opts: &BooleanOptions)
     Ok(BooleanResult { mesh, report, operands: [ra, rb], nudges })
 }
 
-/// Offsets of the second operand, as fractions of [`BooleanOptions::nudge`], tried in turn
-/// when the library's result fails the check: the first is none.
-const NUDGES: [[f64; 3]; 3] = [[0.0; 3], [0.267, 0.535, 0.802], [-0.632, 0.311, -0.709]];
+/// Offsets of the second operand, as multiples of [`BooleanOptions::nudge`], tried in turn
+/// when the library's result fails the check: the first is none, the last 100× the second.
+const NUDGES: [[f64; 3]; 3] = [[0.0; 3], [0.267, 0.535, 0.802], [-63.2, 31.1, -70.9]];
 
 /// The library call and the check of its result. The library is not exact where the operands
 /// nearly coincide (a scan's row plane through another's faces): it can leave faces folded
 /// over a few 1e-9 wide. When the result fails the check, the call is repeated with the
 /// second operand moved by [`BooleanOptions::nudge`] × the bounding-box diagonal in a generic
-/// direction (twice at most); the result says how many moves it took.
+/// direction, then 100× that in another (twice at most); the result says how many moves it
+/// took.
 fn run_checked(a: &PolyMesh, b: &PolyMesh, op: BooleanOp, opts: &BooleanOptions, check: &AnalyzeOptions) -> Result<(PolyMesh, MeshReport, usize), BooleanError> {
     let mut last = None;
     for (k, dir) in NUDGES.iter().enumerate() {
@@ -227,9 +230,12 @@ pub struct MergeResult {
     pub report: MeshReport,
     /// Each input's check, in order.
     pub inputs: Vec<MeshReport>,
-    /// The volume after each step: after input 1, after inputs 1–2, … (it stops early when
-    /// an intersection or difference is empty).
+    /// The volume after each step, in the order of [`MergeResult::order`] (it stops early
+    /// when an intersection or difference is empty).
     pub steps: Vec<f64>,
+    /// The inputs (0-based) in the order they were folded: given order, except that an input
+    /// whose step failed even nudged was tried again after the others.
+    pub order: Vec<usize>,
     /// Library calls repeated with a nudged operand ([`BooleanOptions::nudge`]).
     pub nudges: usize,
 }
@@ -250,7 +256,9 @@ impl MergeResult {
 /// different axes each contain the object, so this is the multi-axis merge). Every input is
 /// checked first (errors name it as [`Operand::Input`]); intermediate results are checked as
 /// closed, oriented, manifold meshes (without the self-intersection test), the final one with
-/// `opts` in full. One input is returned as it is, checked.
+/// `opts` in full. One input is returned as it is, checked. An input whose step fails is
+/// retried after the others (the inputs after the first commute); [`MergeResult::order`]
+/// says the order used.
 pub fn merge(inputs: &[PolyMesh], op: BooleanOp, opts: &BooleanOptions) -> Result<MergeResult, BooleanError> {
     let mut reports = Vec::with_capacity(inputs.len());
     for (k, m) in inputs.iter().enumerate() {
@@ -261,17 +269,38 @@ pub fn merge(inputs: &[PolyMesh], op: BooleanOp, opts: &BooleanOptions) -> Resul
         reports.push(r);
     }
     let Some(first) = inputs.first() else {
-        return Ok(MergeResult { mesh: PolyMesh::default(), report: analyze_with(&PolyMesh::default(), &opts.analyze), inputs: reports, steps: Vec::new(), nudges: 0 });
+        return Ok(MergeResult { mesh: PolyMesh::default(), report: analyze_with(&PolyMesh::default(), &opts.analyze), inputs: reports, steps: Vec::new(), order: Vec::new(), nudges: 0 });
     };
     let mut acc = first.triangulated();
     let mut steps = vec![reports[0].volume];
+    let mut order = vec![0];
     let mut nudges = 0;
     let mut report = None;
-    for m in inputs.iter().skip(1) {
+    // Inputs after the first commute (an intersection or union in any order; a difference
+    // takes the later inputs away in any order), so an input whose step fails even nudged is
+    // tried again after the others: the library's failures are local coincidences, and the
+    // accumulated solid is another one later. The merge fails when every input left has
+    // failed since the last step that went through.
+    let mut queue: std::collections::VecDeque<usize> = (1..inputs.len()).collect();
+    let mut failed = 0;
+    while let Some(k) = queue.pop_front() {
         // Every step is checked in full (a fold over a folded face goes wrong from there on).
-        let (mesh, r, n) = run_checked(&acc, m, op, opts, &opts.analyze)?;
+        let (mesh, r, n) = match run_checked(&acc, &inputs[k], op, opts, &opts.analyze) {
+            Ok(x) => x,
+            Err(e @ BooleanError::Invalid { .. }) => {
+                queue.push_back(k);
+                failed += 1;
+                if failed >= queue.len() {
+                    return Err(e);
+                }
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
+        failed = 0;
         acc = mesh;
         nudges += n;
+        order.push(k);
         steps.push(if acc.faces.is_empty() { 0.0 } else { r.volume });
         report = Some(r);
         if acc.faces.is_empty() && op != BooleanOp::Union {
@@ -282,7 +311,7 @@ pub fn merge(inputs: &[PolyMesh], op: BooleanOp, opts: &BooleanOptions) -> Resul
         Some(r) => r,
         None => analyze_with(&acc, &opts.analyze),
     };
-    Ok(MergeResult { mesh: acc, report, inputs: reports, steps, nudges })
+    Ok(MergeResult { mesh: acc, report, inputs: reports, steps, order, nudges })
 }
 
 /// Moves every vertex that shares its position with another vertex by `relative` × the
