@@ -75,9 +75,11 @@ pub struct RegisterOptions {
     pub alignment: f64,
     /// Fewest pairs a free view needs. Default 50.
     pub min_pairs: usize,
-    /// Convergence: every view's last step turned less than this (degrees). Default 1e-6.
+    /// Convergence: every view's last step turned less than this (degrees). Default 1e-4
+    /// (a third of an arc-second; pairs that change between steps keep the fit jittering
+    /// about that much).
     pub tolerance_deg: f64,
-    /// Convergence: and moved less than this (model units). `None` (default): 1e-8 of the
+    /// Convergence: and moved less than this (model units). `None` (default): 1e-6 of the
     /// diagonal.
     pub tolerance: Option<f64>,
     /// A motion direction is left alone when its eigenvalue is below this fraction of the
@@ -99,7 +101,7 @@ impl Default for RegisterOptions {
             tukey: 4.685,
             alignment: 0.9,
             min_pairs: 50,
-            tolerance_deg: 1e-6,
+            tolerance_deg: 1e-4,
             tolerance: None,
             degenerate: 1e-6,
         }
@@ -293,7 +295,7 @@ pub fn refine(views: &[Surface], fixed: &[bool], opts: &RegisterOptions) -> Resu
     };
     let max_distance = positive("max_distance", opts.max_distance, 0.1 * diag)?;
     let min_distance = positive("min_distance", opts.min_distance, 2e-3 * diag)?.min(max_distance);
-    let tolerance = positive("tolerance", opts.tolerance, 1e-8 * diag)?;
+    let tolerance = positive("tolerance", opts.tolerance, 1e-6 * diag)?;
     // Source points: a deterministic, evenly spread subsample of each view's hits.
     let sources: Vec<Vec<[f64; 3]>> = views
         .iter()

@@ -111,3 +111,89 @@ fn poses_and_masks_are_checked() {
     Case::new("merge-single-scan", &d, &["merge", "bare.npy", "-o", "one.ply", "--report", "one.json"], 0).leaves(&["one.ply"]).check();
     assert_eq!(report(&d.join("one.json"))["components"], 1);
 }
+
+/// A frame file moved by the rotation of `deg` about unit `k` through the origin, then `shift`.
+fn perturbed(frame: &serde_json::Value, k: [f64; 3], deg: f64, shift: [f64; 3]) -> serde_json::Value {
+    let (s, c) = deg.to_radians().sin_cos();
+    let n = (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]).sqrt();
+    let k = k.map(|x| x / n);
+    let v3 = |key: &str| -> [f64; 3] { std::array::from_fn(|i| frame[key][i].as_f64().unwrap()) };
+    let rot = |v: [f64; 3]| -> [f64; 3] {
+        let kxv = [k[1] * v[2] - k[2] * v[1], k[2] * v[0] - k[0] * v[2], k[0] * v[1] - k[1] * v[0]];
+        let kv = k[0] * v[0] + k[1] * v[1] + k[2] * v[2];
+        std::array::from_fn(|i| v[i] * c + kxv[i] * s + k[i] * kv * (1.0 - c))
+    };
+    let o = rot(v3("origin"));
+    serde_json::json!({ "origin": [o[0] + shift[0], o[1] + shift[1], o[2] + shift[2]], "e1": rot(v3("e1")), "e2": rot(v3("e2")), "e3": rot(v3("e3")) })
+}
+
+/// Poses off by 2° and 2 mm (a turntable re-mounted by hand) ruin a merge; `--refine` brings
+/// them back within 0.05° and 0.05 mm on this coarse 64 × 128 sampling, writes them
+/// with `--frames-out`, and the merge matches the one from the exact poses.
+#[test]
+fn rough_poses_are_refined_before_the_merge() {
+    let d = tmpdir("merge-cli-refine");
+    let o = Case::new("object-knot", &d, &["object", "knot", "-o", "knot.ply"], 0).leaves(&["knot.ply"]).check();
+    assert!(o.stdout.contains("9600 triangles") && o.stdout.contains("solid"), "{}", o.stdout);
+    let axes = [("k1.npy", "0.3,-0.2,0,0,0,1"), ("k2.npy", "0,0.4,1.3,1,0,0"), ("k3.npy", "-0.2,0,-1.1,0,1,0")];
+    for (k, (name, axis)) in axes.iter().enumerate() {
+        let seed = (k + 1).to_string();
+        Case::new(&format!("refine-setup-{name}"), &d, &["scan", "knot.ply", "--axis", axis, "--rows", "64", "--cols", "128", "--dropouts", "0.02", "--seed", &seed, "-o", name], 0).leaves(&[name]).check();
+    }
+    let frame = |name: &str| report(&d.join(name));
+    let rough = [
+        ("k2.rough.json", perturbed(&frame("k2.frame.json"), [0.3, 0.9, -0.2], 2.0, [1.155, -1.155, 1.155])),
+        ("k3.rough.json", perturbed(&frame("k3.frame.json"), [-0.7, 0.2, 0.6], -2.0, [-1.2, 0.6, 1.44])),
+    ];
+    for (name, v) in &rough {
+        std::fs::write(d.join(name), v.to_string()).unwrap();
+    }
+    let given = ["--frame", "k1.frame.json", "--frame", "k2.rough.json", "--frame", "k3.rough.json"];
+    let args = |extra: &[&'static str]| -> Vec<&'static str> { [&["merge", "k1.npy", "k2.npy", "k3.npy"][..], &given[..], extra].concat() };
+    Case::new("merge-exact-poses", &d, &["merge", "k1.npy", "k2.npy", "k3.npy", "-o", "exact.ply", "--report", "exact.json"], 0).leaves(&["exact.ply"]).check();
+    Case::new("merge-rough-poses", &d, &args(&["-o", "rough.ply", "--report", "rough.json"]), 0).leaves(&["rough.ply"]).check();
+    Case::new("merge-refined-poses", &d, &args(&["--refine", "--frames-out", "refined", "-o", "refined.ply", "--report", "refined.json"]), 0)
+        .leaves(&["refined.ply", "refined/k1.frame.json", "refined/k2.frame.json", "refined/k3.frame.json"])
+        .check();
+    let (exact, rough, refined) = (report(&d.join("exact.json")), report(&d.join("rough.json")), report(&d.join("refined.json")));
+    let v = |j: &serde_json::Value| j["volume"].as_f64().unwrap();
+    println!("volumes: exact poses {}, rough {}, refined {}", v(&exact), v(&rough), v(&refined));
+    assert!((v(&rough) - v(&exact)).abs() > 0.2 * v(&exact), "rough poses should ruin the merge");
+    assert!((v(&refined) - v(&exact)).abs() < 1e-3 * v(&exact));
+    assert_eq!(refined["refinement"]["converged"], true);
+    assert_eq!(refined["refinement"]["reference"], "k1.npy");
+    for (k, i) in refined["inputs"].as_array().unwrap().iter().enumerate() {
+        let fit = &i["refinement"];
+        assert_eq!(fit["fixed"], k == 0, "{fit}");
+        assert!(fit["rms_after"].as_f64().unwrap() < 0.05, "{fit}");
+        if k > 0 {
+            assert!((fit["rotation_deg"].as_f64().unwrap() - 2.0).abs() < 0.05, "{fit}");
+        }
+        // Dropouts do not carve: full rays, counted.
+        assert_eq!(i["dropouts"]["as"], "full");
+        assert!(i["dropouts"]["count"].as_u64().unwrap() > 0);
+        // The written pose is the true one (the scanner's frame) to 0.05° and 0.05 mm.
+        let name = format!("k{}", k + 1);
+        let (t, r) = (frame(&format!("{name}.frame.json")), report(&d.join(format!("refined/{name}.frame.json"))));
+        let dot = |a: &serde_json::Value, b: &serde_json::Value| (0..3).map(|i| a[i].as_f64().unwrap() * b[i].as_f64().unwrap()).sum::<f64>();
+        let tr = dot(&t["e1"], &r["e1"]) + dot(&t["e2"], &r["e2"]) + dot(&t["e3"], &r["e3"]);
+        let angle = ((tr - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
+        let shift = (0..3).map(|i| (t["origin"][i].as_f64().unwrap() - r["origin"][i].as_f64().unwrap()).powi(2)).sum::<f64>().sqrt();
+        assert!(angle < 0.05 && shift < 0.05, "{name}: {angle}° {shift} mm");
+    }
+    // A refined frame is a frame file like any other.
+    Case::new("merge-refined-frames-reused", &d, &["merge", "k1.npy", "k2.npy", "k3.npy", "--frame", "refined/k1.frame.json", "--frame", "refined/k2.frame.json", "--frame", "refined/k3.frame.json", "-o", "again.ply", "--report", "again.json"], 0)
+        .leaves(&["again.ply"])
+        .check();
+    // The decimals of the frame file, and so the nudges the Booleans take, may differ a little.
+    assert!((v(&report(&d.join("again.json"))) - v(&refined)).abs() < 1e-4 * v(&refined));
+    // Dropouts filled instead: a guess, counted as nothing set.
+    Case::new("merge-dropouts-filled", &d, &["merge", "k1.npy", "k2.npy", "k3.npy", "--dropouts", "fill", "-o", "f.ply", "--report", "f.json"], 0).leaves(&["f.ply"]).check();
+    assert_eq!(report(&d.join("f.json"))["inputs"][0]["dropouts"]["as"], "fill");
+    // Refusals.
+    Case::new("merge-refine-reference-not-a-scan", &d, &args(&["--refine", "--reference", "7", "-o", "x.ply"]), 1).says(&["--reference 7: not a scan input"]).leaves_none(&["x.ply"]).check();
+    Case::new("merge-refine-one-scan", &d, &["merge", "k1.npy", "--refine", "-o", "x.ply"], 1).says(&["--refine", "at least two views"]).leaves_none(&["x.ply"]).check();
+    std::fs::write(d.join("far.json"), perturbed(&frame("k2.frame.json"), [0.0, 0.0, 1.0], 0.0, [500.0, 0.0, 0.0]).to_string()).unwrap();
+    Case::new("merge-refine-no-overlap", &d, &["merge", "k1.npy", "k2.npy", "--frame", "k1.frame.json", "--frame", "far.json", "--refine", "-o", "x.ply"], 1).says(&["view 1", "do not overlap"]).leaves_none(&["x.ply"]).check();
+    Case::new("merge-frames-out-needs-refine", &d, &["merge", "k1.npy", "k2.npy", "--frames-out", "o", "-o", "x.ply"], 1).says(&["--refine"]).leaves_none(&["x.ply"]).check();
+}

@@ -84,10 +84,11 @@ pub struct BooleanOptions {
     pub separate: f64,
     /// How far the second operand is first moved, relative to its bounding-box diagonal, when
     /// the library's result fails the check and the call is repeated (see [`run_checked`]; 0:
-    /// never); each further try moves it 100× further. Default 1e-8, then 1e-6: below any
-    /// scan's resolution (0.2 µm on a 200 mm part), and a volume changes by at most about this
-    /// times its area × diagonal. Measured: folds a few 1e-9 wide go at 1e-8; two scans about
-    /// parallel axes, whose rows lie in the same planes, need 1e-6.
+    /// never); the later tries move it about 100× and 1000× further ([`NUDGES`]). Default
+    /// 1e-8, so at most ~1e-5: below any scan's resolution (2 µm on a 200 mm part), and a
+    /// volume changes by at most about this times its area × diagonal. Measured: folds a few
+    /// 1e-9 wide go at 1e-8; two scans about parallel axes, whose rows lie in the same planes,
+    /// need 1e-6; a knot merged from refined poses needed the third or fourth try.
     pub nudge: f64,
 }
 
@@ -175,17 +176,19 @@ pub fn boolean(a: &PolyMesh, b: &PolyMesh, op: BooleanOp, opts: &BooleanOptions)
 }
 
 /// Offsets of the second operand, as multiples of [`BooleanOptions::nudge`], tried in turn
-/// when the library's result fails the check: the first is none, the last 100× the second.
-const NUDGES: [[f64; 3]; 3] = [[0.0; 3], [0.267, 0.535, 0.802], [-63.2, 31.1, -70.9]];
+/// when the library's result fails the check: none, then generic directions at about 1, 100,
+/// 100 and 1000 times the nudge.
+const NUDGES: [[f64; 3]; 5] = [[0.0; 3], [0.267, 0.535, 0.802], [-63.2, 31.1, -70.9], [41.1, -85.4, 31.8], [-512.0, -731.0, 452.0]];
 
 /// The library call and the check of its result. The library is not exact where the operands
 /// nearly coincide (a scan's row plane through another's faces): it can leave faces folded
 /// over a few 1e-9 wide. When the result fails the check, the call is repeated with the
 /// second operand moved by [`BooleanOptions::nudge`] × the bounding-box diagonal in a generic
-/// direction, then 100× that in another (twice at most); the result says how many moves it
-/// took.
+/// direction, then further in others ([`NUDGES`], four moves at most); the result says how
+/// many moves it took.
 fn run_checked(a: &PolyMesh, b: &PolyMesh, op: BooleanOp, opts: &BooleanOptions, check: &AnalyzeOptions) -> Result<(PolyMesh, MeshReport, usize), BooleanError> {
     let mut last = None;
+    let mut best = None;
     for (k, dir) in NUDGES.iter().enumerate() {
         if k > 0 && (opts.nudge.is_nan() || opts.nudge <= 0.0) {
             break;
@@ -206,12 +209,48 @@ fn run_checked(a: &PolyMesh, b: &PolyMesh, op: BooleanOp, opts: &BooleanOptions,
             let report = analyze_with(&mesh, check);
             return Ok((mesh, report, k));
         }
-        let report = analyze_with(&mesh, check);
         // The operands' bar, and never below a closed, manifold, outward mesh.
-        if report.condition >= opts.require.max(Condition::Outward) || (!check.self_intersection && report.condition >= Condition::Outward) {
-            return Ok((mesh, report, k));
+        let passes = |r: &MeshReport| r.condition >= opts.require.max(Condition::Outward) || (!check.self_intersection && r.condition >= Condition::Outward);
+        // The library's slivers flipped away, except the flips that fold a face over another
+        // (a neighbour a few 1e-9 away: measured on a knot merge, 0 self-intersections before
+        // the flips and 4 after), which are undone; else the result as the library left it.
+        let mut flipped = mesh.clone();
+        let mut flips = flip_slivers(&mut flipped, &AnalyzeOptions::default());
+        let candidate = if flips.is_empty() {
+            let report = analyze_with(&mesh, check);
+            passes(&report).then_some((mesh, report))
+        } else {
+            let mut report = analyze_with(&flipped, check);
+            if !passes(&report) && report.self_intersections.unwrap_or(0) > 0 && undo_folding_flips(&mut flipped, &mut flips) > 0 {
+                report = analyze_with(&flipped, check);
+            }
+            if passes(&report) {
+                Some((flipped, report))
+            } else {
+                let report = analyze_with(&mesh, check);
+                if passes(&report) {
+                    Some((mesh, report))
+                } else {
+                    last = Some(report);
+                    None
+                }
+            }
+        };
+        if let Some((m, r)) = candidate {
+            // A result with slivers left (flips undone) passes, but the next nudge may give
+            // one without: the best so far is kept, the first without slivers returned.
+            let left = slivers(&m);
+            if left == 0 {
+                return Ok((m, r, k));
+            }
+            if best.as_ref().is_none_or(|b: &(PolyMesh, MeshReport, usize, usize)| left < b.3) {
+                best = Some((m, r, k, left));
+            }
+            continue;
         }
-        last = Some(report);
+    }
+    if let Some((m, r, k, _)) = best {
+        return Ok((m, r, k));
     }
     Err(BooleanError::Invalid { op: op.name(), report: Box::new(last.expect("one try at least")) })
 }
@@ -483,14 +522,82 @@ fn collapse_degenerate(m: &mut PolyMesh, opts: &AnalyzeOptions) -> usize {
     dropped
 }
 
+/// Faces thinner than [`SLIVER`] × the diagonal (what [`flip_slivers`] flips).
+fn slivers(m: &PolyMesh) -> usize {
+    use super::validity::{used_diagonal, zero_area};
+    let used = vec![true; m.positions.len()];
+    let tol = SLIVER * used_diagonal(&m.positions, &used);
+    m.faces.iter().filter(|f| zero_area(&m.positions, f, tol)).count()
+}
+
+/// Replaces the mesh's faces by these triangles (same count and order: the tags stay).
+fn set_triangles(m: &mut PolyMesh, tris: &[[u32; 3]]) {
+    let mut faces = PolyList::new();
+    for t in tris {
+        faces.push(t);
+    }
+    m.faces = faces;
+}
+
+/// One sliver flip: the two faces (indices) and what they were.
+struct Flip {
+    faces: [usize; 2],
+    before: [[u32; 3]; 2],
+}
+
+/// Undoes the flips (latest first) whose faces take part in a self-intersection, until none
+/// does or none is left to undo; returns how many were undone.
+fn undo_folding_flips(m: &mut PolyMesh, flips: &mut Vec<Flip>) -> usize {
+    let mut undone = 0;
+    for _ in 0..4 {
+        let bad: std::collections::HashSet<u32> = super::validity::intersecting_faces(m).into_iter().flat_map(|(f, g)| [f, g]).collect();
+        if bad.is_empty() {
+            break;
+        }
+        let mut tris: Vec<[u32; 3]> = m.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
+        let before = undone;
+        // The flips to undo: those on a folded face, and every flip that shares a face with
+        // one of them (a face flipped on two passes comes back only latest first).
+        let mut undo: Vec<bool> = flips.iter().map(|f| f.faces.iter().any(|&k| bad.contains(&(k as u32)))).collect();
+        loop {
+            let faces: std::collections::HashSet<usize> = flips.iter().zip(&undo).filter(|(_, &u)| u).flat_map(|(f, _)| f.faces).collect();
+            let mut grew = false;
+            for (f, u) in flips.iter().zip(undo.iter_mut()) {
+                if !*u && f.faces.iter().any(|k| faces.contains(k)) {
+                    *u = true;
+                    grew = true;
+                }
+            }
+            if !grew {
+                break;
+            }
+        }
+        for (f, &u) in flips.iter().zip(&undo).rev() {
+            if u {
+                tris[f.faces[0]] = f.before[0];
+                tris[f.faces[1]] = f.before[1];
+                undone += 1;
+            }
+        }
+        let mut keep = undo.iter();
+        flips.retain(|_| !keep.next().copied().unwrap_or(false));
+        if undone == before {
+            break;
+        }
+        set_triangles(m, &tris);
+    }
+    undone
+}
+
 /// Flips away the library's slivers (a corner on or next to the opposite edge: thinner than
 /// [`SLIVER`] or the zero-area tolerance of `opts`): each is merged with its neighbour across its longest
 /// edge and the pair re-split along the other diagonal, which leaves the surface (and the
-/// volume) as it was and the pairing of edges closed. Returns how many were flipped.
-fn flip_slivers(m: &mut PolyMesh, opts: &AnalyzeOptions) -> usize {
+/// volume) as it was and the pairing of edges closed. Returns the flips, in order (a face
+/// flipped twice over the passes is undone correctly only latest first).
+fn flip_slivers(m: &mut PolyMesh, opts: &AnalyzeOptions) -> Vec<Flip> {
     use super::validity::{used_diagonal, zero_area};
     use std::collections::HashMap;
-    let mut flipped = 0;
+    let mut flipped = Vec::new();
     for _pass in 0..4 {
         let used = vec![true; m.positions.len()];
         let tol = opts.zero_area_tolerance.max(SLIVER) * used_diagonal(&m.positions, &used);
@@ -525,21 +632,17 @@ fn flip_slivers(m: &mut PolyMesh, opts: &AnalyzeOptions) -> usize {
             if d == c || edge.contains_key(&(c, d)) || edge.contains_key(&(d, c)) {
                 continue;
             }
+            flipped.push(Flip { faces: [k, n], before: [tris[k], tris[n]] });
             tris[k] = [c, a, d];
             tris[n] = [d, b, c];
             touched[k] = true;
             touched[n] = true;
-            flipped += 1;
             any = true;
         }
         if !any {
             break;
         }
-        let mut faces = PolyList::new();
-        for t in &tris {
-            faces.push(t);
-        }
-        m.faces = faces;
+        set_triangles(m, &tris);
     }
     flipped
 }
@@ -581,6 +684,5 @@ fn run(a: &PolyMesh, b: &PolyMesh, op: BooleanOp, separate: f64) -> Result<PolyM
     let n = faces.len();
     let mut mesh = PolyMesh { positions, colors: None, faces, tags: vec![crate::mesh::FaceTag::Sheet; n] };
     collapse_degenerate(&mut mesh, &AnalyzeOptions::default());
-    flip_slivers(&mut mesh, &AnalyzeOptions::default());
     Ok(mesh.compacted())
 }

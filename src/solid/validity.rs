@@ -344,6 +344,32 @@ fn shells_of(mesh: &PolyMesh, vdsu: &mut Dsu) -> (Vec<u32>, Vec<i32>) {
 }
 
 /// Analyzes a polygon mesh. Deterministic; `O(corners · log corners)`.
+/// Every pair of faces `(f, g)`, `f ≤ g`, that intersect other than at shared elements (the
+/// exact test `analyze` counts); empty when the positions are out of the exact range. For a
+/// repair that must undo what it broke (the general Booleans' sliver flips).
+pub(crate) fn intersecting_faces(mesh: &PolyMesh) -> Vec<(u32, u32)> {
+    let nv = mesh.positions.len();
+    let used = vec![true; nv];
+    if !intersect::in_exact_range(&mesh.positions, &used) {
+        return Vec::new();
+    }
+    let canon = intersect::canonical_ids(&mesh.positions);
+    let mut surface = intersect::Surface { positions: &mesh.positions, canon: &canon, tris: Vec::new(), face: Vec::new() };
+    let mut scratch = (earcut::Earcut::new(), Vec::new());
+    for (k, f) in mesh.faces.iter().enumerate() {
+        let mut s = f.to_vec();
+        s.sort_unstable();
+        s.dedup();
+        let proper = f.len() >= 3 && s.len() == f.len() && f.iter().all(|&v| (v as usize) < nv && mesh.positions[v as usize].iter().all(|x| x.is_finite()));
+        if proper {
+            let before = surface.tris.len();
+            test_triangles(mesh, k, &mut scratch, &mut surface.tris);
+            surface.face.extend(std::iter::repeat_n(k as u32, surface.tris.len() - before));
+        }
+    }
+    surface.find(None).face_pairs
+}
+
 pub fn analyze_with(mesh: &PolyMesh, opts: &AnalyzeOptions) -> MeshReport {
     use rayon::prelude::*;
     let nv = mesh.positions.len();
