@@ -78,9 +78,12 @@ pub struct BooleanOptions {
     /// that touch at a vertex or along an edge, kept apart by index as the interval assembly
     /// and Manifold write them) are pulled apart, each into its own faces, before the library
     /// call — the library welds equal positions, and the touching parts would then share an
-    /// edge of four faces. Relative to the operand's bounding-box diagonal. Default 1e-7:
-    /// far above the library's precision (~1e-15 relative), far below any scan's resolution;
-    /// a volume changes by about this times its touching edges' length squared.
+    /// edge of four faces. Relative to the operand's bounding-box diagonal. Default 1e-6:
+    /// far above the library's precision (~1e-15 relative) and above float32's (6e-8
+    /// relative: STL, and FreeCAD's mesh kernel, store float32 and merged parts kept 1e-7
+    /// apart there; measured on a knot merge FreeCAD split a vertex), far below any scan's
+    /// resolution (0.2 µm on a 200 mm part); a volume changes by about this times its touching
+    /// edges' length squared.
     pub separate: f64,
     /// How far the second operand is first moved, relative to its bounding-box diagonal, when
     /// the library's result fails the check and the call is repeated (see [`run_checked`]; 0:
@@ -94,7 +97,7 @@ pub struct BooleanOptions {
 
 impl Default for BooleanOptions {
     fn default() -> Self {
-        BooleanOptions { require: Condition::Solid, analyze: AnalyzeOptions::default(), separate: 1e-7, nudge: 1e-8 }
+        BooleanOptions { require: Condition::Solid, analyze: AnalyzeOptions::default(), separate: 1e-5, nudge: 1e-8 }
     }
 }
 
@@ -236,10 +239,23 @@ fn run_checked(a: &PolyMesh, b: &PolyMesh, op: BooleanOp, opts: &BooleanOptions,
                 }
             }
         };
-        if let Some((m, r)) = candidate {
+        if let Some((mut m, mut r)) = candidate {
             // A result with slivers left (flips undone) passes, but the next nudge may give
             // one without: the best so far is kept, the first without slivers returned.
-            let left = slivers(&m);
+            let mut left = slivers(&m);
+            if left > 0 {
+                // Clusters of tiny triangles (bunched intersection points) have no flip that
+                // helps: their shortest edges are welded, and the result kept if it passes.
+                let mut welded = m.clone();
+                collapse_degenerate(&mut welded, &AnalyzeOptions::default(), TINY_AREA);
+                flip_slivers(&mut welded, &AnalyzeOptions::default());
+                let welded = welded.compacted();
+                let wr = analyze_with(&welded, check);
+                let wl = slivers(&welded);
+                if passes(&wr) && wl < left {
+                    (m, r, left) = (welded, wr, wl);
+                }
+            }
             if left == 0 {
                 return Ok((m, r, k));
             }
@@ -416,18 +432,41 @@ pub fn pull_apart(m: &mut PolyMesh, relative: f64) -> usize {
 /// Edges of the library's results shorter than this, relative to the bounding-box diagonal,
 /// are collapsed: the library computes one intersection point more than once, a few 1e-12
 /// apart, and the triangles between the copies fold over.
-const SHORT_EDGE: f64 = 1e-9;
+const SHORT_EDGE: f64 = 1e-6;
 
 /// Triangles of the library's results thinner than this (height over the longest edge),
 /// relative to the bounding-box diagonal, are flipped away with their neighbour: the surface
 /// moves by at most that much, and external checkers count such faces as zero-area.
 const SLIVER: f64 = 1e-8;
 
+/// Triangles of area below this × the diagonal², relative, count as slivers too: tiny, not
+/// thin (all edges ~1e-6 of the diagonal: the library's intersection points bunched), they
+/// are what the external checkers' zero-area bar (verify/check_mesh.py, 1e-12) counts.
+const TINY_AREA: f64 = 1e-12;
+
+/// The longest edge [`collapse_degenerate`] welds in a tiny triangle, relative to the
+/// diagonal (0.2 µm on a 200 mm part).
+const TINY_EDGE: f64 = 1e-5;
+
+/// Whether a triangle is a sliver: thinner than `thin` (absolute, as
+/// [`super::validity::zero_area`]) or of area at most `tiny` (absolute).
+fn is_sliver(positions: &[[f64; 3]], t: &[u32], thin: f64, tiny: f64) -> bool {
+    use crate::vec3::{cross, norm, sub};
+    if super::validity::zero_area(positions, t, thin) {
+        return true;
+    }
+    let p = |k: usize| positions[t[k] as usize];
+    0.5 * norm(cross(sub(p(1), p(0)), sub(p(2), p(0)))) <= tiny
+}
+
 /// Welds what the library left split at one position: the ends of a zero-length edge, and
 /// the apexes of a flat fin (two zero-area triangles across one edge whose opposite corners
 /// coincide), dropping the triangles that collapse. The surface is unchanged and the pairing
-/// of the remaining edges stays closed. Returns how many triangles were dropped.
-fn collapse_degenerate(m: &mut PolyMesh, opts: &AnalyzeOptions) -> usize {
+/// of the remaining edges stays closed. With `tiny` > 0, also the shortest edge of every
+/// triangle of area at most `tiny` × diagonal² when it is shorter than `TINY_EDGE` × the
+/// diagonal (a cluster of the library's bunched intersection points: the surface moves by at
+/// most that edge). Returns how many triangles were dropped.
+fn collapse_degenerate(m: &mut PolyMesh, opts: &AnalyzeOptions, tiny: f64) -> usize {
     use super::validity::{used_diagonal, zero_area};
     use std::collections::HashMap;
     let mut dsu = super::validity::Dsu::new(m.positions.len());
@@ -437,6 +476,21 @@ fn collapse_degenerate(m: &mut PolyMesh, opts: &AnalyzeOptions) -> usize {
     let diag = used_diagonal(&m.positions, &used);
     let tol = opts.zero_area_tolerance * diag;
     let short = SHORT_EDGE * diag;
+    if tiny > 0.0 {
+        use crate::vec3::{cross, norm, sub};
+        let (area, edge) = (tiny * diag * diag, TINY_EDGE * diag);
+        for f in m.faces.iter().filter(|f| f.len() == 3) {
+            let p = |k: usize| m.positions[f[k] as usize];
+            if 0.5 * norm(cross(sub(p(1), p(0)), sub(p(2), p(0)))) > area {
+                continue;
+            }
+            let c = (0..3).min_by(|&x, &y| norm(sub(p((x + 1) % 3), p(x))).total_cmp(&norm(sub(p((y + 1) % 3), p(y))))).unwrap_or(0);
+            if norm(sub(p((c + 1) % 3), p(c))) <= edge {
+                dsu.union(f[c], f[(c + 1) % 3]);
+                any = true;
+            }
+        }
+    }
     for f in m.faces.iter() {
         for c in 0..f.len() {
             let (a, b) = (f[c], f[(c + 1) % f.len()]);
@@ -522,12 +576,12 @@ fn collapse_degenerate(m: &mut PolyMesh, opts: &AnalyzeOptions) -> usize {
     dropped
 }
 
-/// Faces thinner than [`SLIVER`] × the diagonal (what [`flip_slivers`] flips).
+/// Slivers left (what [`flip_slivers`] flips: thinner than [`SLIVER`] or smaller than
+/// [`TINY_AREA`]).
 fn slivers(m: &PolyMesh) -> usize {
-    use super::validity::{used_diagonal, zero_area};
     let used = vec![true; m.positions.len()];
-    let tol = SLIVER * used_diagonal(&m.positions, &used);
-    m.faces.iter().filter(|f| zero_area(&m.positions, f, tol)).count()
+    let d = super::validity::used_diagonal(&m.positions, &used);
+    m.faces.iter().filter(|f| f.len() == 3 && is_sliver(&m.positions, f, SLIVER * d, TINY_AREA * d * d)).count()
 }
 
 /// Replaces the mesh's faces by these triangles (same count and order: the tags stay).
@@ -590,19 +644,21 @@ fn undo_folding_flips(m: &mut PolyMesh, flips: &mut Vec<Flip>) -> usize {
 }
 
 /// Flips away the library's slivers (a corner on or next to the opposite edge: thinner than
-/// [`SLIVER`] or the zero-area tolerance of `opts`): each is merged with its neighbour across its longest
-/// edge and the pair re-split along the other diagonal, which leaves the surface (and the
-/// volume) as it was and the pairing of edges closed. Returns the flips, in order (a face
+/// [`SLIVER`] or the zero-area tolerance of `opts`; or tiny, below [`TINY_AREA`]): each is
+/// merged with its neighbour across its longest edge and the pair re-split along the other
+/// diagonal, which leaves the surface (and the volume) as it was, up to the sliver's own
+/// height, and the pairing of edges closed. Returns the flips, in order (a face
 /// flipped twice over the passes is undone correctly only latest first).
 fn flip_slivers(m: &mut PolyMesh, opts: &AnalyzeOptions) -> Vec<Flip> {
-    use super::validity::{used_diagonal, zero_area};
+    use super::validity::used_diagonal;
     use std::collections::HashMap;
     let mut flipped = Vec::new();
     for _pass in 0..4 {
         let used = vec![true; m.positions.len()];
-        let tol = opts.zero_area_tolerance.max(SLIVER) * used_diagonal(&m.positions, &used);
+        let d = used_diagonal(&m.positions, &used);
+        let (tol, tiny) = (opts.zero_area_tolerance.max(SLIVER) * d, TINY_AREA * d * d);
         let mut tris: Vec<[u32; 3]> = m.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
-        let slivers: Vec<usize> = (0..tris.len()).filter(|&k| zero_area(&m.positions, &tris[k], tol)).collect();
+        let slivers: Vec<usize> = (0..tris.len()).filter(|&k| is_sliver(&m.positions, &tris[k], tol, tiny)).collect();
         if slivers.is_empty() {
             break;
         }
@@ -613,6 +669,22 @@ fn flip_slivers(m: &mut PolyMesh, opts: &AnalyzeOptions) -> Vec<Flip> {
             }
         }
         let mut touched = vec![false; tris.len()];
+        // Each flip is checked against every face near it with the exact test: a flip can fold
+        // a face over a neighbour a few 1e-9 away (a knot merge: 0 self-intersections from the
+        // library, 4 after unchecked flips).
+        let exact = super::validity::exact_range(&m.positions);
+        let bbox = |t: &[u32; 3]| {
+            let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+            for &v in t {
+                let p = m.positions[v as usize];
+                for i in 0..3 {
+                    lo[i] = lo[i].min(p[i]);
+                    hi[i] = hi[i].max(p[i]);
+                }
+            }
+            (lo, hi)
+        };
+        let mut boxes: Vec<([f64; 3], [f64; 3])> = tris.iter().map(bbox).collect();
         let len2 = |a: u32, b: u32| {
             let (p, q) = (m.positions[a as usize], m.positions[b as usize]);
             (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<f64>()
@@ -632,9 +704,31 @@ fn flip_slivers(m: &mut PolyMesh, opts: &AnalyzeOptions) -> Vec<Flip> {
             if d == c || edge.contains_key(&(c, d)) || edge.contains_key(&(d, c)) {
                 continue;
             }
+            let (t1, t2) = ([c, a, d], [d, b, c]);
+            if exact {
+                let (b1, b2) = (bbox(&t1), bbox(&t2));
+                let lo: [f64; 3] = std::array::from_fn(|i| b1.0[i].min(b2.0[i]));
+                let hi: [f64; 3] = std::array::from_fn(|i| b1.1[i].max(b2.1[i]));
+                let folds = {
+                    use rayon::prelude::*;
+                    let (tris, positions) = (&tris, &m.positions);
+                    boxes.par_iter().enumerate().any(|(x, bx)| {
+                        x != k && x != n && (0..3).all(|i| bx.0[i] <= hi[i] && bx.1[i] >= lo[i]) && {
+                            let u = tris[x];
+                            let proper = u[0] != u[1] && u[1] != u[2] && u[0] != u[2];
+                            proper && (super::validity::triangles_intersect(positions, t1, u) || super::validity::triangles_intersect(positions, t2, u))
+                        }
+                    })
+                };
+                if folds {
+                    continue;
+                }
+                boxes[k] = b1;
+                boxes[n] = b2;
+            }
             flipped.push(Flip { faces: [k, n], before: [tris[k], tris[n]] });
-            tris[k] = [c, a, d];
-            tris[n] = [d, b, c];
+            tris[k] = t1;
+            tris[n] = t2;
             touched[k] = true;
             touched[n] = true;
             any = true;
@@ -683,6 +777,6 @@ fn run(a: &PolyMesh, b: &PolyMesh, op: BooleanOp, separate: f64) -> Result<PolyM
     }
     let n = faces.len();
     let mut mesh = PolyMesh { positions, colors: None, faces, tags: vec![crate::mesh::FaceTag::Sheet; n] };
-    collapse_degenerate(&mut mesh, &AnalyzeOptions::default());
+    collapse_degenerate(&mut mesh, &AnalyzeOptions::default(), 0.0);
     Ok(mesh.compacted())
 }
