@@ -6,6 +6,14 @@ built from our own parse (meshfile.py), fan-triangulated, via addFacets:
 FreeCAD's OBJ reader silently drops faces with > 4 vertices and its PLY
 reader reads polygon faces as 0 faces (and an empty mesh reports isSolid),
 so its readers must not be used. FreeCAD merges coincident points.
+
+addFacets builds the points by coordinates through a comparator with a per-coordinate
+tolerance (1e-5), which is not a strict weak ordering: where vertices differ by less than that
+in one coordinate and chain, it inserts a point twice and the mesh opens (measured on merges of
+scans about several axes: 37,245 points for 37,244, "not solid"), while FreeCAD's own readers of
+the same triangle file give the right points and a solid. So a triangle-only STL, PLY or OFF
+that fails through addFacets is judged again through FreeCAD's reader (what a FreeCAD user
+opening the file gets); the failure is reported when that fails too.
 """
 
 import json
@@ -142,7 +150,32 @@ def check_file(path):
     n = len(verts)
     if any(min(f) < 0 or max(f) >= n for f in faces if f):
         return ["out-of-range vertex indices"]
-    return freecad_check(verts, faces, report["volume"])
+    reasons = freecad_check(verts, faces, report["volume"])
+    if reasons and path.lower().endswith((".stl", ".ply", ".off")) and all(len(f) == 3 for f in faces):
+        again = freecad_reader_check(path, len(faces), report["volume"])
+        if not again:
+            return []
+        return reasons + ["FreeCAD's reader: " + r for r in again]
+    return reasons
+
+
+def freecad_reader_check(path, triangles, report_volume):
+    """The same checks on the mesh FreeCAD's own reader makes of a triangle file."""
+    import FreeCAD  # noqa: F401  (must come before Mesh)
+    import Mesh
+    m = Mesh.Mesh(path)
+    reasons = []
+    if m.CountFacets != triangles:
+        reasons.append("FreeCAD has %d facets, expected %d" % (m.CountFacets, triangles))
+    if not m.isSolid():
+        reasons.append("FreeCAD: not solid")
+    if m.hasNonManifolds():
+        reasons.append("FreeCAD: non-manifolds")
+    if m.hasNonUniformOrientedFacets():
+        reasons.append("FreeCAD: %d non-uniformly oriented facets" % m.countNonUniformOrientedFacets())
+    if not rel_close(m.Volume, report_volume, VOL_TOL):
+        reasons.append("FreeCAD volume %.9g != report %.9g (tol %g)" % (m.Volume, report_volume, VOL_TOL))
+    return reasons
 
 
 def main(argv):
