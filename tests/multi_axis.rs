@@ -170,3 +170,30 @@ fn dropouts_are_neutral_in_an_intersection() {
     // The raised rays are cut back by the other scans: the merge stays near the clean one.
     assert!(rel(neutral.volume()) < 0.02);
 }
+
+/// The Cyberware horse (`../shared/data/meshes/horse.ply`; no licence recorded, so not
+/// vendored: skipped when absent), in millimetres, its faces reversed (the file is inside out):
+/// legs and belly are overhangs no single axis sees under. Three skew axes: up, along the body
+/// and across it.
+#[test]
+fn the_horse_merged_from_three_axes_beats_its_best_scan() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/meshes/horse.ply");
+    if !path.is_file() {
+        eprintln!("skipped: {} is not here (not vendored: no licence recorded)", path.display());
+        return;
+    }
+    let mut horse = orgmesh::io::read_mesh_with(&path, &orgmesh::io::ReadLimits::default()).unwrap();
+    for p in &mut horse.positions {
+        *p = p.map(|x| x * 1000.0);
+    }
+    let mut faces = orgmesh::PolyList::new();
+    for f in horse.faces.iter() {
+        let mut g = f.to_vec();
+        g.reverse();
+        faces.push(&g);
+    }
+    horse.faces = faces;
+    assert!(analyze(&horse).volume > 0.0);
+    let axes = [ax([0.3, -0.2, 0.0], [0.0, 0.0, 1.0]), ax([0.2, 0.0, -10.3], [0.0, 1.0, 0.0]), ax([0.0, 0.4, 10.5], [1.0, 0.0, 0.0])];
+    assess("horse", &horse, &axes, 96, 192);
+}
