@@ -484,3 +484,66 @@ fn orthonormalize(f: &mut ScanFrame) {
     let e1 = p.map(|x| x / norm(p));
     f.basis = [e1, cross(e3, e1), e3];
 }
+
+/// The connected parts of a mesh and what the views saw of them: each observed point votes
+/// for the part whose surface is nearest to it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeenParts {
+    /// The part of each face (0-based, in order of first face).
+    pub of_face: Vec<u32>,
+    /// Observed points nearest to each part.
+    pub votes: Vec<usize>,
+}
+
+/// Which parts of `mesh` (world coordinates, polygons fanned) the views saw: every observed
+/// point of every view (a deterministic subsample of at most `max_points` per view) votes for
+/// the part of the nearest face. An object's surface is where the scans' hits lie, so a part
+/// no point is nearest to holds no measurement: in a merge, what rays that do not constrain
+/// (neutral dropouts, the wedge between an axis and the first hit) left where no scan looked.
+pub fn seen_parts(mesh: &PolyMesh, views: &[Surface], max_points: usize) -> Result<SeenParts, RegisterError> {
+    let nv = mesh.positions.len();
+    let mut dsu = crate::solid::validity::Dsu::new(nv);
+    let mut tris = Vec::new();
+    let mut face_of_tri = Vec::new();
+    for (k, f) in mesh.faces.iter().enumerate() {
+        for w in f.windows(2) {
+            dsu.union(w[0], w[1]);
+        }
+        for i in 1..f.len().saturating_sub(1) {
+            tris.push([f[0], f[i], f[i + 1]]);
+            face_of_tri.push(k);
+        }
+    }
+    let mut id = std::collections::HashMap::new();
+    let of_face: Vec<u32> = mesh
+        .faces
+        .iter()
+        .map(|f| {
+            let root = f.first().map_or(0, |&v| dsu.find(v));
+            let n = id.len() as u32;
+            *id.entry(root).or_insert(n)
+        })
+        .collect();
+    let mut votes = vec![0usize; id.len()];
+    if tris.is_empty() {
+        return Ok(SeenParts { of_face, votes });
+    }
+    let verts = mesh.positions.iter().map(|p| Vector::new(p[0], p[1], p[2])).collect();
+    let tri = TriMesh::new(verts, tris).map_err(|e| RegisterError::Index { view: 0, message: e.to_string() })?;
+    for s in views {
+        let n = s.points.len();
+        let m = max_points.max(1).min(n);
+        let nearest: Vec<u32> = (0..m)
+            .into_par_iter()
+            .map(|k| {
+                let w = s.frame.to_world(s.points[k * n / m]);
+                let (_, (t, _)) = tri.project_local_point_and_get_location(Vector::new(w[0], w[1], w[2]), false);
+                of_face[face_of_tri[t as usize]]
+            })
+            .collect();
+        for p in nearest {
+            votes[p as usize] += 1;
+        }
+    }
+    Ok(SeenParts { of_face, votes })
+}

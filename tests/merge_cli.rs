@@ -197,3 +197,30 @@ fn rough_poses_are_refined_before_the_merge() {
     Case::new("merge-refine-no-overlap", &d, &["merge", "k1.npy", "k2.npy", "--frame", "k1.frame.json", "--frame", "far.json", "--refine", "-o", "x.ply"], 1).says(&["view 1", "do not overlap"]).leaves_none(&["x.ply"]).check();
     Case::new("merge-frames-out-needs-refine", &d, &["merge", "k1.npy", "k2.npy", "--frames-out", "o", "-o", "x.ply"], 1).says(&["--refine"]).leaves_none(&["x.ply"]).check();
 }
+
+/// Neutral dropouts leave pieces where no scan constrains (a raised ray through the wedge
+/// between another scan's axis and its first hit): the merge removes the parts no hit sample
+/// is nearest to, says so, and keeps them with --keep-unseen.
+#[test]
+fn parts_no_scan_saw_are_removed() {
+    let d = tmpdir("merge-cli-unseen");
+    Case::new("object-mug", &d, &["object", "mug", "-o", "mug.ply"], 0).leaves(&["mug.ply"]).check();
+    let axes = ["0,0.3,47,1,0,0", "0.2,0,-150,0,1,0", "0,0.4,-140,1,0,0"];
+    for (k, axis) in axes.iter().enumerate() {
+        let (name, seed) = (format!("m{}.npy", k + 1), (k + 1).to_string());
+        Case::new(&format!("unseen-setup-{name}"), &d, &["scan", "mug.ply", "--axis", axis, "--rows", "96", "--cols", "384", "--dropouts", "0.01", "--seed", &seed, "-o", &name], 0).leaves(&[&name]).check();
+    }
+    let o = Case::new("merge-unseen-removed", &d, &["merge", "m1.npy", "m2.npy", "m3.npy", "-o", "m.ply", "--report", "m.json"], 0).says(&["where no scan saw anything", "--keep-unseen"]).leaves(&["m.ply"]).check();
+    assert!(o.stderr.contains("removed"), "{}", o.stderr);
+    let j = report(&d.join("m.json"));
+    assert_eq!((j["components"].as_u64(), j["genus"].as_i64()), (Some(1), Some(1)), "{j}");
+    let removed = &j["unseen_removed"][0];
+    assert!(removed["parts"].as_u64().unwrap() >= 1 && removed["volume"].as_f64().unwrap() > 0.0, "{removed}");
+    let m = read_mesh_with(&d.join("m.ply"), &ReadLimits::default()).unwrap();
+    assert_eq!(analyze(&m).condition, Condition::Solid);
+    Case::new("merge-unseen-kept", &d, &["merge", "m1.npy", "m2.npy", "m3.npy", "--keep-unseen", "-o", "k.ply", "--report", "k.json"], 0).leaves(&["k.ply"]).check();
+    let k = report(&d.join("k.json"));
+    assert!(k["components"].as_u64().unwrap() > 1, "{k}");
+    let (v, vk) = (j["volume"].as_f64().unwrap(), k["volume"].as_f64().unwrap());
+    assert!((vk - v - removed["volume"].as_f64().unwrap()).abs() < 1e-6 * v, "{vk} vs {v} + removed");
+}

@@ -9,7 +9,7 @@ use orgmesh::io::import::ImportOptions;
 use orgmesh::io::outputs::OutputSet;
 use orgmesh::io::scan_file::{frame_of, misses_path, read_frame, read_misses, read_scan_with, sidecar_of, MetaPatch, FRAME_KEY, REPORT_KEY};
 use orgmesh::io::{read_mesh_with, MeshFormat};
-use orgmesh::register::{refine, RegisterOptions, Surface, ViewFit};
+use orgmesh::register::{refine, seen_parts, RegisterOptions, Surface, ViewFit};
 use orgmesh::solid::general::{merge, BooleanOptions};
 use orgmesh::{reconstruct, AnalyzeOptions, Dropouts, Misses, Mode, PolyMesh, ReconstructOptions, Scan, ScanFrame, VoidPolicy};
 use std::path::{Path, PathBuf};
@@ -77,6 +77,12 @@ pub struct MergeArgs {
     /// Write ASCII instead of binary (STL, PLY).
     #[arg(long)]
     ascii: bool,
+    /// Keep the result's connected parts that no scan saw (no hit sample lies nearest to
+    /// them). By default they are removed, with a warning: rays that do not constrain (neutral
+    /// dropouts; the wedge between an axis and its first hit) can leave such pieces where no
+    /// scan looked. A part some scan saw is always kept.
+    #[arg(long)]
+    keep_unseen: bool,
     /// Skip the exact self-intersection test of the inputs and the result.
     #[arg(long)]
     no_self_intersection_test: bool,
@@ -211,13 +217,12 @@ pub fn run(a: &MergeArgs) -> CliResult<()> {
         };
         inputs.push(Ok(ScanInput { scan, frame, misses, mode }));
     }
-    // The observed surfaces (hit samples) of the scans, for the refinement and the reach.
-    let need_surfaces = a.refine || a.dropouts == DropoutsArg::Neutral;
+    // The observed surfaces (hit samples) of the scans: for the refinement, the reach of
+    // neutral dropouts and the test of which parts of the result some scan saw.
     let mut surfaces: Vec<Option<Surface>> = Vec::with_capacity(inputs.len());
     for (path, input) in a.inputs.iter().zip(&inputs) {
         surfaces.push(match input {
-            Ok(s) if need_surfaces => Some(Surface::of_scan(&s.scan, frame_or_identity(&s.frame), miss_flags(s).as_deref()).map_err(|e| format!("{}: {e}", path.display()))?),
-            Ok(_) => None,
+            Ok(s) => Some(Surface::of_scan(&s.scan, frame_or_identity(&s.frame), miss_flags(s).as_deref()).map_err(|e| format!("{}: {e}", path.display()))?),
             Err(mesh) if a.refine => Some(Surface::of_mesh(mesh)),
             Err(_) => None,
         });
@@ -330,7 +335,35 @@ pub fn run(a: &MergeArgs) -> CliResult<()> {
     let res = merge(&meshes, op, &opts);
     pb.finish_and_clear();
     let names = a.inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");
-    let res = res.map_err(|e| format!("{} of {names}: {e}", op.name()))?;
+    let mut res = res.map_err(|e| format!("{} of {names}: {e}", op.name()))?;
+    // Parts of the result no scan saw: removed unless --keep-unseen (meshes count as seen).
+    let mut unseen = Vec::new();
+    let scans_only = placed.iter().all(|p| p.kind == "scan");
+    if res.report.components > 1 && !a.keep_unseen && scans_only {
+        let views: Vec<Surface> = surfaces.iter().flatten().cloned().collect();
+        let parts = seen_parts(&res.mesh, &views, 20_000).map_err(|e| e.to_string())?;
+        if parts.votes.contains(&0) {
+            let keep: Vec<bool> = parts.of_face.iter().map(|&p| parts.votes[p as usize] > 0).collect();
+            let mut kept = orgmesh::PolyList::new();
+            let mut gone = orgmesh::PolyList::new();
+            for (k, f) in res.mesh.faces.iter().enumerate() {
+                if keep[k] { kept.push(f) } else { gone.push(f) }
+            }
+            let part_of = |faces: orgmesh::PolyList| PolyMesh { positions: res.mesh.positions.clone(), colors: None, tags: vec![orgmesh::FaceTag::Sheet; faces.len()], faces }.compacted();
+            let removed = part_of(gone);
+            let r = orgmesh::analyze_with(&removed, &opts.analyze);
+            unseen.push(serde_json::json!({ "parts": parts.votes.iter().filter(|&&v| v == 0).count(), "triangles": r.faces, "volume": r.volume }));
+            warnings.push(format!(
+                "{} part(s) of the {} ({} triangles, volume {:.6}) lie where no scan saw anything (no hit sample is nearest to them): removed (--keep-unseen keeps them)",
+                parts.votes.iter().filter(|&&v| v == 0).count(),
+                op.name(),
+                r.faces,
+                r.volume
+            ));
+            res.mesh = part_of(kept);
+            res.report = orgmesh::analyze_with(&res.mesh, &opts.analyze);
+        }
+    }
     if res.is_empty() {
         warnings.push(format!("{}: the {} is empty; the file holds no faces", a.output.display(), op.name()));
     }
@@ -379,6 +412,7 @@ pub fn run(a: &MergeArgs) -> CliResult<()> {
         o.insert("order".into(), serde_json::json!(res.order.iter().map(|k| k + 1).collect::<Vec<_>>()));
         o.insert("nudges".into(), serde_json::json!(res.nudges));
         o.insert("refinement".into(), refinement);
+        o.insert("unseen_removed".into(), serde_json::json!(unseen));
         o.insert("result".into(), summary(&res.report));
         o.insert("stl_offset".into(), serde_json::json!(offset));
         o.insert("warnings".into(), serde_json::json!(warnings));
