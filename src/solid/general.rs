@@ -78,12 +78,12 @@ pub struct BooleanOptions {
     /// that touch at a vertex or along an edge, kept apart by index as the interval assembly
     /// and Manifold write them) are pulled apart, each into its own faces, before the library
     /// call — the library welds equal positions, and the touching parts would then share an
-    /// edge of four faces. Relative to the operand's bounding-box diagonal. Default 1e-6:
+    /// edge of four faces. Relative to the operand's bounding-box diagonal. Default 1e-5:
     /// far above the library's precision (~1e-15 relative) and above float32's (6e-8
-    /// relative: STL, and FreeCAD's mesh kernel, store float32 and merged parts kept 1e-7
-    /// apart there; measured on a knot merge FreeCAD split a vertex), far below any scan's
-    /// resolution (0.2 µm on a 200 mm part); a volume changes by about this times its touching
-    /// edges' length squared.
+    /// relative: STL and FreeCAD's mesh kernel store float32; at 1e-7 STL refused merges and
+    /// FreeCAD split or dropped vertices of a knot merge), far below any scan's resolution
+    /// (2 µm on a 200 mm part); a volume changes by about this times its touching edges'
+    /// length squared.
     pub separate: f64,
     /// How far the second operand is first moved, relative to its bounding-box diagonal, when
     /// the library's result fails the check and the call is repeated (see [`run_checked`]; 0:
@@ -214,19 +214,14 @@ fn run_checked(a: &PolyMesh, b: &PolyMesh, op: BooleanOp, opts: &BooleanOptions,
         }
         // The operands' bar, and never below a closed, manifold, outward mesh.
         let passes = |r: &MeshReport| r.condition >= opts.require.max(Condition::Outward) || (!check.self_intersection && r.condition >= Condition::Outward);
-        // The library's slivers flipped away, except the flips that fold a face over another
-        // (a neighbour a few 1e-9 away: measured on a knot merge, 0 self-intersections before
-        // the flips and 4 after), which are undone; else the result as the library left it.
+        // The library's slivers flipped away (each flip checked: see [`flip_slivers`]); else
+        // the result as the library left it.
         let mut flipped = mesh.clone();
-        let mut flips = flip_slivers(&mut flipped, &AnalyzeOptions::default());
-        let candidate = if flips.is_empty() {
+        let candidate = if flip_slivers(&mut flipped, &AnalyzeOptions::default()) == 0 {
             let report = analyze_with(&mesh, check);
             passes(&report).then_some((mesh, report))
         } else {
-            let mut report = analyze_with(&flipped, check);
-            if !passes(&report) && report.self_intersections.unwrap_or(0) > 0 && undo_folding_flips(&mut flipped, &mut flips) > 0 {
-                report = analyze_with(&flipped, check);
-            }
+            let report = analyze_with(&flipped, check);
             if passes(&report) {
                 Some((flipped, report))
             } else {
@@ -240,8 +235,8 @@ fn run_checked(a: &PolyMesh, b: &PolyMesh, op: BooleanOp, opts: &BooleanOptions,
             }
         };
         if let Some((mut m, mut r)) = candidate {
-            // A result with slivers left (flips undone) passes, but the next nudge may give
-            // one without: the best so far is kept, the first without slivers returned.
+            // A result with slivers left (flips skipped) passes, but the next nudge may give one
+            // without: the best so far is kept, the first without slivers returned.
             let mut left = slivers(&m);
             if left > 0 {
                 // Clusters of tiny triangles (bunched intersection points) have no flip that
@@ -431,7 +426,9 @@ pub fn pull_apart(m: &mut PolyMesh, relative: f64) -> usize {
 
 /// Edges of the library's results shorter than this, relative to the bounding-box diagonal,
 /// are collapsed: the library computes one intersection point more than once, a few 1e-12
-/// apart, and the triangles between the copies fold over.
+/// apart, and the triangles between the copies fold over; and FreeCAD drops facets with an
+/// edge below its absolute 1e-5 (a 30 mm knot merge lost 4 at 1e-8). It stays below
+/// [`BooleanOptions::separate`], so touching parts are not welded back.
 const SHORT_EDGE: f64 = 1e-6;
 
 /// Triangles of the library's results thinner than this (height over the longest edge),
@@ -451,12 +448,14 @@ const TINY_EDGE: f64 = 1e-5;
 /// Whether a triangle is a sliver: thinner than `thin` (absolute, as
 /// [`super::validity::zero_area`]) or of area at most `tiny` (absolute).
 fn is_sliver(positions: &[[f64; 3]], t: &[u32], thin: f64, tiny: f64) -> bool {
+    super::validity::zero_area(positions, t, thin) || triangle_area(positions, t) <= tiny
+}
+
+/// The area of triangle `t` (its first three corners).
+fn triangle_area(positions: &[[f64; 3]], t: &[u32]) -> f64 {
     use crate::vec3::{cross, norm, sub};
-    if super::validity::zero_area(positions, t, thin) {
-        return true;
-    }
     let p = |k: usize| positions[t[k] as usize];
-    0.5 * norm(cross(sub(p(1), p(0)), sub(p(2), p(0)))) <= tiny
+    0.5 * norm(cross(sub(p(1), p(0)), sub(p(2), p(0))))
 }
 
 /// Welds what the library left split at one position: the ends of a zero-length edge, and
@@ -477,11 +476,11 @@ fn collapse_degenerate(m: &mut PolyMesh, opts: &AnalyzeOptions, tiny: f64) -> us
     let tol = opts.zero_area_tolerance * diag;
     let short = SHORT_EDGE * diag;
     if tiny > 0.0 {
-        use crate::vec3::{cross, norm, sub};
+        use crate::vec3::{norm, sub};
         let (area, edge) = (tiny * diag * diag, TINY_EDGE * diag);
         for f in m.faces.iter().filter(|f| f.len() == 3) {
             let p = |k: usize| m.positions[f[k] as usize];
-            if 0.5 * norm(cross(sub(p(1), p(0)), sub(p(2), p(0)))) > area {
+            if triangle_area(&m.positions, f) > area {
                 continue;
             }
             let c = (0..3).min_by(|&x, &y| norm(sub(p((x + 1) % 3), p(x))).total_cmp(&norm(sub(p((y + 1) % 3), p(y))))).unwrap_or(0);
@@ -593,66 +592,17 @@ fn set_triangles(m: &mut PolyMesh, tris: &[[u32; 3]]) {
     m.faces = faces;
 }
 
-/// One sliver flip: the two faces (indices) and what they were.
-struct Flip {
-    faces: [usize; 2],
-    before: [[u32; 3]; 2],
-}
-
-/// Undoes the flips (latest first) whose faces take part in a self-intersection, until none
-/// does or none is left to undo; returns how many were undone.
-fn undo_folding_flips(m: &mut PolyMesh, flips: &mut Vec<Flip>) -> usize {
-    let mut undone = 0;
-    for _ in 0..4 {
-        let bad: std::collections::HashSet<u32> = super::validity::intersecting_faces(m).into_iter().flat_map(|(f, g)| [f, g]).collect();
-        if bad.is_empty() {
-            break;
-        }
-        let mut tris: Vec<[u32; 3]> = m.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
-        let before = undone;
-        // The flips to undo: those on a folded face, and every flip that shares a face with
-        // one of them (a face flipped on two passes comes back only latest first).
-        let mut undo: Vec<bool> = flips.iter().map(|f| f.faces.iter().any(|&k| bad.contains(&(k as u32)))).collect();
-        loop {
-            let faces: std::collections::HashSet<usize> = flips.iter().zip(&undo).filter(|(_, &u)| u).flat_map(|(f, _)| f.faces).collect();
-            let mut grew = false;
-            for (f, u) in flips.iter().zip(undo.iter_mut()) {
-                if !*u && f.faces.iter().any(|k| faces.contains(k)) {
-                    *u = true;
-                    grew = true;
-                }
-            }
-            if !grew {
-                break;
-            }
-        }
-        for (f, &u) in flips.iter().zip(&undo).rev() {
-            if u {
-                tris[f.faces[0]] = f.before[0];
-                tris[f.faces[1]] = f.before[1];
-                undone += 1;
-            }
-        }
-        let mut keep = undo.iter();
-        flips.retain(|_| !keep.next().copied().unwrap_or(false));
-        if undone == before {
-            break;
-        }
-        set_triangles(m, &tris);
-    }
-    undone
-}
-
 /// Flips away the library's slivers (a corner on or next to the opposite edge: thinner than
 /// [`SLIVER`] or the zero-area tolerance of `opts`; or tiny, below [`TINY_AREA`]): each is
 /// merged with its neighbour across its longest edge and the pair re-split along the other
 /// diagonal, which leaves the surface (and the volume) as it was, up to the sliver's own
-/// height, and the pairing of edges closed. Returns the flips, in order (a face
-/// flipped twice over the passes is undone correctly only latest first).
-fn flip_slivers(m: &mut PolyMesh, opts: &AnalyzeOptions) -> Vec<Flip> {
+/// height, and the pairing of edges closed. A flip is skipped where the exact test shows its
+/// new pair meeting each other or a face near it (a knot merge: 0 self-intersections from the
+/// library, 4 after unchecked flips). Returns how many were flipped.
+fn flip_slivers(m: &mut PolyMesh, opts: &AnalyzeOptions) -> usize {
     use super::validity::used_diagonal;
     use std::collections::HashMap;
-    let mut flipped = Vec::new();
+    let mut flipped = 0;
     for _pass in 0..4 {
         let used = vec![true; m.positions.len()];
         let d = used_diagonal(&m.positions, &used);
@@ -669,9 +619,8 @@ fn flip_slivers(m: &mut PolyMesh, opts: &AnalyzeOptions) -> Vec<Flip> {
             }
         }
         let mut touched = vec![false; tris.len()];
-        // Each flip is checked against every face near it with the exact test: a flip can fold
-        // a face over a neighbour a few 1e-9 away (a knot merge: 0 self-intersections from the
-        // library, 4 after unchecked flips).
+        // Each flip is checked with the exact test: a flip can fold a face over a neighbour a
+        // few 1e-9 away, or fold its new pair over each other where the quad is not convex.
         let exact = super::validity::exact_range(&m.positions);
         let bbox = |t: &[u32; 3]| {
             let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
@@ -709,7 +658,7 @@ fn flip_slivers(m: &mut PolyMesh, opts: &AnalyzeOptions) -> Vec<Flip> {
                 let (b1, b2) = (bbox(&t1), bbox(&t2));
                 let lo: [f64; 3] = std::array::from_fn(|i| b1.0[i].min(b2.0[i]));
                 let hi: [f64; 3] = std::array::from_fn(|i| b1.1[i].max(b2.1[i]));
-                let folds = {
+                let folds = super::validity::triangles_intersect(&m.positions, t1, t2) || {
                     use rayon::prelude::*;
                     let (tris, positions) = (&tris, &m.positions);
                     boxes.par_iter().enumerate().any(|(x, bx)| {
@@ -726,7 +675,7 @@ fn flip_slivers(m: &mut PolyMesh, opts: &AnalyzeOptions) -> Vec<Flip> {
                 boxes[k] = b1;
                 boxes[n] = b2;
             }
-            flipped.push(Flip { faces: [k, n], before: [tris[k], tris[n]] });
+            flipped += 1;
             tris[k] = t1;
             tris[n] = t2;
             touched[k] = true;

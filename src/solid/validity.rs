@@ -343,34 +343,11 @@ fn shells_of(mesh: &PolyMesh, vdsu: &mut Dsu) -> (Vec<u32>, Vec<i32>) {
     (of_face, vol.iter().map(|&v| (v > 0.0) as i32 - (v < 0.0) as i32).collect())
 }
 
-/// Analyzes a polygon mesh. Deterministic; `O(corners · log corners)`.
 /// Whether triangles `s` and `t` (indices into `positions`, each with three distinct corners)
 /// share a point other than the corners they share by index: the exact test `analyze` uses
 /// (positions are taken as given: call it where no two vertices share a position).
 pub(crate) fn triangles_intersect(positions: &[[f64; 3]], s: [u32; 3], t: [u32; 3]) -> bool {
-    let (pa, pb) = (s.map(|v| positions[v as usize]), t.map(|v| positions[v as usize]));
-    let mut match_in_b = [usize::MAX; 3];
-    let mut shared = 0;
-    for (i, &a) in s.iter().enumerate() {
-        if let Some(j) = t.iter().position(|&b| b == a) {
-            match_in_b[i] = j;
-            shared += 1;
-        }
-    }
-    match shared {
-        0 => intersect::tri_tri(pa, pb),
-        1 => {
-            let i = (0..3).find(|&i| match_in_b[i] != usize::MAX).unwrap_or(0);
-            let j = match_in_b[i];
-            intersect::vertex_adjacent(pa[i], pa[(i + 1) % 3], pa[(i + 2) % 3], pb[(j + 1) % 3], pb[(j + 2) % 3])
-        }
-        2 => {
-            let k = (0..3).find(|&i| match_in_b[i] == usize::MAX).unwrap_or(0);
-            let m = (0..3).find(|&j| !match_in_b.contains(&j)).unwrap_or(0);
-            intersect::edge_adjacent(pa[(k + 1) % 3], pa[(k + 2) % 3], pa[k], pb[m])
-        }
-        _ => true,
-    }
+    intersect::triangles_meet(s, s.map(|v| positions[v as usize]), t, t.map(|v| positions[v as usize]))
 }
 
 /// Whether the positions are within the exact predicates' range.
@@ -378,32 +355,7 @@ pub(crate) fn exact_range(positions: &[[f64; 3]]) -> bool {
     intersect::in_exact_range(positions, &vec![true; positions.len()])
 }
 
-/// Every pair of faces `(f, g)`, `f ≤ g`, that intersect other than at shared elements (the
-/// exact test `analyze` counts); empty when the positions are out of the exact range. For a
-/// repair that must undo what it broke (the general Booleans' sliver flips).
-pub(crate) fn intersecting_faces(mesh: &PolyMesh) -> Vec<(u32, u32)> {
-    let nv = mesh.positions.len();
-    let used = vec![true; nv];
-    if !intersect::in_exact_range(&mesh.positions, &used) {
-        return Vec::new();
-    }
-    let canon = intersect::canonical_ids(&mesh.positions);
-    let mut surface = intersect::Surface { positions: &mesh.positions, canon: &canon, tris: Vec::new(), face: Vec::new() };
-    let mut scratch = (earcut::Earcut::new(), Vec::new());
-    for (k, f) in mesh.faces.iter().enumerate() {
-        let mut s = f.to_vec();
-        s.sort_unstable();
-        s.dedup();
-        let proper = f.len() >= 3 && s.len() == f.len() && f.iter().all(|&v| (v as usize) < nv && mesh.positions[v as usize].iter().all(|x| x.is_finite()));
-        if proper {
-            let before = surface.tris.len();
-            test_triangles(mesh, k, &mut scratch, &mut surface.tris);
-            surface.face.extend(std::iter::repeat_n(k as u32, surface.tris.len() - before));
-        }
-    }
-    surface.find(None).face_pairs
-}
-
+/// Analyzes a polygon mesh. Deterministic; `O(corners · log corners)`.
 pub fn analyze_with(mesh: &PolyMesh, opts: &AnalyzeOptions) -> MeshReport {
     use rayon::prelude::*;
     let nv = mesh.positions.len();

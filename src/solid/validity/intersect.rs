@@ -260,6 +260,36 @@ pub fn tri_tri(a: [P; 3], b: [P; 3]) -> bool {
     })
 }
 
+/// Non-degenerate triangles with corner ids `ca`, `cb` (equal ids: one shared corner, and only
+/// equal ids are shared) and positions `pa`, `pb` share a point other than their shared
+/// corners and edge.
+pub fn triangles_meet(ca: [u32; 3], pa: [P; 3], cb: [u32; 3], pb: [P; 3]) -> bool {
+    // match_in_b[i]: the corner of b at a's corner i's position.
+    let mut match_in_b = [usize::MAX; 3];
+    let mut shared = 0;
+    for (i, &a) in ca.iter().enumerate() {
+        if let Some(j) = cb.iter().position(|&b| b == a) {
+            match_in_b[i] = j;
+            shared += 1;
+        }
+    }
+    match shared {
+        0 => tri_tri(pa, pb),
+        1 => {
+            let i = (0..3).find(|&i| match_in_b[i] != usize::MAX).unwrap_or(0);
+            let j = match_in_b[i];
+            vertex_adjacent(pa[i], pa[(i + 1) % 3], pa[(i + 2) % 3], pb[(j + 1) % 3], pb[(j + 2) % 3])
+        }
+        2 => {
+            let k = (0..3).find(|&i| match_in_b[i] == usize::MAX).unwrap_or(0);
+            let m = (0..3).find(|&j| !match_in_b.contains(&j)).unwrap_or(0);
+            edge_adjacent(pa[(k + 1) % 3], pa[(k + 2) % 3], pa[k], pb[m])
+        }
+        // The same triangle twice (either orientation) overlaps itself everywhere.
+        _ => true,
+    }
+}
+
 /// Triangles `abc` and `abd` sharing edge `ab` meet beyond it.
 pub fn edge_adjacent(a: P, b: P, c: P, d: P) -> bool {
     // Filter: coplanar on the same side needs the normals `(b−a)×(c−a)` and `(b−a)×(d−a)` to
@@ -409,32 +439,7 @@ impl Surface<'_> {
     /// Triangles `s` and `t` (non-degenerate) share a point other than shared elements.
     fn intersect(&self, s: u32, t: u32) -> bool {
         // Corners are canonical already (see `find`): equal indices mean equal positions.
-        let (ca, cb) = (self.tris[s as usize], self.tris[t as usize]);
-        let (pa, pb) = (self.corners(s), self.corners(t));
-        // match_in_b[i]: the corner of b at a's corner i's position.
-        let mut match_in_b = [usize::MAX; 3];
-        let mut shared = 0;
-        for (i, &a) in ca.iter().enumerate() {
-            if let Some(j) = cb.iter().position(|&b| b == a) {
-                match_in_b[i] = j;
-                shared += 1;
-            }
-        }
-        match shared {
-            0 => tri_tri(pa, pb),
-            1 => {
-                let i = (0..3).find(|&i| match_in_b[i] != usize::MAX).unwrap_or(0);
-                let j = match_in_b[i];
-                vertex_adjacent(pa[i], pa[(i + 1) % 3], pa[(i + 2) % 3], pb[(j + 1) % 3], pb[(j + 2) % 3])
-            }
-            2 => {
-                let k = (0..3).find(|&i| match_in_b[i] == usize::MAX).unwrap_or(0);
-                let m = (0..3).find(|&j| !match_in_b.contains(&j)).unwrap_or(0);
-                edge_adjacent(pa[(k + 1) % 3], pa[(k + 2) % 3], pa[k], pb[m])
-            }
-            // The same triangle twice (either orientation) overlaps itself everywhere.
-            _ => true,
-        }
+        triangles_meet(self.tris[s as usize], self.corners(s), self.tris[t as usize], self.corners(t))
     }
 
     /// Every intersecting pair of faces. Deterministic (sorted), whatever the thread count.
