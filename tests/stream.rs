@@ -377,3 +377,23 @@ fn the_cli_streams_by_default_and_says_so() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not band-local"), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// What only the in-memory path builds is refused by name, never written as something else:
+/// misses as empty rays, dropouts given a value.
+#[test]
+fn empty_rays_and_dropout_values_are_refused_by_the_stream() {
+    let s = scan(12, 32, None, false, false);
+    let sopts = StreamOptions { format: MeshFormat::Ply, ..StreamOptions::default() };
+    for (opts, says) in [
+        (ReconstructOptions { misses: orgmesh::Misses::Empty(None), ..ReconstructOptions::default() }, "misses as empty rays"),
+        (ReconstructOptions { dropouts: orgmesh::Dropouts::Full { reach: 100.0 }, ..ReconstructOptions::default() }, "dropouts given a value"),
+        (ReconstructOptions { dropouts: orgmesh::Dropouts::Empty, ..ReconstructOptions::default() }, "dropouts given a value"),
+    ] {
+        let mut buf = Vec::new();
+        match reconstruct_streamed(&s, &opts, &sopts, &mut buf, &|_| {}) {
+            Err(orgmesh::io::stream::StreamedError::NotStreamable(why)) => assert!(why.contains(says), "{why}"),
+            other => panic!("{:?}", other.map(|r| r.mode)),
+        }
+        assert!(buf.is_empty());
+    }
+}

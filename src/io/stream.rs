@@ -907,6 +907,9 @@ pub fn not_streamable(opts: &crate::ReconstructOptions, format: MeshFormat, bina
     if opts.misses != crate::Misses::Fill {
         return Some("misses as empty rays are built in memory".into());
     }
+    if opts.dropouts != crate::Dropouts::Fill {
+        return Some("dropouts given a value (full or empty rays) are built in memory".into());
+    }
     if opts.cap == crate::CapStyle::Polygon {
         return Some("polygon caps are built in memory".into());
     }
