@@ -18,7 +18,6 @@
 //! of revolution turned about its own axis) are left alone and counted, not guessed.
 
 use crate::geometry::{CylFrame, ScanFrame};
-use crate::grid::CellIdx;
 use crate::mesh::PolyMesh;
 use crate::scan::{SampleStatus, Scan, ScanError};
 use crate::vec3::{cross, dot, norm, sub};
@@ -140,7 +139,7 @@ impl Surface {
         }
         let mut triangles = Vec::new();
         for c in grid.cell_iter() {
-            let v = grid.cell_corners(CellIdx { i: c.i, j: c.j }).map(|v| index[v.0 as usize]);
+            let v = grid.cell_corners(c).map(|v| index[v.0 as usize]);
             if v.iter().all(|&x| x != u32::MAX) {
                 triangles.push([v[0], v[1], v[2]]);
                 triangles.push([v[0], v[2], v[3]]);
@@ -151,15 +150,20 @@ impl Surface {
     /// A mesh's surface as it stands, in world coordinates (identity frame): every triangle
     /// (polygons fan from their first vertex).
     pub fn of_mesh(mesh: &PolyMesh) -> Surface {
-        let frame = ScanFrame::IDENTITY;
-        let mut triangles = Vec::new();
-        for f in mesh.faces.iter() {
-            for k in 1..f.len().saturating_sub(1) {
-                triangles.push([f[0], f[k], f[k + 1]]);
-            }
-        }
-        Surface { frame, points: mesh.positions.clone(), triangles }
+        Surface { frame: ScanFrame::IDENTITY, points: mesh.positions.clone(), triangles: fan(mesh).0 }
     }
+}
+
+/// The mesh's polygons fanned from their first vertex, with the face of each triangle.
+fn fan(mesh: &PolyMesh) -> (Vec<[u32; 3]>, Vec<usize>) {
+    let (mut tris, mut face_of) = (Vec::new(), Vec::new());
+    for (k, f) in mesh.faces.iter().enumerate() {
+        for i in 1..f.len().saturating_sub(1) {
+            tris.push([f[0], f[i], f[i + 1]]);
+            face_of.push(k);
+        }
+    }
+    (tris, face_of)
 }
 
 /// What refinement did to one view.
@@ -307,7 +311,6 @@ pub fn refine(views: &[Surface], fixed: &[bool], opts: &RegisterOptions) -> Resu
         .collect();
     let mut frames: Vec<ScanFrame> = views.iter().map(|s| s.frame).collect();
     let mut gates = vec![max_distance; views.len()];
-    let mut rms_before = vec![f64::NAN; views.len()];
     // Pairs of view `v` with the others as `frames` stand.
     let pairs_of = |v: usize, frames: &[ScanFrame], targets: &[bool], gate: f64| -> Vec<Pair> {
         let f = frames[v];
@@ -341,8 +344,9 @@ pub fn refine(views: &[Surface], fixed: &[bool], opts: &RegisterOptions) -> Resu
             })
             .collect()
     };
+    let floor = 1e-12 * diag;
     // Robust scale and Tukey weights of a view's pairs.
-    let weigh = |pairs: &[Pair], floor: f64| -> (Vec<f64>, f64) {
+    let weigh = |pairs: &[Pair]| -> (Vec<f64>, f64) {
         let e: Vec<f64> = pairs.iter().map(|(w, c, n)| dot(sub(*w, *c), *n)).collect();
         let mut a: Vec<f64> = e.iter().map(|x| x.abs()).collect();
         a.sort_by(f64::total_cmp);
@@ -361,13 +365,13 @@ pub fn refine(views: &[Surface], fixed: &[bool], opts: &RegisterOptions) -> Resu
         }
         if n == 0 { f64::NAN } else { (s / n as f64).sqrt() }
     };
-    let floor = 1e-12 * diag;
     let all = vec![true; views.len()];
-    for v in 0..views.len() {
-        let pairs = pairs_of(v, &frames, &all, max_distance);
-        let (w, _) = weigh(&pairs, floor);
-        rms_before[v] = rms(&pairs, &w);
-    }
+    let rms_before: Vec<f64> = (0..views.len())
+        .map(|v| {
+            let pairs = pairs_of(v, &frames, &all, max_distance);
+            rms(&pairs, &weigh(&pairs).0)
+        })
+        .collect();
     // One Gauss–Newton step of view `v` against the `targets`: its pose moves; returns whether
     // the step was within the tolerances.
     let mut unconstrained = vec![0usize; views.len()];
@@ -377,7 +381,7 @@ pub fn refine(views: &[Surface], fixed: &[bool], opts: &RegisterOptions) -> Resu
         if pairs.len() < opts.min_pairs {
             return Err(RegisterError::NoOverlap { view: v, pairs: pairs.len(), min_pairs: opts.min_pairs, max_distance: gates[v] });
         }
-        let (w, sigma) = weigh(&pairs, floor);
+        let (w, sigma) = weigh(&pairs);
         // Linearised about the centroid of the view's points (world), rotations scaled by
         // the radius of gyration so the six unknowns are commensurate.
         let np = pairs.len() as f64;
@@ -403,18 +407,18 @@ pub fn refine(views: &[Surface], fixed: &[bool], opts: &RegisterOptions) -> Resu
         let eig = nalgebra::SymmetricEigen::new(a);
         let top = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
         let mut x = Vector6::<f64>::zeros();
-        let mut dropped = 0;
+        let (mut dropped, mut weakest) = (0, f64::INFINITY);
         for k in 0..6 {
             let l = eig.eigenvalues[k];
             if top > 0.0 && l > opts.degenerate * top {
                 let u = eig.eigenvectors.column(k);
                 x += u * (u.dot(&b) / l);
+                weakest = weakest.min(l);
             } else {
                 dropped += 1;
             }
         }
         unconstrained[v] = dropped;
-        let weakest = eig.eigenvalues.iter().copied().filter(|&l| top > 0.0 && l > opts.degenerate * top).fold(f64::INFINITY, f64::min);
         conditioning[v] = Some(if top > 0.0 { weakest / top } else { 0.0 });
         let omega = [x[0] / gyr, x[1] / gyr, x[2] / gyr];
         let t = [x[3], x[4], x[5]];
@@ -455,7 +459,7 @@ pub fn refine(views: &[Surface], fixed: &[bool], opts: &RegisterOptions) -> Resu
     let fits = (0..views.len())
         .map(|v| {
             let pairs = pairs_of(v, &frames, &all, gates[v]);
-            let (w, _) = weigh(&pairs, floor);
+            let (w, _) = weigh(&pairs);
             let inliers = w.iter().filter(|&&x| x > 0.0).count();
             let (g, f) = (&views[v].frame, &frames[v]);
             ViewFit {
@@ -500,20 +504,14 @@ pub struct SeenParts {
 /// the part of the nearest face. An object's surface is where the scans' hits lie, so a part
 /// no point is nearest to holds no measurement: in a merge, what rays that do not constrain
 /// (neutral dropouts, the wedge between an axis and the first hit) left where no scan looked.
-pub fn seen_parts(mesh: &PolyMesh, views: &[Surface], max_points: usize) -> Result<SeenParts, RegisterError> {
-    let nv = mesh.positions.len();
-    let mut dsu = crate::solid::validity::Dsu::new(nv);
-    let mut tris = Vec::new();
-    let mut face_of_tri = Vec::new();
-    for (k, f) in mesh.faces.iter().enumerate() {
+pub fn seen_parts<'a>(mesh: &PolyMesh, views: impl IntoIterator<Item = &'a Surface>, max_points: usize) -> Result<SeenParts, RegisterError> {
+    let mut dsu = crate::solid::validity::Dsu::new(mesh.positions.len());
+    for f in mesh.faces.iter() {
         for w in f.windows(2) {
             dsu.union(w[0], w[1]);
         }
-        for i in 1..f.len().saturating_sub(1) {
-            tris.push([f[0], f[i], f[i + 1]]);
-            face_of_tri.push(k);
-        }
     }
+    let (tris, face_of_tri) = fan(mesh);
     let mut id = std::collections::HashMap::new();
     let of_face: Vec<u32> = mesh
         .faces

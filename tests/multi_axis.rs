@@ -3,7 +3,7 @@
 //! solid placed in world coordinates by its frame, the solids intersected. Misses are empty
 //! rays (they carve); the figures are in docs/MULTI-AXIS.md.
 
-use orgmesh::solid::general::{boolean, merge, BooleanOp, BooleanOptions};
+use orgmesh::solid::general::{merge, BooleanOp, BooleanOptions};
 use orgmesh::{analyze, reconstruct, scan_mesh, Axis, Condition, Dropouts, Misses, Mode, NoiseOptions, PolyMesh, ReconstructOptions, ScanOptions, Scanner};
 
 /// Four horizontal axes, each crossing the hole at its own height: an object-mode solid holds

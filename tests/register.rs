@@ -51,9 +51,9 @@ fn recover(truth: &PolyMesh, axes: &[Axis], noise: NoiseOptions, deg: f64, mm: f
     let t0 = std::time::Instant::now();
     let r = refine(&views, &fixed, &RegisterOptions::default()).unwrap();
     let (mut da, mut dt) = (0.0f64, 0.0f64);
-    for k in 0..views.len() {
-        da = da.max(rotation_between_deg(&r.frames[k], &truths[k]));
-        dt = dt.max(distance(r.frames[k].origin, truths[k].origin));
+    for (f, t) in r.frames.iter().zip(&truths) {
+        da = da.max(rotation_between_deg(f, t));
+        dt = dt.max(distance(f.origin, t.origin));
     }
     println!(
         "{} views, perturbed {deg}° {mm} mm: left {da:.4}° {dt:.4} mm; {} iterations, converged {}, {:.2} s; rms after {:?}",

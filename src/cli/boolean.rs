@@ -72,10 +72,11 @@ pub(crate) fn summary(r: &MeshReport) -> serde_json::Value {
     })
 }
 
-/// The mesh format of a Boolean's output (STEP and FEM formats are refused: a Boolean's
-/// result is a triangle mesh, with no sheets or grid to build them from).
-pub(crate) fn mesh_output(path: &Path) -> CliResult<MeshFormat> {
-    let refuse = || format!("{}: a Boolean result is written as a mesh (.stl, .obj, .ply, .off, .3mf)", path.display());
+/// The mesh format of a triangle-mesh output (a Boolean's, a merge's, an object's; `what`
+/// names it in the refusal). STEP and FEM formats are refused: such a result has no sheets
+/// or grid to build them from.
+pub(crate) fn mesh_output(path: &Path, what: &str) -> CliResult<MeshFormat> {
+    let refuse = || format!("{}: {what} is written as a mesh (.stl, .obj, .ply, .off, .3mf)", path.display());
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if matches!(ext.as_deref(), Some("step" | "stp" | "msh" | "vtu" | "inp")) {
         return Err(refuse().into());
@@ -134,7 +135,7 @@ pub(crate) fn measures(r: &MeshReport, volume: f64) -> serde_json::Map<String, s
 
 pub fn run(a: &BooleanArgs) -> CliResult<()> {
     let t0 = Instant::now();
-    let format = mesh_output(&a.output)?;
+    let format = mesh_output(&a.output, "a Boolean result")?;
     let mut files = OutputSet::new();
     files.input("the first solid", &a.a);
     files.input("the second solid", &a.b);

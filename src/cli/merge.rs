@@ -142,17 +142,17 @@ fn frame_or_identity(f: &Option<(PathBuf, ScanFrame)>) -> ScanFrame {
 }
 
 /// The miss flags of a scan (none with misses filled; every void with no mask).
-fn miss_flags(s: &ScanInput) -> Option<Vec<bool>> {
+fn miss_flags(s: &ScanInput) -> Option<std::borrow::Cow<'_, [bool]>> {
     match &s.misses {
         Misses::Fill => None,
-        Misses::Empty(Some(m)) => Some(m.clone()),
-        Misses::Empty(None) => Some(s.scan.status().iter().map(|&x| x == orgmesh::SampleStatus::Void).collect()),
+        Misses::Empty(Some(m)) => Some(m.as_slice().into()),
+        Misses::Empty(None) => Some(s.scan.status().iter().map(|&x| x == orgmesh::SampleStatus::Void).collect::<Vec<_>>().into()),
     }
 }
 
 pub fn run(a: &MergeArgs) -> CliResult<()> {
     let t0 = Instant::now();
-    let format: MeshFormat = mesh_output(&a.output)?;
+    let format: MeshFormat = mesh_output(&a.output, "a merge")?;
     let mut files = OutputSet::new();
     for (k, p) in a.inputs.iter().enumerate() {
         files.input(format!("input {}", k + 1), p);
@@ -340,22 +340,20 @@ pub fn run(a: &MergeArgs) -> CliResult<()> {
     let mut unseen = Vec::new();
     let scans_only = placed.iter().all(|p| p.kind == "scan");
     if res.report.components > 1 && !a.keep_unseen && scans_only {
-        let views: Vec<Surface> = surfaces.iter().flatten().cloned().collect();
-        let parts = seen_parts(&res.mesh, &views, 20_000).map_err(|e| e.to_string())?;
-        if parts.votes.contains(&0) {
-            let keep: Vec<bool> = parts.of_face.iter().map(|&p| parts.votes[p as usize] > 0).collect();
+        let parts = seen_parts(&res.mesh, surfaces.iter().flatten(), 20_000).map_err(|e| e.to_string())?;
+        let n_unseen = parts.votes.iter().filter(|&&v| v == 0).count();
+        if n_unseen > 0 {
             let mut kept = orgmesh::PolyList::new();
             let mut gone = orgmesh::PolyList::new();
-            for (k, f) in res.mesh.faces.iter().enumerate() {
-                if keep[k] { kept.push(f) } else { gone.push(f) }
+            for (f, &p) in res.mesh.faces.iter().zip(&parts.of_face) {
+                if parts.votes[p as usize] > 0 { kept.push(f) } else { gone.push(f) }
             }
             let part_of = |faces: orgmesh::PolyList| PolyMesh { positions: res.mesh.positions.clone(), colors: None, tags: vec![orgmesh::FaceTag::Sheet; faces.len()], faces }.compacted();
             let removed = part_of(gone);
             let r = orgmesh::analyze_with(&removed, &opts.analyze);
-            unseen.push(serde_json::json!({ "parts": parts.votes.iter().filter(|&&v| v == 0).count(), "triangles": r.faces, "volume": r.volume }));
+            unseen.push(serde_json::json!({ "parts": n_unseen, "triangles": r.faces, "volume": r.volume }));
             warnings.push(format!(
-                "{} part(s) of the {} ({} triangles, volume {:.6}) lie where no scan saw anything (no hit sample is nearest to them): removed (--keep-unseen keeps them)",
-                parts.votes.iter().filter(|&&v| v == 0).count(),
+                "{n_unseen} part(s) of the {} ({} triangles, volume {:.6}) lie where no scan saw anything (no hit sample is nearest to them): removed (--keep-unseen keeps them)",
                 op.name(),
                 r.faces,
                 r.volume

@@ -38,6 +38,18 @@ pub struct ObjectArgs {
     ascii: bool,
 }
 
+impl ObjectName {
+    /// The name on the command line.
+    fn name(self) -> &'static str {
+        match self {
+            ObjectName::Torus => "torus",
+            ObjectName::Knot => "knot",
+            ObjectName::Mug => "mug",
+            ObjectName::Mushroom => "mushroom",
+        }
+    }
+}
+
 /// The object's mesh (as the tests and docs/MULTI-AXIS.md build it).
 pub fn object(name: ObjectName) -> CliResult<PolyMesh> {
     Ok(match name {
@@ -49,7 +61,7 @@ pub fn object(name: ObjectName) -> CliResult<PolyMesh> {
 }
 
 pub fn run(a: &ObjectArgs) -> CliResult<()> {
-    let format = mesh_output(&a.output)?;
+    let format = mesh_output(&a.output, "an object")?;
     let mut files = OutputSet::new();
     files.output("-o", &a.output);
     files.check().map_err(|e| e.to_string())?;
@@ -62,11 +74,11 @@ pub fn run(a: &ObjectArgs) -> CliResult<()> {
         crate::cli::console::warn(w);
     }
     batch.commit().map_err(|e| e.to_string())?;
-    let mut summary = serde_json::json!({ "object": format!("{:?}", a.name).to_lowercase(), "output": a.output.display().to_string() });
+    let mut summary = serde_json::json!({ "object": a.name.name(), "output": a.output.display().to_string() });
     if let Some(o) = summary.as_object_mut() {
         o.extend(measures(&report, report.volume));
     }
-    let line = format!("{:?} → {} ({} triangles, volume {:.6}, {})", a.name, a.output.display(), report.faces, report.volume, report.condition.name()).to_lowercase();
+    let line = format!("{} → {} ({} triangles, volume {:.6}, {})", a.name.name(), a.output.display(), report.faces, report.volume, report.condition.name());
     crate::cli::console::done(&line, &summary);
     Ok(())
 }
