@@ -293,7 +293,8 @@ pub fn fragment(original: &Scan, restored: &Scan, opts: &FragmentOptions) -> Res
     let solid = restored_union.difference(&carved)?.trimmed(opts.min_thickness)?;
     let frame = CylFrame::new(&pa);
     let topo: &Topology = &ra.topology;
-    let mesh = solid.assemble(topo, &frame, None, &SolidOptions { cap: opts.reconstruct.cap })?;
+    let colors = fragment_colors(&ra, &rb, resampled);
+    let mesh = solid.assemble(topo, &frame, colors.as_deref(), &SolidOptions { cap: opts.reconstruct.cap })?;
     let report = analyze(&mesh);
     if !solid.is_empty() && !report.is_solid() {
         return Err(FragmentError::Invalid {
@@ -314,6 +315,29 @@ pub fn fragment(original: &Scan, restored: &Scan, opts: &FragmentOptions) -> Res
         .sum();
     let parts = split_parts(&mesh, &solid, &frame);
     Ok(Fragment { original: ra, solid, mesh, report, parts, contact_area, resampled, uncovered })
+}
+
+/// Per-sample colours of the fragment on the original's grid: the restored scan's (the
+/// fragment's outside is the restored surface), resampled bilinearly when its grid differs,
+/// with the original's colour where the restored scan has none there; the original's when
+/// only it has colour; `None` when neither has.
+fn fragment_colors(ra: &Reconstruction, rb: &Reconstruction, resampled: bool) -> Option<Vec<[u8; 3]>> {
+    let (ca, cb) = (ra.scan.rgb(), rb.scan.rgb());
+    let n = ra.placement.grid.samples();
+    let Some(cb) = cb else { return ca.map(<[[u8; 3]]>::to_vec) };
+    if !resampled {
+        return Some(cb.to_vec());
+    }
+    // One channel at a time through the radii's resampling (the same lattice and coverage).
+    let channels: Vec<Vec<Option<f64>>> = (0..3).map(|c| resample_onto(rb, &cb.iter().map(|p| p[c] as f64).collect::<Vec<_>>(), &ra.placement)).collect();
+    Some(
+        (0..n)
+            .map(|k| match (channels[0][k], channels[1][k], channels[2][k]) {
+                (Some(r), Some(g), Some(b)) => [r, g, b].map(|x| x.round().clamp(0.0, 255.0) as u8),
+                _ => ca.map_or([128; 3], |c| c[k]),
+            })
+            .collect(),
+    )
 }
 
 fn polygon_area(p: &[[f64; 3]], f: &[u32]) -> f64 {

@@ -104,6 +104,60 @@ fn three_islands_are_written_as_three_parts() {
     }
 }
 
+/// A `(rows, cols, 3)` uint8 NPY colour image.
+fn write_rgb(path: &Path, rows: usize, cols: usize, c: impl Fn(usize, usize) -> [u8; 3]) {
+    let mut header = format!("{{'descr': '|u1', 'fortran_order': False, 'shape': ({rows}, {cols}, 3), }}");
+    let total = 10 + header.len() + 1;
+    header.push_str(&" ".repeat((64 - total % 64) % 64));
+    header.push('\n');
+    let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+    bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    bytes.extend_from_slice(header.as_bytes());
+    for i in 0..rows {
+        for j in 0..cols {
+            bytes.extend_from_slice(&c(i, j));
+        }
+    }
+    std::fs::write(path, bytes).unwrap();
+}
+
+#[test]
+fn a_fragment_takes_the_restored_scans_colour() {
+    let d = tmpdir("fragment-colour");
+    let (rows, cols) = (14, 40);
+    let side = |rgb: &str| format!(r#"{{"z_step": 1.5, "units": "mm", "rgb": "{rgb}"}}"#);
+    let paint = |_: usize, j: usize| [(6 * j) as u8, 200, 40];
+    write_scan(&d, "a", rows, cols, &side("a.rgb.npy"), |_, _| 20.0);
+    write_rgb(&d.join("a.rgb.npy"), rows, cols, |_, _| [90, 90, 90]);
+    write_scan(&d, "b", rows, cols, &side("b.rgb.npy"), |i, j| 20.0 + bump(i, j, 3, 5) + bump(i, j, 9, 25));
+    write_rgb(&d.join("b.rgb.npy"), rows, cols, paint);
+    Case::new("fragment-colour-3mf", &d, &["fragment", "--original", "a.txt", "--restored", "b.txt", "-o", "parts.3mf", "--report", "r.json"], 0).leaves(&["parts.3mf"]).check();
+    assert_eq!(report(&d.join("r.json"))["colored"], true);
+    let model = orgmesh::io::threemf::read_3mf_bytes(&std::fs::read(d.join("parts.3mf")).unwrap(), &ReadLimits::default()).unwrap();
+    assert_eq!(model.parts.len(), 2);
+    // Every vertex carries the restored scan's colour of its sample (or the axis row's mean).
+    let frame_col = |p: [f64; 3]| {
+        let t = p[1].atan2(p[0]).rem_euclid(std::f64::consts::TAU);
+        ((t / std::f64::consts::TAU * cols as f64).round() as usize) % cols
+    };
+    for part in &model.parts {
+        let c = part.colors.as_ref().expect("a coloured 3MF object");
+        for (p, c) in part.positions.iter().zip(c) {
+            if p[0].hypot(p[1]) > 1.0 {
+                assert_eq!(*c, paint(0, frame_col(*p)), "vertex at {p:?}");
+            }
+        }
+    }
+    // PLY keeps it too; STL has no colour.
+    Case::new("fragment-colour-ply", &d, &["fragment", "--original", "a.txt", "--restored", "b.txt", "-o", "part.ply"], 0).leaves(&["part.ply"]).check();
+    assert!(mesh(&d.join("part.ply")).colors.is_some());
+    // An uncoloured restored scan takes the original's colour.
+    write_scan(&d, "c", rows, cols, SIDE, |i, j| 20.0 + bump(i, j, 3, 5));
+    Case::new("fragment-colour-original", &d, &["fragment", "--original", "a.txt", "--restored", "c.txt", "-o", "c.ply"], 0).leaves(&["c.ply"]).check();
+    let m = mesh(&d.join("c.ply"));
+    assert!(m.colors.as_ref().is_some_and(|c| c.iter().all(|&c| c == [90, 90, 90])));
+}
+
 #[test]
 fn a_restored_surface_tangent_along_a_row_gives_two_manifold_parts() {
     let d = tmpdir("fragment-knife");

@@ -521,15 +521,23 @@ class Harness:
             log(f"data: {fmt_size(size)} float32 scan {'made' if made else 'cached'} ({4 * n / MIB:.0f} MiB) in {row['data_s']:.1f} s")
             cmd = [self.bin, "reconstruct", path, "-o", "-", "--output-format", "ply"] + self.flags + self.stream_flags
             row["cmd"] = cmd
-            r = measure(cmd, stdout_path="-null", timeout=self.a.stream_cap, min_available=self.min_available)
-            row["run"] = r
-            if not r.ok:
-                row["error"] = r.why()
+            # As the other orgmesh rows: the median of the repeats (a sub-second run is mostly the
+            # shared machine's noise), peak RSS the largest.
+            runs = []
+            for _ in range(max(1, self.a.repeat)):
+                r = measure(cmd, stdout_path="-null", timeout=self.a.stream_cap, min_available=self.min_available)
+                runs.append(r)
+                if not r.ok:
+                    break
+            row["run"] = runs[-1]
+            if not runs[-1].ok:
+                row["error"] = runs[-1].why()
                 self.count(False, f"{row['name']}: {row['error']}")
             else:
-                row["wall_s"], row["rss"] = r.wall_s, r.maxrss
-                row["ns_per_sample"] = r.wall_s / n * 1e9
-                self.count(True, f"{row['name']} → PLY on /dev/null: {r.wall_s:.2f} s, {row['ns_per_sample']:.0f} ns/sample, peak RSS {r.maxrss / MIB:.0f} MiB")
+                row["runs_s"] = [x.wall_s for x in runs]
+                row["wall_s"], row["rss"] = statistics.median(row["runs_s"]), max(x.maxrss for x in runs)
+                row["ns_per_sample"] = row["wall_s"] / n * 1e9
+                self.count(True, f"{row['name']} → PLY on /dev/null: {row['wall_s']:.2f} s (runs {', '.join(f'{x:.2f}' for x in row['runs_s'])}), {row['ns_per_sample']:.0f} ns/sample, peak RSS {row['rss'] / MIB:.0f} MiB")
             if n >= 10_000_000 and not self.a.keep_data:
                 rm(path)
                 rm(path + ".params.json")
@@ -710,16 +718,16 @@ class Harness:
             L.append("Not run (`--skip-stream`).")
         else:
             L.append(f"`orgmesh reconstruct SCAN.f32.npy -o - --output-format ply {' '.join(self.flags + self.stream_flags)} > /dev/null`, "
-                     "one run per size; float32 scans of the same surface (z step 200/rows, a full turn), written in row blocks through "
+                     f"{'the median of ' + str(self.a.repeat) + ' runs' if self.a.repeat > 1 else 'one run'} per size (peak RSS: the largest); float32 scans of the same surface (z step 200/rows, a full turn), written in row blocks through "
                      "a numpy memmap. All sizes stream to /dev/null (the same sink for all three, so the per-sample times compare).")
             L.append("")
-            L.append("| size | samples | wall s | ns / sample | peak RSS MiB | note |")
-            L.append("| --- | ---: | ---: | ---: | ---: | --- |")
+            L.append("| size | samples | wall s | runs s | ns / sample | peak RSS MiB | note |")
+            L.append("| --- | ---: | ---: | --- | ---: | ---: | --- |")
             for s in st:
                 if "wall_s" in s:
-                    L.append(f"| {fmt_size(s['size'])} | {s['samples']:,} | {s['wall_s']:.2f} | {s['ns_per_sample']:.1f} | {s['rss'] / MIB:.0f} | |")
+                    L.append(f"| {fmt_size(s['size'])} | {s['samples']:,} | {s['wall_s']:.2f} | {', '.join(f'{x:.2f}' for x in s['runs_s'])} | {s['ns_per_sample']:.1f} | {s['rss'] / MIB:.0f} | |")
                 else:
-                    L.append(f"| {fmt_size(s['size'])} | {s['samples']:,} | — | — | — | {s.get('skipped') or s.get('error')} |")
+                    L.append(f"| {fmt_size(s['size'])} | {s['samples']:,} | — | — | — | — | {s.get('skipped') or s.get('error')} |")
         L.append("")
         if self.skips:
             L.append("## Not run")
@@ -800,7 +808,7 @@ class Harness:
             "from its own small image; forked from the Python driver, a command would inherit the driver's RSS as its high-water mark). The same for orgmesh, dd, the PCL harness and the Open3D script (whose figure includes "
             "Python's start and `import open3d`; the phases each peer prints say how much). Warm page cache; `sync` (untimed) before "
             "every timed run, so that none pays for the writeback of the one before; no fsync inside any timed run.",
-            (f"- **Repeats.** orgmesh, the floors and PCL: median of {a.repeat} runs (peak RSS: the largest); Open3D and streaming: one run." if a.repeat > 1
+            (f"- **Repeats.** orgmesh, the floors and PCL: median of {a.repeat} runs (peak RSS: the largest); the streaming sizes: median of {a.repeat} runs (peak RSS: the largest); Open3D: one run." if a.repeat > 1
              else "- **Repeats.** One run of everything."),
             "- **orgmesh**: `orgmesh reconstruct SCAN.npy -o OUT.stl|OUT.ply --json " + " ".join(self.flags + self.file_flags) +
             "` (the limits raised for 6 M samples; `--json` prints the report, whose `condition` must be `solid`).",

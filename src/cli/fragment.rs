@@ -226,6 +226,7 @@ pub fn run(a: &FragmentArgs) -> CliResult<()> {
         "clearance": a.clearance,
         "min_thickness": a.min_thickness,
         "resampled": frag.resampled,
+        "colored": frag.mesh.colors.is_some(),
         "uncovered_samples": frag.uncovered,
         "volume": r.volume,
         "area": r.area,
