@@ -186,6 +186,29 @@ fn shells_are_the_solid_minus_its_radial_erosion() {
     assert!(core.iter().any(|&x| x <= 0.0) && core.iter().any(|&x| x > 0.0));
 }
 
+#[test]
+fn an_object_minus_a_shell_reaching_the_axis_keeps_its_core_and_rind() {
+    // A − B with B a shell inside A whose inner side reaches the axis on the low rows: the
+    // result's lowest layer (the core) closes on the axis there, under the outer rind.
+    let (rows, cols) = (6, 20);
+    let p = placement(rows, cols, Closure::FullTurn, Sampling::Sequential, 0.0);
+    let frame = CylFrame::new(&p);
+    let topo = Topology::new(p.grid, MeshKind::Quad).unwrap();
+    let rb: Vec<f64> = (0..rows * cols).map(|k| 1.0 + 0.9 * (k / cols) as f64 + 0.2 * ((k % cols) as f64).sin()).collect();
+    let ra: Vec<f64> = rb.iter().map(|&x| x + 1.5).collect();
+    let a = IntervalSolid::object(p.grid, &ra).unwrap();
+    let b = IntervalSolid::object(p.grid, &rb).unwrap().shell_outer(2.0).unwrap();
+    let d = a.difference(&b).unwrap();
+    assert_eq!(d.layers().len(), 2);
+    assert!(d.layers()[0].hi().iter().any(|&x| x == 0.0) && d.layers()[0].hi().iter().any(|&x| x > 0.0), "the core closes on the axis in places");
+    let va = solid_volume(&a, &topo, &frame, "a");
+    let vd = solid_volume(&d, &topo, &frame, "a − b");
+    let vi = solid_volume(&a.intersection(&b).unwrap(), &topo, &frame, "a ∩ b");
+    assert!((vd + vi - va).abs() <= 1e-9 * va, "{vd} + {vi} vs {va}");
+    let m = build(&d, &topo, &frame);
+    assert_eq!(analyze(&m).components, 2, "core and rind");
+}
+
 /// Deterministic generator (xorshift) so failures replay.
 struct Rng(u64);
 impl Rng {

@@ -469,14 +469,22 @@ fn general_assembly(topo: &Topology, frame: &CylFrame, layers: &[Layer], colors:
             return Err(AssemblyError::AxisContact { i: v / g.cols(), j: v % g.cols() });
         }
     }
-    if layers.len() > 1 {
-        // Every ray starts at its row's axis point, so an interval that closes there lies on
-        // every ray at once; with other layers around, their sheets can meet it along
-        // column half-planes, which this assembly does not resolve.
-        if let Some(v) = (0..g.samples()).find(|&v| layers[0].hi[v] == 0.0) {
-            return Err(AssemblyError::AxisContact { i: v / g.cols(), j: v % g.cols() });
-        }
+    // Every ray starts at its row's axis point, so an interval that closes there lies on
+    // every ray at once. With other layers around, their sheets meet it along rays
+    // ([`insert_ray_points`] joins them there), and can still cross it between samples where
+    // they run into the axis: such a result is checked, and refused if it is not a solid.
+    let axis_closing = if layers.len() > 1 { (0..g.samples()).find(|&v| layers[0].hi[v] == 0.0) } else { None };
+    if let Some(v) = axis_closing {
+        let refused = AssemblyError::AxisContact { i: v / g.cols(), j: v % g.cols() };
+        let mesh = general_faces(topo, frame, layers, colors).map_err(|_| refused.clone())?;
+        return if super::validity::analyze(&mesh).is_solid() { Ok(mesh) } else { Err(refused) };
     }
+    general_faces(topo, frame, layers, colors)
+}
+
+/// The general assembly's boundary (see [`general_assembly`]).
+fn general_faces(topo: &Topology, frame: &CylFrame, layers: &[Layer], colors: Option<&[[u8; 3]]>) -> Result<PolyMesh, AssemblyError> {
+    let g = topo.grid();
     let keys = keys(g, frame, layers, colors);
     let nl = layers.len();
     let mut faces = PolyList::with_capacity(topo.face_count() * 2, 4);
@@ -592,6 +600,7 @@ fn general_assembly(topo: &Topology, frame: &CylFrame, layers: &[Layer], colors:
     }
     let (faces, tags) = cancel_axis_pairs(faces, tags, &keys.is_axis);
     let (faces, tags) = unfold_axis_walls(faces, tags, &keys, g.cols() as u32);
+    let (faces, tags) = insert_ray_points(faces, tags, &keys, g.cols() as u32);
     let mut mesh = PolyMesh { positions: keys.positions, colors: keys.colors, faces, tags };
     split_nonmanifold(&mut mesh)?;
     mesh.compact(true);
@@ -702,6 +711,110 @@ fn unfold_axis_walls(faces: PolyList, tags: Vec<FaceTag>, keys: &Keys, cols: u32
                     out.push(&[m, b, c]);
                     out_tags.push(FaceTag::Sheet);
                     out_tags.push(FaceTag::Sheet);
+                }
+                None => {
+                    out.push(&t);
+                    out_tags.push(FaceTag::Sheet);
+                }
+            }
+        }
+    }
+    (out, out_tags)
+}
+
+/// An edge from a row's axis point to a vertex of that row runs along the vertex's ray, so
+/// it passes through the sample's vertices of smaller radius (other sheets' corners). Where a
+/// sheet closes on the axis beside another that does not, a face of one then has its corner
+/// inside an edge of the other (they touch along the ray with no vertex shared). Every such
+/// edge gets those vertices inserted: the face is written as its own fan (its volume
+/// convention) with the triangle on that edge cut there, the same surface, so the sheets then
+/// share the segment and the pinch split separates them.
+fn insert_ray_points(faces: PolyList, tags: Vec<FaceTag>, keys: &Keys, cols: u32) -> (PolyList, Vec<FaceTag>) {
+    // The vertices strictly inside the segment axis–w (radius order, outward), if w is a
+    // sample vertex in the axis point's row.
+    let inside = |axis: u32, w: u32, out: &mut Vec<u32>| {
+        out.clear();
+        if keys.is_axis[w as usize] {
+            return;
+        }
+        let v = keys.sample[w as usize];
+        if v / cols != keys.sample[axis as usize] {
+            return;
+        }
+        for s in 0..keys.sheets {
+            let id = keys.id(v, s);
+            if id == w {
+                break;
+            }
+            if !keys.is_axis[id as usize] && out.last() != Some(&id) {
+                out.push(id);
+            }
+        }
+    };
+    // The points to insert into the directed edge (a, b), in order from a to b.
+    let mut pts = Vec::new();
+    let between = |a: u32, b: u32, pts: &mut Vec<u32>| -> bool {
+        match (keys.is_axis[a as usize], keys.is_axis[b as usize]) {
+            (true, false) => inside(a, b, pts),
+            (false, true) => {
+                inside(b, a, pts);
+                pts.reverse();
+            }
+            _ => pts.clear(),
+        }
+        !pts.is_empty()
+    };
+    // Corners all on one ray: vertices of one sample, and axis points of its row.
+    let on_one_ray = |t: &[u32; 3]| {
+        let mut sample = None;
+        let mut rows = [u32::MAX; 3];
+        for (k, &v) in t.iter().enumerate() {
+            if keys.is_axis[v as usize] {
+                rows[k] = keys.sample[v as usize];
+            } else {
+                match sample {
+                    None => sample = Some(keys.sample[v as usize]),
+                    Some(s) if s != keys.sample[v as usize] => return false,
+                    _ => {}
+                }
+            }
+        }
+        match sample {
+            Some(s) => rows.iter().all(|&r| r == u32::MAX || r == s / cols),
+            None => true,
+        }
+    };
+    let any = faces.iter().any(|f| (0..f.len()).any(|c| between(f[c], f[(c + 1) % f.len()], &mut pts)));
+    if !any {
+        return (faces, tags);
+    }
+    let mut out = PolyList::with_capacity(faces.len(), 4);
+    let mut out_tags = Vec::with_capacity(tags.len());
+    for (k, f) in faces.iter().enumerate() {
+        if !(0..f.len()).any(|c| between(f[c], f[(c + 1) % f.len()], &mut pts)) {
+            out.push(f);
+            out_tags.push(tags[k]);
+            continue;
+        }
+        // Its fan, each triangle cut at the points inside its edges along rays, recursively
+        // (a triangle with two such edges is cut at one, then its piece at the other); a
+        // triangle lying on one ray (a straight angle of a planar cap or wall) has no area and
+        // goes, its edges being those of the cut piece beside it.
+        let mut stack: Vec<[u32; 3]> = (1..f.len() - 1).map(|j| [f[0], f[j], f[j + 1]]).rev().collect();
+        while let Some(t) = stack.pop() {
+            if on_one_ray(&t) {
+                continue;
+            }
+            match (0..3).find(|&e| between(t[e], t[(e + 1) % 3], &mut pts)) {
+                Some(e) => {
+                    let (a, b, c) = (t[e], t[(e + 1) % 3], t[(e + 2) % 3]);
+                    let mut prev = a;
+                    let mut pieces = Vec::with_capacity(pts.len() + 1);
+                    for &m in pts.iter().chain(std::iter::once(&b)) {
+                        pieces.push([prev, m, c]);
+                        prev = m;
+                    }
+                    stack.extend(pieces.into_iter().rev());
                 }
                 None => {
                     out.push(&t);
