@@ -599,7 +599,6 @@ fn general_faces(topo: &Topology, frame: &CylFrame, layers: &[Layer], colors: Op
         }
     }
     let (faces, tags) = cancel_axis_pairs(faces, tags, &keys.is_axis);
-    let (faces, tags) = unfold_axis_walls(faces, tags, &keys, g.cols() as u32);
     let (faces, tags) = insert_ray_points(faces, tags, &keys, g.cols() as u32);
     let mut mesh = PolyMesh { positions: keys.positions, colors: keys.colors, faces, tags };
     split_nonmanifold(&mut mesh)?;
@@ -652,83 +651,15 @@ fn cancel_axis_pairs(faces: PolyList, tags: Vec<FaceTag>, is_axis: &[bool]) -> (
     (out, out_tags)
 }
 
-/// A layer that closes on the axis at one end of a cap edge and not at the other leaves a
-/// wall triangle `(axis, lo, hi)` whose corners lie on one ray (the axis point is every
-/// ray's origin in its row): it has no area, and the sheet edge axis–hi passes through lo.
-/// The triangle goes and lo is inserted into that edge of the face across it, so the two
-/// sheets meet along axis–lo as a knife edge.
-fn unfold_axis_walls(faces: PolyList, tags: Vec<FaceTag>, keys: &Keys, cols: u32) -> (PolyList, Vec<FaceTag>) {
-    use std::collections::HashMap;
-    let on_ray = |axis: u32, a: u32, b: u32| {
-        let (sa, sb) = (keys.sample[a as usize], keys.sample[b as usize]);
-        !keys.is_axis[a as usize] && !keys.is_axis[b as usize] && sa == sb && sa / cols == keys.sample[axis as usize]
-    };
-    // (from, to) of the long side to split, and the vertex that goes into it.
-    let mut splits: HashMap<(u32, u32), u32> = HashMap::new();
-    let mut drop = vec![false; faces.len()];
-    for (k, f) in faces.iter().enumerate() {
-        if f.len() != 3 {
-            continue;
-        }
-        let Some(x) = (0..3).find(|&x| keys.is_axis[f[x] as usize]) else { continue };
-        let (o, p, q) = (f[x], f[(x + 1) % 3], f[(x + 2) % 3]);
-        if !on_ray(o, p, q) {
-            continue;
-        }
-        let r = |v: u32| norm(sub(keys.positions[v as usize], keys.positions[o as usize]));
-        // The triangle runs o→p→q; the long side is o–(farther of p, q).
-        let (far_first, near) = if r(p) > r(q) { (true, q) } else { (false, p) };
-        // Its long side, reversed, is the edge the face across uses.
-        let key = if far_first { (p, o) } else { (o, q) };
-        splits.insert(key, near);
-        drop[k] = true;
-    }
-    if splits.is_empty() {
-        return (faces, tags);
-    }
-    let mut out = PolyList::with_capacity(faces.len(), 4);
-    let mut out_tags = Vec::with_capacity(tags.len());
-    for (k, f) in faces.iter().enumerate() {
-        if drop[k] {
-            continue;
-        }
-        let split = (0..f.len()).any(|c| splits.contains_key(&(f[c], f[(c + 1) % f.len()])));
-        if !split {
-            out.push(f);
-            out_tags.push(tags[k]);
-            continue;
-        }
-        // The face's own fan (its volume convention), with each triangle on a split edge
-        // cut in two there: the same surface, and no triangle with collinear corners (which
-        // readers "repair" by flipping edges, moving the surface).
-        for j in 1..f.len() - 1 {
-            let t = [f[0], f[j], f[j + 1]];
-            let cut = (0..3).find_map(|e| splits.get(&(t[e], t[(e + 1) % 3])).map(|&m| (e, m)));
-            match cut {
-                Some((e, m)) => {
-                    let (a, b, c) = (t[e], t[(e + 1) % 3], t[(e + 2) % 3]);
-                    out.push(&[a, m, c]);
-                    out.push(&[m, b, c]);
-                    out_tags.push(FaceTag::Sheet);
-                    out_tags.push(FaceTag::Sheet);
-                }
-                None => {
-                    out.push(&t);
-                    out_tags.push(FaceTag::Sheet);
-                }
-            }
-        }
-    }
-    (out, out_tags)
-}
-
 /// An edge from a row's axis point to a vertex of that row runs along the vertex's ray, so
 /// it passes through the sample's vertices of smaller radius (other sheets' corners). Where a
 /// sheet closes on the axis beside another that does not, a face of one then has its corner
 /// inside an edge of the other (they touch along the ray with no vertex shared). Every such
 /// edge gets those vertices inserted: the face is written as its own fan (its volume
 /// convention) with the triangle on that edge cut there, the same surface, so the sheets then
-/// share the segment and the pinch split separates them.
+/// share the segment and the pinch split separates them. A fan triangle lying on one ray (no
+/// area: a wall `(axis, lo, hi)` where a layer closes on the axis at one end of a cap edge, or
+/// a straight angle of a planar cap) goes; the faces beside it carry its edges.
 fn insert_ray_points(faces: PolyList, tags: Vec<FaceTag>, keys: &Keys, cols: u32) -> (PolyList, Vec<FaceTag>) {
     // The vertices strictly inside the segment axis–w (radius order, outward), if w is a
     // sample vertex in the axis point's row.
