@@ -659,7 +659,8 @@ fn cancel_axis_pairs(faces: PolyList, tags: Vec<FaceTag>, is_axis: &[bool]) -> (
 /// convention) with the triangle on that edge cut there, the same surface, so the sheets then
 /// share the segment and the pinch split separates them. A fan triangle lying on one ray (no
 /// area: a wall `(axis, lo, hi)` where a layer closes on the axis at one end of a cap edge, or
-/// a straight angle of a planar cap) goes; the faces beside it carry its edges.
+/// a cap whose corner lies on the straight edge between two others, which its fan would cut
+/// off as a sliver) goes; the faces beside it carry its edges.
 fn insert_ray_points(faces: PolyList, tags: Vec<FaceTag>, keys: &Keys, cols: u32) -> (PolyList, Vec<FaceTag>) {
     // The vertices strictly inside the segment axis–w (radius order, outward), if w is a
     // sample vertex in the axis point's row.
@@ -715,14 +716,19 @@ fn insert_ray_points(faces: PolyList, tags: Vec<FaceTag>, keys: &Keys, cols: u32
             None => true,
         }
     };
-    let any = faces.iter().any(|f| (0..f.len()).any(|c| between(f[c], f[(c + 1) % f.len()], &mut pts)));
+    // A face needs it where an edge holds such vertices, or where its own fan has a triangle
+    // on one ray (a planar cap whose corner lies on the straight edge between two others).
+    let needs = |f: &[u32], pts: &mut Vec<u32>| {
+        (0..f.len()).any(|c| between(f[c], f[(c + 1) % f.len()], pts)) || (f.len() > 3 && (1..f.len() - 1).any(|j| f.iter().any(|&v| keys.is_axis[v as usize]) && on_one_ray(&[f[0], f[j], f[j + 1]])))
+    };
+    let any = faces.iter().any(|f| needs(f, &mut pts));
     if !any {
         return (faces, tags);
     }
     let mut out = PolyList::with_capacity(faces.len(), 4);
     let mut out_tags = Vec::with_capacity(tags.len());
     for (k, f) in faces.iter().enumerate() {
-        if !(0..f.len()).any(|c| between(f[c], f[(c + 1) % f.len()], &mut pts)) {
+        if !needs(f, &mut pts) {
             out.push(f);
             out_tags.push(tags[k]);
             continue;
