@@ -364,7 +364,7 @@ fn random_pairs_give_valid_solids_and_exact_difference_identities() {
     }
     std::fs::write(dump.join("manifest.json"), serde_json::to_string(&manifest).unwrap()).unwrap();
     eprintln!("interval pairs: {done} valid pairs ({tries} drawn; results refused as closing on the axis: {axis_contact}, folded hexagon/trapezoid faces: {folded}), {multi_layer} with several layers, up to {components_max} components; union identity defect up to {union_defect_max:.3e} of the larger volume; difference identities on interlaced sectors off by up to {twist_defect_max:.3e}");
-    // 9 of the 5,000 results at 1,000 pairs (21 before sheets got their ray points).
+    // 8 of the 5,000 results at 1,000 pairs (21 before sheets got their ray points).
     assert!(axis_contact * 50 <= done, "axis contacts must stay rare: {axis_contact}");
     assert!(multi_layer > cases / 20, "the generator must produce multi-layer results");
     assert!(components_max >= 3, "the generator must produce results with several components");

@@ -600,6 +600,9 @@ fn general_faces(topo: &Topology, frame: &CylFrame, layers: &[Layer], colors: Op
     }
     let (faces, tags) = cancel_axis_pairs(faces, tags, &keys.is_axis);
     let (faces, tags) = insert_ray_points(faces, tags, &keys, g.cols() as u32);
+    // The cuts can leave the same triangle taken both ways (a flat fin of two faces whose
+    // polygons differed before): those cancel too.
+    let (faces, tags) = cancel_axis_pairs(faces, tags, &keys.is_axis);
     let mut mesh = PolyMesh { positions: keys.positions, colors: keys.colors, faces, tags };
     split_nonmanifold(&mut mesh)?;
     mesh.compact(true);
