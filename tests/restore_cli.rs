@@ -104,21 +104,10 @@ fn three_islands_are_written_as_three_parts() {
     }
 }
 
-/// A `(rows, cols, 3)` uint8 NPY colour image.
+/// A `(rows, cols, 3)` uint8 NPY colour image, as the library writes one.
 fn write_rgb(path: &Path, rows: usize, cols: usize, c: impl Fn(usize, usize) -> [u8; 3]) {
-    let mut header = format!("{{'descr': '|u1', 'fortran_order': False, 'shape': ({rows}, {cols}, 3), }}");
-    let total = 10 + header.len() + 1;
-    header.push_str(&" ".repeat((64 - total % 64) % 64));
-    header.push('\n');
-    let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
-    bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
-    bytes.extend_from_slice(header.as_bytes());
-    for i in 0..rows {
-        for j in 0..cols {
-            bytes.extend_from_slice(&c(i, j));
-        }
-    }
-    std::fs::write(path, bytes).unwrap();
+    let rgb: Vec<[u8; 3]> = (0..rows * cols).map(|k| c(k / cols, k % cols)).collect();
+    orgmesh::io::depth::write_npy_rgb(path, rows, cols, &rgb).unwrap();
 }
 
 #[test]

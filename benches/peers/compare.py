@@ -808,7 +808,7 @@ class Harness:
             "from its own small image; forked from the Python driver, a command would inherit the driver's RSS as its high-water mark). The same for orgmesh, dd, the PCL harness and the Open3D script (whose figure includes "
             "Python's start and `import open3d`; the phases each peer prints say how much). Warm page cache; `sync` (untimed) before "
             "every timed run, so that none pays for the writeback of the one before; no fsync inside any timed run.",
-            (f"- **Repeats.** orgmesh, the floors and PCL: median of {a.repeat} runs (peak RSS: the largest); the streaming sizes: median of {a.repeat} runs (peak RSS: the largest); Open3D: one run." if a.repeat > 1
+            (f"- **Repeats.** orgmesh (the streaming sizes too), the floors and PCL: median of {a.repeat} runs (peak RSS: the largest); Open3D: one run." if a.repeat > 1
              else "- **Repeats.** One run of everything."),
             "- **orgmesh**: `orgmesh reconstruct SCAN.npy -o OUT.stl|OUT.ply --json " + " ".join(self.flags + self.file_flags) +
             "` (the limits raised for 6 M samples; `--json` prints the report, whose `condition` must be `solid`).",

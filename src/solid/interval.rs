@@ -471,8 +471,9 @@ fn general_assembly(topo: &Topology, frame: &CylFrame, layers: &[Layer], colors:
     }
     // Every ray starts at its row's axis point, so an interval that closes there lies on
     // every ray at once. With other layers around, their sheets meet it along rays
-    // ([`insert_ray_points`] joins them there), and can still cross it between samples where
-    // they run into the axis: such a result is checked, and refused if it is not a solid.
+    // ([`insert_ray_points`] joins them there), and can still leave flat fins in a column
+    // half-plane (coplanar faces of opposite sides with different diagonals, which overlap
+    // without cancelling): such a result is checked, and refused if it is not a solid.
     let axis_closing = if layers.len() > 1 { (0..g.samples()).find(|&v| layers[0].hi[v] == 0.0) } else { None };
     if let Some(v) = axis_closing {
         let refused = AssemblyError::AxisContact { i: v / g.cols(), j: v % g.cols() };
@@ -721,17 +722,20 @@ fn insert_ray_points(faces: PolyList, tags: Vec<FaceTag>, keys: &Keys, cols: u32
     };
     // A face needs it where an edge holds such vertices, or where its own fan has a triangle
     // on one ray (a planar cap whose corner lies on the straight edge between two others).
-    let needs = |f: &[u32], pts: &mut Vec<u32>| {
-        (0..f.len()).any(|c| between(f[c], f[(c + 1) % f.len()], pts)) || (f.len() > 3 && (1..f.len() - 1).any(|j| f.iter().any(|&v| keys.is_axis[v as usize]) && on_one_ray(&[f[0], f[j], f[j + 1]])))
-    };
-    let any = faces.iter().any(|f| needs(f, &mut pts));
-    if !any {
+    let needs: Vec<bool> = faces
+        .iter()
+        .map(|f| {
+            let n = f.len();
+            (0..n).any(|c| between(f[c], f[(c + 1) % n], &mut pts)) || (n > 3 && f.iter().any(|&v| keys.is_axis[v as usize]) && (1..n - 1).any(|j| on_one_ray(&[f[0], f[j], f[j + 1]])))
+        })
+        .collect();
+    if !needs.contains(&true) {
         return (faces, tags);
     }
     let mut out = PolyList::with_capacity(faces.len(), 4);
     let mut out_tags = Vec::with_capacity(tags.len());
     for (k, f) in faces.iter().enumerate() {
-        if !needs(f, &mut pts) {
+        if !needs[k] {
             out.push(f);
             out_tags.push(tags[k]);
             continue;

@@ -99,8 +99,8 @@ pub enum AssemblyError {
     },
     /// A solid that meets the axis at some samples in a way this assembly does not resolve:
     /// several layers with the lowest one closing on the axis (an object minus a shell that
-    /// reaches the axis, united with more) whose boundary, assembled, is not a solid (sheets
-    /// that cross between samples where they run into the axis), or a hexagon-family listing
+    /// reaches the axis, united with more) whose boundary, assembled, is not a solid (flat
+    /// fins in a column half-plane that overlap without cancelling), or a hexagon-family listing
     /// whose inner sheet reaches the axis at some samples only. Not supported.
     #[error("the solid meets the axis at sample (row {i}, column {j}) in a way orgmesh cannot bound yet (several layers closing on the axis, or a hexagon-family mesh whose inner side reaches the axis in places): keep shells thinner than the smallest radius, or use quad or tri meshing")]
     AxisContact {
